@@ -12,14 +12,21 @@ sdm:
     joint so the finger closes about the base first).
   arm: wam                        # §2.4: the SDM hand on the planar WAM (config/sim.yaml)
   arm_start: [0.0, -0.20, 0.075, 0.0]  # palm pose at load; assumed (§2.4 approach along +y)
-  grasper_width_m: 0.10           # §2.6: "the width of the grasper (100mm)": read as the span
-                                  # between the two sides' distal joints (centre lines; the
-                                  # widest point of the open hand). The finger bases then sit at
-                                  # x = +-20 mm (palm_width_m = 0.10 - 2 x 0.07 sin 25 deg = 41 mm,
-                                  # derived): §2.3 "close spacing of the proximal finger links",
-                                  # distal links "wider spacing left to right"; a 48 mm tube
-                                  # passes the fingertips (54 mm clear) and first touches the
-                                  # proximal links, not the (padless) palm.
+  grasper_width_m: 0.10           # §2.6: "the width of the grasper (100mm)": read as the inner
+                                  # aperture between the open fingertips (the widest object that
+                                  # passes them). The finger base spacing is derived from it
+                                  # (sdm_hand.base_spacing: 30 mm centre to centre here).
+                                  # Layout constraints from the thesis (the D&H dimensions were
+                                  # not available offline): §2.3 "close spacing of the proximal
+                                  # finger links", distal links "wider spacing left to right";
+                                  # §2.3 step g / §2.4: both the 48 mm tube and the 89 mm face of
+                                  # the block are approached "until proximal contact", so the tube
+                                  # must touch the proximal links before the (padless) palm (inner
+                                  # base gap < R/cos(a) - R tan(a)) and the block must pass the
+                                  # open fingertips and reach the proximal links (tips > 89 mm
+                                  # apart). An earlier layout (25 deg splay, 45 deg distal, 100 mm
+                                  # between the distal joints) converged the tips to 66 mm and
+                                  # could not take the block (docs/status.md).
   finger_spacing_z_m: 0.05        # assumed: vertical spacing of the two finger pairs
   palm_mass_kg: 0.30              # assumed
   proximal_length_m: 0.070        # D&H (approx.): proximal link ~70 mm
@@ -28,9 +35,12 @@ sdm:
   link_height_m: 0.020            # assumed
   proximal_mass_kg: 0.025         # assumed (cast polyurethane link)
   distal_mass_kg: 0.015           # assumed
-  proximal_rest_rad: 0.4363       # 25 deg, D&H optimal rest angle; here: splay outwards from the
-                                  # palm normal (interpretation, gives a 125 mm open aperture)
-  distal_rest_rad: 0.7854         # 45 deg, D&H optimal rest angle (distal w.r.t. proximal, inwards)
+  proximal_rest_rad: 0.6109       # 35 deg splay outwards from the palm normal: derived (above):
+                                  # the 48 mm tube meets the proximal links 7 mm short of the
+                                  # palm, the 89 mm block face meets them 88 % along (D&H's
+                                  # optimal rest angles are 25/45 deg in their own convention)
+  distal_rest_rad: 0.5934         # 34 deg inwards w.r.t. the proximal link: the open distal links
+                                  # stand ~parallel to the palm normal (derived, see above)
   proximal_range_rad: 1.9         # assumed mechanical range from rest
   distal_range_rad: 1.6           # assumed
   proximal_backbend_rad: 1.0      # assumed: the urethane flexure bends backwards (opening) too,

@@ -34,6 +34,7 @@ from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
 from grasp_nodes.core.skills.runner import run_skill
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
+FIRST_TOUCH_SEARCH_M = 0.25  # SDM zero position: start the touch search this far back
 # i-HY pre-grasp: open fingertips this far above the object's top. Assumed: larger than the
 # Baxter profile's worst believed-vs-true z error (offset 10 mm + backlash 8 mm, config/sim.yaml)
 # so the hand never lands on the object before the guarded move starts.
@@ -74,7 +75,9 @@ def _object_box(world) -> tuple[np.ndarray, np.ndarray]:
 def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
     """The lab's zero position from ground truth (as the experimenter set it up, §2.4/§5.4.1).
 
-    SDM: palm centred on the object, palm surface at its near (-y) face. Overhead i-HY: palm
+    SDM (§2.4): "the point at which the hand contacts the object without any deflection,
+    centered on the object": the open hand centred on the object and advanced along the palm
+    normal until its first touch (`_sdm_first_touch`). Overhead i-HY: palm
     centre over the object's (x, y), yawed so the fingers (closing along palm x) close across
     the narrower horizontal extent (Alg. 2 step 2), open fingertips `IHY_CLEARANCE_M` above
     the object's top. The target is in world coordinates: the arm's calibration offset and
@@ -83,7 +86,7 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
     lo, hi = _object_box(world)
     centre = (lo + hi) / 2
     if hand.startswith("sdm"):
-        return np.array([centre[0], lo[1], centre[2], 0.0])
+        return _sdm_first_touch(world, np.array([centre[0], lo[1], centre[2], 0.0]))
     info = world.hand.info()
     if info.params.get("palm_normal") != "down":
         raise SkillError(f"the i-HY trial protocol is overhead; hand {hand!r} is mounted "
@@ -98,6 +101,29 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
     else:
         z = max(centre[2], IHY_TIP_TABLE_M) + reach
     return np.array([centre[0], centre[1], z, yaw])
+
+
+def _sdm_first_touch(world, palm_at_face: np.ndarray, tol_m: float = 2e-4) -> np.ndarray:
+    """Advance the undeflected hand along +y from well back until it touches the object.
+
+    Conservative advancement on the hand links' closest distance to the object: a step no
+    longer than that distance can never pass through it, so the first touch is found from
+    the hand's real shape (whatever links reach the object first), not from a layout formula.
+    """
+    import pybullet as p
+
+    links = [world.hand.link_index[link.name] for link in world.hand.info().links]
+    pose = palm_at_face - np.array([0.0, FIRST_TOUCH_SEARCH_M, 0.0, 0.0])
+    kw = {"physicsClientId": world.client}
+    for _ in range(500):
+        world.arm.set_joint_pose(pose)
+        gap = min((cp[8] for li in links for cp in p.getClosestPoints(
+            world.body, world.obj.body_id, FIRST_TOUCH_SEARCH_M, linkIndexA=li, **kw)),
+            default=FIRST_TOUCH_SEARCH_M)
+        if gap <= tol_m:
+            return pose
+        pose = pose + np.array([0.0, gap, 0.0, 0.0])
+    raise SkillError("zero position: the open hand never touched the object on the approach")
 
 
 def _start_pose(zero: np.ndarray, hand: str) -> np.ndarray:

@@ -58,8 +58,8 @@ DEFAULTS: dict[str, float] = {
     "link_height_m": 0.020,
     "proximal_mass_kg": 0.025,
     "distal_mass_kg": 0.015,
-    "proximal_rest_rad": math.radians(25.0),
-    "distal_rest_rad": math.radians(45.0),
+    "proximal_rest_rad": math.radians(35.0),
+    "distal_rest_rad": math.radians(34.0),
     "proximal_range_rad": 1.9,
     "distal_range_rad": 1.6,
     "proximal_backbend_rad": 1.0,
@@ -82,6 +82,17 @@ DEFAULTS: dict[str, float] = {
 }
 
 
+def base_spacing(k: dict) -> float:
+    """Centre-to-centre spacing of the two sides' finger bases (m), derived from the grasper
+    width: §2.6 "the width of the grasper (100mm)" read as the inner aperture between the open
+    fingertips (the widest object that passes them; the thesis' reactive basin on the block is
+    "limited by the width of the grasper"). Each side's tip sits l1 sin(a) + l2 sin(a - b)
+    further out than its base (a = proximal splay, b = distal rest, inwards)."""
+    a, b = k["proximal_rest_rad"], k["distal_rest_rad"]
+    reach = k["proximal_length_m"] * math.sin(a) + k["distal_length_m"] * math.sin(a - b)
+    return k["grasper_width_m"] + k["link_thickness_m"] - 2.0 * reach
+
+
 class SdmHand(SimHand):
     base_name = "sdm"
 
@@ -89,11 +100,7 @@ class SdmHand(SimHand):
         super().__init__(params, stiff, rng)
         flexure_section = self.params.pop("flexure_sensor", None)  # sensors, not mechanics
         self.k = merged = merge_numeric_params(self.params, DEFAULTS, "sdm")
-        # §2.6 "the width of the grasper (100mm)": the span between the two sides' distal
-        # joints (the widest point of the open hand); with the proximal links splayed outwards
-        # by proximal_rest the finger bases sit 2 l1 sin(rest) closer together (41 mm).
-        merged["palm_width_m"] = merged["grasper_width_m"] - 2.0 * merged["proximal_length_m"] \
-            * math.sin(merged["proximal_rest_rad"])
+        merged["palm_width_m"] = base_spacing(merged)
         if merged["palm_width_m"] <= merged["link_thickness_m"]:
             raise ConfigError("sdm hand: grasper_width_m too small for the splayed fingers")
         self.servo_rate_hz = merged["servo_rate_hz"]

@@ -34,7 +34,7 @@ def _angles(w: SimWorld, finger: str) -> tuple[float, float]:
 
 def test_tendon_pull_closes_proximal_first_then_distal(world):
     """A slow spool pull: the base joint closes until its link touches, then the distal bends."""
-    # 48 mm tube between the proximal links (the 41 mm base spacing, hands.yaml grasper_width_m)
+    # 48 mm tube between the proximal links (30 mm base spacing, hands.yaml grasper_width_m)
     world.load_scene("sdm", TUBE, "fixed", seed=1, arm_start=(0.0, -0.06, 0.075, 0.0))
     at_contact = None
     for k in range(150):
@@ -93,8 +93,12 @@ def test_mount_ft_equals_hand_contact_force(world):
 
 
 def test_guarded_stop_after_contact_costs_force(world):
-    """§2.6: contact is sensed at a low force, but stopping the arm inertia takes more."""
-    world.load_scene("sdm", BLOCK, "fixed", seed=4, arm_start=(0.0, -0.12, 0.075, 0.0))
+    """§2.6: contact is sensed at a low force, but stopping the arm inertia takes more.
+
+    On the tube, which first meets the proximal links near their base (a short lever on the
+    soft base joint); the 89 mm block passes the open fingertips and meets the links 88 % out,
+    where they give way."""
+    world.load_scene("sdm", TUBE, "fixed", seed=4, arm_start=(0.0, -0.12, 0.075, 0.0))
     target = np.array([0.0, 0.05, 0.075, 0.0])
     threshold_n, peak, stopped_at, planar = 0.5, 0.0, None, []
     for k in range(400):
@@ -153,8 +157,10 @@ def test_arm_arrives_within_1mm(world):
 def test_feed_forward_grasp_lifts_light_object_out_of_mount(world):
     """§2.4 feed-forward: move to the PVC tube, close, lift it out of the mount."""
     world.load_scene("sdm", "pvc_tube", "fixed", seed=7, arm_start=(0.0, -0.2, 0.075, 0.0))
-    # §2.4 "zero position": centred, palm just touching the tube (r = 24 mm) without deflection
-    approach = np.array([0.0, -0.025, 0.075, 0.0])
+    # §2.4 "zero position": centred, the open hand just touching the tube without deflection
+    from grasp_nodes.experiments.trial import plan_trial
+
+    approach = np.array(plan_trial("feed_forward_grasp", "pvc_tube").target)
     for k in range(400):
         world.step_control_tick(ControlCmd(k, ArmCmd("position", approach, 0.05)))
     assert world.arm.arrived()

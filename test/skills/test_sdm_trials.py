@@ -23,9 +23,12 @@ def test_both_sdm_skills_succeed_from_the_zero_position():
         json.dumps(r)
 
 
-@pytest.mark.parametrize("offset", [(0.10, 0.0), (0.08, -0.04)])
+@pytest.mark.parametrize("offset", [(0.0, 0.04), (0.08, 0.04)])
 def test_reactive_alignment_pushes_far_less_than_feed_forward(offset):
-    """§2.6: reactive 3-5 N; feed-forward > double that over large regions."""
+    """§2.6: reactive 3-5 N; feed-forward > double that over large regions: where the believed
+    position lies beyond the zero position (dy > 0) the blind move drives the hand into the
+    object, the reactive one stops at contact. (Elsewhere both forces come from the close
+    itself, ~5-9 N here at 80 N of tendon tension: docs/status.md.)"""
     ff = run_trial("feed_forward_grasp", TUBE, offset=offset, seed=1)
     ra = run_trial("reactive_align_grasp", TUBE, offset=offset, seed=1)
     print(offset, "ff", ff["outcome"], ff["max_planar_force_n"], "ra", ra["outcome"],

@@ -1,15 +1,17 @@
 """Reactive alignment grasp on the SDM hand, thesis §2.3 (Figs. 2.3, 2.4).
 
 States (Fig. 2.4): approach along the palm normal until contact -> (proximal contact: back up
-5 cm) -> guarded move sideways until the far side's fingers touch (first bound) -> guarded move
-the other way until the near side's fingers touch (second bound) -> centre on the bisector ->
-approach until proximal contact -> close -> lift. A §2.3 truth-table "ambiguous" verdict ends
-the skill with outcome "ambiguous_contact" (§2.3: processed as an unsuccessful grasp).
+5 cm; distal contact: press in `search_depth_m`) -> guarded move sideways until the far side's
+fingers touch (first bound) -> guarded move the other way until the near side's fingers touch
+(second bound) -> centre on the bisector -> approach until proximal contact -> close -> lift.
+A §2.3 truth-table "ambiguous" verdict ends the skill with outcome "ambiguous_contact" (§2.3:
+processed as an unsuccessful grasp).
 
 Contacts are piezo onsets (the pads only see transients, §2.2). The first lateral move goes
 towards the side that was touched first, so the object moves relatively towards the open side
 of the hand. The final approach stops on a proximal onset, or after `final_approach_m` beyond
-the depth of the first contact: the SDM palm carries no pad (§2.2: pads on the finger links),
+the depth of the first contact (plus the touched finger's distal length when that contact was
+on a distal link): the SDM palm carries no pad (§2.2: pads on the finger links),
 so an object narrower than the gap between the proximal links reaches the palm unsensed.
 """
 
@@ -43,6 +45,10 @@ class ReactiveAlignGrasp(Skill):
                              "up; assumed"),
         "final_approach_m": Param(0.03, 0.0, 0.2, "final approach beyond the first-contact "
                                   "depth when no proximal onset comes; assumed"),
+        "search_depth_m": Param(0.02, 0.0, 0.05, "after a distal first contact, press this far "
+                                "deeper before the sideways searches so the other side's fingers "
+                                "straddle the object's near face; assumed (the thesis' arm "
+                                "overshot contact by inertia, §2.6)"),
         "search_speed_m_s": Param(0.03, 0.001, 0.25, "sideways guarded move speed; assumed "
                                   "(§2.6: slow near contact)"),
         "settle_s": Param(0.1, 0.0, 2.0, "ignore onsets this long after a move starts "
@@ -126,7 +132,12 @@ class ReactiveAlignGrasp(Skill):
                                     self.p["search_speed_m_s"])
             self.goto("back_up", t)
         else:
-            self._start_bound(1, t)
+            self.move = GuardedMove(pose_plus(self.first_pose, normal * self.p["search_depth_m"]),
+                                    self.p["search_speed_m_s"])
+            self.goto("press_in", t)
+
+    def _on_press_in(self, batch, contacts, t):
+        return self._on_back_up(batch, contacts, t)
 
     def _on_back_up(self, batch, contacts, t):
         arm = self.move.command(batch, contacts)
@@ -174,10 +185,21 @@ class ReactiveAlignGrasp(Skill):
         if self.move.finished:
             normal, _ = self._axes()
             depth = float(np.dot(self.first_pose[:3] - self.pose_now[:3], normal))
-            goal = pose_plus(self.pose_now, normal * (depth + self.p["final_approach_m"]))
+            goal = pose_plus(self.pose_now, normal * (depth + self._final_reach()))
             self.move = self._move(goal, self.p["search_speed_m_s"], self._links(index=0))
             self.goto("final_approach", t)
         return arm, HandCmd("hold")
+
+    def _final_reach(self) -> float:
+        """How far past the first-contact depth the final approach may go: a first touch on
+        a distal link put the object's near face at the fingertips, so its proximal contact
+        can lie up to the touched finger's outer links deeper."""
+        first = [self.hand.link(n) for n in self.extra["first_contact"]
+                 if self.hand.link(n).finger]
+        outer = max((sum(lk.length_m for lk in self.hand.links
+                         if lk.finger == f.finger and lk.index >= 1)
+                     for f in first if f.index >= 1), default=0.0)
+        return outer + self.p["final_approach_m"]
 
     def _on_final_approach(self, batch, contacts, t):
         arm = self.move.command(batch, contacts)
