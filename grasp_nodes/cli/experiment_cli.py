@@ -59,6 +59,9 @@ def _add_grid_args(p: argparse.ArgumentParser, required: bool) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="skill parameter")
     p.add_argument("--seeds", type=int, default=1, help="trials per grid cell (default 1)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--mount", choices=("fixed", "free"), default=None,
+                   help="object on the F/T mount or free on the table (default: the hand's "
+                        "protocol: SDM fixed, i-HY free)")
 
 
 def _spec_from_args(args):
@@ -67,7 +70,7 @@ def _spec_from_args(args):
 
     grid = parse_grid(args.x, args.y, args.yaw)
     return SweepSpec(args.skill, args.object, grid, args.hand, args.seeds, args.seed,
-                     _parse_sets(args.set))
+                     _parse_sets(args.set), args.mount)
 
 
 def _mm(r) -> str:

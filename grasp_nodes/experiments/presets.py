@@ -141,24 +141,12 @@ def get_preset(name: str) -> Preset:
 
 
 def condition_spec(c: Condition, quick: bool) -> SweepSpec:
-    x, y, yaw = c.quick_grid if quick else c.grid
-    return SweepSpec(c.skill, c.object_spec, parse_grid(x, y, yaw), c.hand,
-                     c.quick_seeds if quick else c.seeds, 0, dict(c.params))
-
-
-MOUNT_TRIAL_FNS = {"fixed": "grasp_nodes.experiments.trial:run_trial_fixed_mount"}
-
-
-def condition_trial_fn(c: Condition, trial_fn=None):
-    """The sweep trial function of a condition: the caller's if given, else the one that puts
-    the object on the condition's mount (None = the trial protocol's default)."""
     from grasp_nodes.experiments.trial import default_mount
 
-    if trial_fn is not None or c.mount is None or c.mount == default_mount(c.hand):
-        return trial_fn
-    if c.mount not in MOUNT_TRIAL_FNS:
-        raise ConfigError(f"condition {c.label!r}: unknown mount {c.mount!r}")
-    return MOUNT_TRIAL_FNS[c.mount]
+    x, y, yaw = c.quick_grid if quick else c.grid
+    mount = None if c.mount is None or c.mount == default_mount(c.hand) else c.mount
+    return SweepSpec(c.skill, c.object_spec, parse_grid(x, y, yaw), c.hand,
+                     c.quick_seeds if quick else c.seeds, 0, dict(c.params), mount)
 
 
 def _slug(label: str) -> str:
@@ -424,7 +412,7 @@ def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bo
     for c, spec in specs:
         sub = out / _slug(c.label)
         res = run_sweep(spec, sub, workers=workers, executor=executor, scheduler=scheduler,
-                        trial_fn=condition_trial_fn(c, trial_fn), progress=progress,
+                        trial_fn=trial_fn, progress=progress,
                         start_method=start_method).results
         runs.append((c, spec, load_results(sub) if res is None else res))
     from grasp_nodes.experiments.basin_plot import plot_comparison

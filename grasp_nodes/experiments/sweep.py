@@ -80,16 +80,21 @@ class SweepSpec:
     seeds: int = 1
     base_seed: int = 0
     params: dict = field(default_factory=dict)
+    mount: str | None = None  # "fixed" (F/T mount) | "free" | None = the trial protocol's
 
     def to_dict(self) -> dict:
-        return {"skill": self.skill, "object": self.object_spec, "hand": self.hand,
-                "seeds": self.seeds, "base_seed": self.base_seed, "params": dict(self.params),
-                "grid": self.grid.to_dict()}
+        d = {"skill": self.skill, "object": self.object_spec, "hand": self.hand,
+             "seeds": self.seeds, "base_seed": self.base_seed, "params": dict(self.params),
+             "grid": self.grid.to_dict()}
+        if self.mount is not None:  # absent = default: older sweep dirs keep their fingerprint
+            d["mount"] = self.mount
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> SweepSpec:
         return cls(d["skill"], d["object"], Grid.from_dict(d["grid"]), d.get("hand"),
-                   int(d["seeds"]), int(d["base_seed"]), dict(d.get("params") or {}))
+                   int(d["seeds"]), int(d["base_seed"]), dict(d.get("params") or {}),
+                   d.get("mount"))
 
     def fingerprint(self) -> str:
         text = json.dumps(self.to_dict(), sort_keys=True)
@@ -122,6 +127,10 @@ def validate_spec(spec: SweepSpec, check_object: bool = True) -> None:
         raise SkillError(f"unknown skill {spec.skill!r}; skills: {', '.join(known)}")
     if spec.hand is not None and spec.hand not in KNOWN_HANDS:
         raise SpecError(f"unknown hand {spec.hand!r}; hands: {', '.join(KNOWN_HANDS)}")
+    from grasp_nodes.experiments.trial import MOUNTS
+
+    if spec.mount is not None and spec.mount not in MOUNTS:
+        raise SpecError(f"unknown mount {spec.mount!r}; mounts: {', '.join(MOUNTS)}")
     if not isinstance(spec.seeds, int) or spec.seeds < 1:
         raise ConfigError(f"--seeds must be an integer >= 1 (got {spec.seeds!r})")
     if check_object:
@@ -150,8 +159,9 @@ def execute_task(trial_fn: TrialFn | str | None, spec: dict, task: dict) -> dict
     """Run one trial (in a worker process) and add the sweep's bookkeeping fields."""
     fn = resolve_trial_fn(trial_fn)
     t0 = time.perf_counter()
+    mount = {"mount": spec["mount"]} if spec.get("mount") is not None else {}
     result = fn(spec["skill"], spec["object"], hand=spec["hand"], offset=tuple(task["offset"]),
-                seed=task["seed"], params=dict(spec["params"]) or None)
+                seed=task["seed"], params=dict(spec["params"]) or None, **mount)
     record = json.loads(json.dumps(result))  # must be JSON-serialisable; copies it too
     record.update({k: task[k] for k in ("trial_id", "grid_index", "repeat")})
     record["wall_s"] = time.perf_counter() - t0

@@ -222,14 +222,6 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         world.close()
 
 
-def run_trial_fixed_mount(skill: str, object_spec: str, hand: str | None = None,
-                          offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
-                          shake: bool | None = None) -> dict:
-    """`run_trial` with the object on the F/T mount (§5.4.4): a sweep trial function
-    (``grasp_nodes.experiments.trial:run_trial_fixed_mount``)."""
-    return run_trial(skill, object_spec, hand, offset, seed, params, shake, mount="fixed")
-
-
 def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool) -> dict:
     """The `grasp trial --json` object from a skill result and the judge's verdict."""
     claimed = bool(result["success"])

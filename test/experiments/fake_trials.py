@@ -21,7 +21,8 @@ def inside_basin(dx: float, dy: float, dyaw: float = 0.0) -> bool:
             and abs(dyaw) <= BASIN_YAW_RAD + eps)
 
 
-def fake_trial(skill, object_spec, hand=None, offset=(0.0, 0.0, 0.0), seed=0, params=None):
+def fake_trial(skill, object_spec, hand=None, offset=(0.0, 0.0, 0.0), seed=0, params=None,
+               mount=None):
     """Success inside the synthetic basin; force grows with the offset; seed adds a jitter."""
     p = dict(params or {})
     dx, dy, dyaw = (float(v) for v in offset)
@@ -37,5 +38,6 @@ def fake_trial(skill, object_spec, hand=None, offset=(0.0, 0.0, 0.0), seed=0, pa
     return {"skill": skill, "object": object_spec, "hand": hand or "sdm",
             "offset": [dx, dy, dyaw], "seed": int(seed), "success": ok,
             "outcome": "success" if ok else "dropped", "reason": "" if ok else "outside basin",
-            "max_planar_force_n": force, "duration_s": 1.0 + dx}
+            "max_planar_force_n": force, "duration_s": 1.0 + dx,
+            "mount": mount or "default"}
 

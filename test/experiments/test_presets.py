@@ -60,11 +60,11 @@ def test_ch5_forces_puts_the_cylinder_on_the_ft_mount():
     """§5.4.4: the 107 mm cylinder "mounted on a force-torque sensor"."""
     forces = presets.get_preset("ch5-forces")
     assert {c.mount for c in forces.conditions} == {"fixed"}
-    fn = presets.condition_trial_fn(forces.conditions[0])
-    assert fn == "grasp_nodes.experiments.trial:run_trial_fixed_mount"
-    assert presets.condition_trial_fn(forces.conditions[0], "my:fn") == "my:fn"  # caller wins
+    assert {presets.condition_spec(c, True).mount for c in forces.conditions} == {"fixed"}
     tape = presets.get_preset("ch5-tape").conditions[0]
-    assert tape.mount is None and presets.condition_trial_fn(tape) is None
+    assert tape.mount is None and presets.condition_spec(tape, True).mount is None
+    block = presets.get_preset("ch2-block").conditions[0]  # SDM: fixed is its protocol's own
+    assert presets.condition_spec(block, True).mount is None
 
 
 @pytest.mark.integration

@@ -161,6 +161,7 @@ def test_unreachable_scheduler_is_one_clear_error(tmp_path):
     ({"hand": "robotiq"}, GraspNodesError),
     ({"object_spec": "no_such_object"}, GraspNodesError),
     ({"seeds": 0}, ConfigError),
+    ({"mount": "clamp"}, GraspNodesError),
 ])
 def test_bad_spec_rejected_before_writing(tmp_path, change, err):
     base = {"skill": "feed_forward_grasp", "object_spec": "pvc_tube", "grid": parse_grid("0"),
@@ -170,6 +171,18 @@ def test_bad_spec_rejected_before_writing(tmp_path, change, err):
     with pytest.raises(err):
         run_sweep(spec, tmp_path / "out", trial_fn=FAKE, progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_mount_reaches_every_trial_and_keeps_old_fingerprints(tmp_path):
+    plain = small_spec(x="0", y="0")
+    mounted = SweepSpec(plain.skill, plain.object_spec, plain.grid, plain.hand, mount="fixed")
+    assert "mount" not in plain.to_dict()  # sweep dirs written before the field still resume
+    assert SweepSpec.from_dict(mounted.to_dict()) == mounted
+    assert mounted.fingerprint() != plain.fingerprint()
+    res = run_sweep(mounted, tmp_path / "m", trial_fn=FAKE, progress=False).results
+    assert {t["mount"] for t in res["trials"]} == {"fixed"}
+    res = run_sweep(plain, tmp_path / "p", trial_fn=FAKE, progress=False).results
+    assert {t["mount"] for t in res["trials"]} == {"default"}  # no mount passed on
 
 
 def test_other_sweep_in_same_dir_is_refused(tmp_path):
