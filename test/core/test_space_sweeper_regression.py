@@ -1,8 +1,11 @@
 """Space-sweeper regression: fixed finger traces must give exactly the saved maps.
 
-The reference (test/core/data/space_sweeper_reference.npz) was produced by the mapper as committed
-in d28bda6c, before the performance work, by running this file as a script
-(`.venv/bin/python test/core/test_space_sweeper_regression.py --write`). The traces cover 2D and
+The reference (test/core/data/space_sweeper_reference_v2.npz) was produced by running this file
+as a script (`.venv/bin/python test/core/test_space_sweeper_regression.py --write`) once contact
+sets were narrowed below their cells by forward-surface samples. The earlier reference
+(the mapper of d28bda6c before any performance work, in git history) was matched
+exactly by the in-place splice / pre-merge / compaction kernels before that change of the
+algorithm; the new one pins the new behaviour for both implementations. The traces cover 2D and
 3D, capsule and box links, a target volume whose root cube sticks out of it, contacts on all or
 some links, merge on and off. Compared: the whole leaf table (Morton codes, levels, states),
 contact-set membership and statistics, every update's result and the state at random probes,
@@ -21,7 +24,7 @@ from grasp_nodes.core.space_sweeper import FingerModel, SpaceSweeper, finger_geo
 
 pytestmark = pytest.mark.unit
 
-REFERENCE = Path(__file__).resolve().parent / "data" / "space_sweeper_reference.npz"
+REFERENCE = Path(__file__).resolve().parent / "data" / "space_sweeper_reference_v2.npz"
 
 
 def _base(dims: int, x: float, y: float, yaw: float, z: float = 0.0):

@@ -12,6 +12,7 @@ convex, so a cell lies inside one iff all its corners do; signed distances are e
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -127,20 +128,23 @@ class FingerPose:
         return np.min([link.sdf(p) for link in self.links], axis=0)
 
     def validate(self) -> None:
+        dims = self.dims
         for link in self.links:
-            arrays = [getattr(link, f) for f in ("base", "tip", "forward", "origin", "rotation")
-                      if hasattr(link, f)]
-            scalars = [getattr(link, f) for f in ("radius", "length", "thickness")
-                       if hasattr(link, f)]
-            if isinstance(link, Box) and link.dims == 3:
-                scalars.append(link.width)
-            if not all(np.all(np.isfinite(a)) for a in arrays) or not np.all(np.isfinite(scalars)):
+            if isinstance(link, Capsule):
+                arrays = (link.base, link.tip, link.forward)
+                scalars = [link.radius]
+            else:
+                arrays = (link.origin, link.rotation)
+                scalars = [link.length, link.thickness] + ([link.width] if link.dims == 3 else [])
+            if not all(math.isfinite(float(v)) for a in arrays for v in a.flat) or not all(
+                    math.isfinite(v) for v in scalars):
                 raise MapError(f"finger link {link.name!r} has a non-finite pose or size")
-            if link.dims != self.dims:
+            if link.dims != dims:
                 raise MapError("finger links disagree on dimension")
-            if np.any(np.asarray(scalars) <= 0.0):
+            if min(scalars) <= 0.0:
                 raise MapError(f"finger link {link.name!r} has a non-positive size")
-            if isinstance(link, Capsule) and np.allclose(link.base, link.tip):
+            if isinstance(link, Capsule) and np.all(  # np.allclose(base, tip), cheaper
+                    np.abs(link.base - link.tip) <= 1e-8 + 1e-5 * np.abs(link.tip)):
                 raise MapError(f"finger link {link.name!r} has zero length")
 
 
@@ -347,13 +351,61 @@ def classify_cells(
     return inside, touches
 
 
-def forward_surface_cells(
-    link: Link, centres: np.ndarray, half: np.ndarray
-) -> np.ndarray:
-    """Cells (not inside the link) that the link's forward-facing surface may pass through."""
-    reach = half * np.sqrt(centres.shape[1])
-    d = link.sdf(centres)
-    return (np.abs(d) < reach) & link.forward_mask(centres, reach)
+def _grid(length: float, spacing: float) -> np.ndarray:
+    """Evenly spaced values over [0, length], both ends included, gaps <= spacing."""
+    return np.linspace(0.0, length, max(2, int(np.ceil(length / spacing - 1e-9)) + 1))
+
+
+def forward_surface_points(link: Link, spacing: float) -> tuple[np.ndarray, float]:
+    """Points on the link's forward-facing surface (the part `forward_mask` keeps: capsule
+    pad half and the front of its tip cap; box pad and tip faces) and their covering radius:
+    every point of that surface lies within the radius of some sample (spacing / 2 on 2D
+    curves, spacing / sqrt(2) on 3D surfaces). Lets a contact set be narrowed below its cells:
+    once every sample of a cell is swept by at least the radius, so is the surface in it."""
+    if link.dims == 2:
+        rho = 0.5 * spacing
+        if isinstance(link, Capsule):
+            ab = link.tip - link.base
+            length = float(np.linalg.norm(ab))
+            axis = ab / length
+            f = link.forward
+            pad = link.base + f * link.radius + _grid(length, spacing)[:, None] * axis
+            ang = _grid(0.5 * np.pi, spacing / link.radius)
+            cap = link.tip + link.radius * (np.cos(ang)[:, None] * f + np.sin(ang)[:, None]
+                                            * axis)
+            return np.concatenate([pad, cap]), rho
+        h = 0.5 * link.thickness
+        pad = np.column_stack([_grid(link.length, spacing), np.full_like(
+            _grid(link.length, spacing), h)])
+        y = _grid(link.thickness, spacing) - h
+        tip = np.column_stack([np.full_like(y, link.length), y])
+        return np.concatenate([pad, tip]) @ link.rotation.T + link.origin, rho
+    rho = spacing / np.sqrt(2.0)
+    if isinstance(link, Capsule):
+        ab = link.tip - link.base
+        length = float(np.linalg.norm(ab))
+        axis = ab / length
+        f = link.forward
+        b = np.cross(axis, f)
+        r = link.radius
+        t = _grid(length, spacing)
+        phi = _grid(np.pi, spacing / r) - 0.5 * np.pi
+        ring = np.cos(phi)[:, None] * f + np.sin(phi)[:, None] * b  # [n_phi, 3]
+        side = link.base + t[:, None, None] * axis + r * ring[None]
+        caps = []  # quarter sphere, rings spaced `spacing / sqrt 2`: within rho of a sample
+        fine = spacing / np.sqrt(2.0)
+        for psi in _grid(0.5 * np.pi, fine / r):
+            ph = _grid(np.pi, fine / max(r * np.cos(psi), 1e-12)) - 0.5 * np.pi
+            u = (np.cos(psi) * (np.cos(ph)[:, None] * f + np.sin(ph)[:, None] * b)
+                 + np.sin(psi) * axis)
+            caps.append(link.tip + r * u)
+        return np.concatenate([side.reshape(-1, 3), *caps]), rho
+    h = link._half()
+    xs, ys, zs = (_grid(link.length, spacing), _grid(link.thickness, spacing) - h[1],
+                  _grid(link.width, spacing) - h[2])
+    pad = np.stack(np.meshgrid(xs, [h[1]], zs, indexing="ij"), -1).reshape(-1, 3)
+    tip = np.stack(np.meshgrid([link.length], ys, zs, indexing="ij"), -1).reshape(-1, 3)
+    return np.concatenate([pad, tip]) @ link.rotation.T + link.origin, rho
 
 
 def _rot2(angle: float) -> np.ndarray:

@@ -14,8 +14,8 @@ from grasp_nodes.core.space_sweeper.space_sweeper import ContactSet, SpaceSweepe
 from grasp_nodes.core.space_sweeper.spatial_tree import CONTACT, STATE_NAMES, SpatialTree
 
 FORMAT = "grasp_nodes.space_sweeper"
-FORMAT_VERSION = 1
-_ARRAYS = ("codes", "levels", "states", "ijk", "mem_ijk", "mem_set")
+FORMAT_VERSION = 2  # 2: contact sets carry their forward-surface samples (smp_pts, smp_set)
+_ARRAYS = ("codes", "levels", "states", "ijk", "mem_ijk", "mem_set", "smp_pts", "smp_set")
 _SET_STATUS = ("open", "location", "bounding", "refuted")
 
 
@@ -35,6 +35,7 @@ def save_map(sweeper: SpaceSweeper, path: str | os.PathLike) -> None:
     arrays = {
         "codes": t.codes, "levels": t.levels, "states": t.states, "ijk": t.ijk,
         "mem_ijk": sweeper._mem_ijk, "mem_set": sweeper._mem_set,
+        "smp_pts": sweeper._smp_pts, "smp_set": sweeper._smp_set,
     }
     meta = {
         "format": np.array(FORMAT), "version": np.array(FORMAT_VERSION),
@@ -85,7 +86,8 @@ def _rebuild(data: dict, where: str) -> SpaceSweeper:
     n = data["codes"].shape[0]
     if not (n >= 1 and data["levels"].shape == (n,) and data["states"].shape == (n,)
             and data["ijk"].shape == (n, sw.dims)
-            and data["mem_ijk"].shape == (data["mem_set"].shape[0], sw.dims)):
+            and data["mem_ijk"].shape == (data["mem_set"].shape[0], sw.dims)
+            and data["smp_pts"].shape == (data["smp_set"].shape[0], sw.dims)):
         raise MapError(f"{where}: inconsistent array shapes")
     if np.any(data["states"] > CONTACT) or np.any(data["levels"] > sw.tree.depth):
         raise MapError(f"{where}: state or level out of range")
@@ -99,6 +101,8 @@ def _rebuild(data: dict, where: str) -> SpaceSweeper:
     t.ijk = data["ijk"].astype(t.ijk.dtype)
     sw._mem_ijk = data["mem_ijk"].astype(np.int64)
     sw._mem_set = data["mem_set"].astype(np.int64)
+    sw._smp_pts = data["smp_pts"].astype(float)
+    sw._smp_set = data["smp_set"].astype(np.int64)
     sw.n_updates = int(data.get("n_updates", 0))
     sw._next_id = int(data.get("next_id", 0))
     for sid, st, created, links in zip(data["set_ids"], data["set_status"], data["set_created"],

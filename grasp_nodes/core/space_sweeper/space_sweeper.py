@@ -9,6 +9,18 @@ computed from the hand's own state and a boolean contact signal (§4.3.2), never
 
 Sets keep narrowing after they are classified: a CONTACT cell the finger later passes through is
 set EMPTY (the object cannot be where the finger has been), so no swept cell is ever CONTACT.
+
+Narrowing below the cells: a cell the object pokes into is never swept whole, so by cells alone a
+set cannot shrink past the cells along the object's faces near the contact (a block corner ended
+as 4-7 cells). The contact lies on the forward surface of the event pose, though, so each set
+also keeps points sampled on that surface (`forward_surface_points`, spacing
+`SAMPLE_FRACTION` of a cell): a sample swept by at least its covering radius by a later pose
+carries no possible contact any more, and a member cell is dropped once none of its set's live
+samples reaches into it. A corner the pad rolls over thus ends as the cell(s) holding the corner
+(§4.3.3: "sharp points can be narrowed to a single voxel"), while a face the pad lies on is never
+swept and stays a bounding patch. Pose errors can make later poses sweep the true contact too
+(the §4.3.4 tracker error): the samples swept least are then kept, never the whole set refuted
+on sub-cell evidence alone.
 """
 
 from __future__ import annotations
@@ -26,7 +38,7 @@ from grasp_nodes.core.space_sweeper.finger_geometry import (
     Link,
     classify_cells,
     compiled_links,
-    forward_surface_cells,
+    forward_surface_points,
 )
 from grasp_nodes.core.space_sweeper.spatial_tree import (
     CONTACT,
@@ -44,6 +56,7 @@ BOUNDING = "bounding"  # closed by finalize(): a bounding surface (Alg. 1 l.7)
 REFUTED = "refuted"  # every cell was swept: the finger passed through the whole set
 
 ContactInfo = bool | Mapping[str, bool] | Sequence[str] | None
+SAMPLE_FRACTION = {2: 1 / 8, 3: 1 / 4}  # forward-surface sample spacing per min cell edge
 
 
 @dataclass
@@ -132,6 +145,8 @@ class SpaceSweeper:
     def _clear_sets(self) -> None:
         self._mem_ijk = np.zeros((0, self.dims), np.int64)  # members: minimum cells
         self._mem_set = np.zeros(0, np.int64)  # members: owning set id
+        self._smp_pts = np.zeros((0, self.dims))  # live forward-surface samples (m)
+        self._smp_set = np.zeros(0, np.int64)  # samples: owning set id
         self._sets: dict[int, ContactSet] = {}
         self._next_id = 0
         self.n_updates = 0
@@ -168,14 +183,16 @@ class SpaceSweeper:
         lo, hi = finger.aabb()
         tree = self.tree
         compiled = compiled_links(finger) if finger_geometry.USE_NUMBA else None
-        bnd, emptied = tree.sweep(lambda c, h: classify_cells(finger, c, h), lo, hi, compiled)
+        _, emptied = tree.sweep(lambda c, h: classify_cells(finger, c, h), lo, hi, compiled,
+                                premerge=self.merge_enabled and not touching)
         changed = self._prune_members(lo, hi)
-        new_id = self._open_set(touching, bnd) if touching else None
+        freed = self._prune_samples(finger, lo, hi, changed)
+        new_id = self._open_set(finger, touching) if touching else None
         if new_id is not None:
             changed.add(new_id)
         classified = self._refresh(changed)
         if self.merge_enabled:
-            tree.merge(tree.touched)
+            tree.merge(np.concatenate([tree.touched, freed]) if freed.size else tree.touched)
         self.n_updates += 1
         n_open = sum(s.status == OPEN for s in self._sets.values())
         return UpdateResult(emptied, new_id, tuple(classified), n_open)
@@ -223,26 +240,125 @@ class SpaceSweeper:
         self._mem_ijk, self._mem_set = self._mem_ijk[keep], self._mem_set[keep]
         return changed
 
-    def _open_set(self, links: list[Link], bnd: np.ndarray) -> int | None:
-        """Alg. 1 l.3: cells of the contacting links' forward surface, minus known-empty space."""
+    @property
+    def sample_spacing(self) -> float:
+        """Spacing of the forward-surface samples (m)."""
+        return SAMPLE_FRACTION[self.dims] * self.min_node_size
+
+    def _prune_samples(self, finger: FingerPose, lo, hi, changed: set[int]) -> np.ndarray:
+        """Drop the samples this pose swept by their covering radius and the member cells no
+        live sample of their set reaches into (Alg. 1 l.4 below the cells). Adds the sets that
+        changed to `changed`; returns the leaves that became UNEXPLORED (merge candidates)."""
+        if self._smp_set.size:
+            rho = self._sample_radius()
+            near = np.flatnonzero(np.all((self._smp_pts >= lo) & (self._smp_pts <= hi), axis=1))
+            if near.size:
+                depth = -finger.sdf(self._smp_pts[near])
+                gone = depth >= rho * (1.0 + 1e-9)
+                if gone.any():
+                    self._keep_least_swept(near, depth, gone)
+                    dead = near[gone]
+                    changed |= {int(x) for x in np.unique(self._smp_set[dead])}
+                    keep = np.ones(self._smp_set.size, bool)
+                    keep[dead] = False
+                    self._smp_pts, self._smp_set = self._smp_pts[keep], self._smp_set[keep]
+        dropped = [self._drop_unreached(sid) for sid in sorted(changed)]
+        if not dropped:
+            return np.zeros(0, np.int64)
+        return self._release(np.concatenate(dropped))
+
+    def _keep_least_swept(self, near: np.ndarray, depth: np.ndarray, gone: np.ndarray) -> None:
+        """A set whose every live sample this pose sweeps keeps the least swept ones: the
+        object did touch the surface, so the poses disagree by more than the samples resolve
+        (pose error); the contact is most likely where they were swept least."""
+        sets = self._smp_set[near]
+        for sid in np.unique(sets[gone]):
+            mine = sets == sid
+            if np.count_nonzero(mine & gone) < np.count_nonzero(self._smp_set == sid):
+                continue
+            least = depth[mine].min()
+            gone[mine & (depth <= least + self._sample_radius())] = False
+
+    def _sample_radius(self) -> float:
+        return self.sample_spacing / (2.0 if self.dims == 2 else np.sqrt(2.0))
+
+    def _reached_cells(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Minimum cells [n, 2**dims, dims] each sample's covering ball may reach into (the ball
+        is narrower than a cell, so at most two per axis) and a mask of real ones (in the
+        volume; a duplicate of the first where the ball stays in one cell on an axis)."""
         tree = self.tree
-        if not bnd.size:
+        rho = self._sample_radius()
+        rel = (pts - tree.volume_min) / self.min_node_size
+        c_lo = np.floor(rel - rho / self.min_node_size).astype(np.int64)
+        c_hi = np.floor(rel + rho / self.min_node_size).astype(np.int64)
+        offs = tree._offsets  # [2**dims, dims] of 0/1
+        cells = c_lo[:, None, :] + offs[None] * (c_hi - c_lo)[:, None, :]
+        real = np.all((cells >= 0) & (cells < tree.n_cells), axis=2)
+        return cells, real
+
+    def _drop_unreached(self, sid: int) -> np.ndarray:
+        """Remove members of set `sid` that none of its live samples reaches; their cells."""
+        mine = np.flatnonzero(self._mem_set == sid)
+        if not mine.size:
+            return np.zeros((0, self.dims), np.int64)
+        cells, real = self._reached_cells(self._smp_pts[self._smp_set == sid])
+        reached = np.unique(morton_encode(cells[real]))
+        lost = mine[~np.isin(morton_encode(self._mem_ijk[mine]), reached)]
+        if not lost.size:
+            return np.zeros((0, self.dims), np.int64)
+        out = self._mem_ijk[lost]
+        keep = np.ones(self._mem_set.size, bool)
+        keep[lost] = False
+        self._mem_ijk, self._mem_set = self._mem_ijk[keep], self._mem_set[keep]
+        return out
+
+    def _release(self, cells: np.ndarray) -> np.ndarray:
+        """Give cells dropped from a set the state the remaining sets imply: CONTACT if a
+        classified set still holds them, POSSIBLE_CONTACT if an open one does, else UNEXPLORED
+        (nothing swept them whole). Returns the leaves that became UNEXPLORED."""
+        tree = self.tree
+        codes = np.unique(morton_encode(cells))
+        leaf = tree.exact_leaf(codes)
+        ok = leaf >= 0
+        codes, leaf = codes[ok], leaf[ok]
+        ok = tree.states[leaf] != EMPTY
+        codes, leaf = codes[ok], leaf[ok]
+        if not leaf.size:
+            return np.zeros(0, np.int64)
+        state = np.full(leaf.size, UNEXPLORED, np.uint8)
+        held = morton_encode(self._mem_ijk)
+        for st, wanted in ((POSSIBLE_CONTACT, (OPEN,)), (CONTACT, (LOCATED, BOUNDING))):
+            ids = [s.id for s in self._sets.values() if s.status in wanted]
+            by = held[np.isin(self._mem_set, ids)]
+            state[np.isin(codes, by)] = st
+        tree.states[leaf] = state
+        return leaf[state == UNEXPLORED].astype(np.int64)
+
+    def _open_set(self, finger: FingerPose, links: list[Link]) -> int | None:
+        """Alg. 1 l.3: cells holding the contacting links' forward surface, minus known-empty
+        space; the surface samples that narrow the set below its cells go with it."""
+        tree = self.tree
+        pts = np.concatenate([forward_surface_points(lk, self.sample_spacing)[0]
+                              for lk in links])
+        pts = pts[-finger.sdf(pts) < self._sample_radius()]  # not inside another link
+        cells, real = self._reached_cells(pts)
+        leaf = np.full(real.shape, -1, np.int64)
+        leaf[real] = tree.exact_leaf(morton_encode(cells[real]))
+        real &= leaf >= 0
+        real[real] = tree.states[leaf[real]] != EMPTY
+        pts = pts[real.any(axis=1)]
+        if not pts.shape[0]:
             return None
-        centres, half = tree.geometry(tree.ijk[bnd], tree.levels[bnd])
-        on = np.zeros(bnd.size, bool)
-        for link in links:
-            on |= forward_surface_cells(link, centres, half)
-        on &= tree.in_volume_mask()[bnd] & (tree.states[bnd] != EMPTY)
-        cells = bnd[on]
-        if not cells.size:
-            return None
+        leaves = np.unique(leaf[real])
         sid = self._next_id
         self._next_id += 1
         self._sets[sid] = ContactSet(sid, tuple(lk.name for lk in links), self.n_updates)
-        st = tree.states[cells]
-        tree.states[cells] = np.where(st == CONTACT, CONTACT, POSSIBLE_CONTACT)
-        self._mem_ijk = np.concatenate([self._mem_ijk, tree.ijk[cells].astype(np.int64)])
-        self._mem_set = np.concatenate([self._mem_set, np.full(cells.size, sid, np.int64)])
+        st = tree.states[leaves]
+        tree.states[leaves] = np.where(st == CONTACT, CONTACT, POSSIBLE_CONTACT)
+        self._mem_ijk = np.concatenate([self._mem_ijk, tree.ijk[leaves].astype(np.int64)])
+        self._mem_set = np.concatenate([self._mem_set, np.full(leaves.size, sid, np.int64)])
+        self._smp_pts = np.concatenate([self._smp_pts, pts])
+        self._smp_set = np.concatenate([self._smp_set, np.full(pts.shape[0], sid, np.int64)])
         return sid
 
     def _refresh_stats(self, changed: set[int]) -> None:
@@ -321,10 +437,10 @@ class SpaceSweeper:
         return self.tree.n_leaves + self.tree.n_inner
 
     def memory_bytes(self) -> int:
-        """Bytes held by the map: leaf table, contact-set membership and set records."""
+        """Bytes held by the map: leaf table, contact-set membership, samples, set records."""
         per_set = 96  # ContactSet record incl. centroid, rough CPython size
         return int(self.tree.memory_bytes() + self._mem_ijk.nbytes + self._mem_set.nbytes
-                   + per_set * len(self._sets))
+                   + self._smp_pts.nbytes + self._smp_set.nbytes + per_set * len(self._sets))
 
 
 __all__ = [

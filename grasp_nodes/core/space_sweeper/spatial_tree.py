@@ -89,6 +89,35 @@ class SpatialTree:
         self.levels = np.zeros(1, np.uint8)
         self.states = np.zeros(1, np.uint8)
         self.ijk = np.zeros((1, self.dims), idx_dtype)
+        self._buf: tuple | None = None  # capacity buffers behind the table (compiled path)
+        self._views: tuple = ()
+
+    def _reserve(self, rows: int) -> tuple:
+        """Buffers with room for `rows` rows whose first n_leaves rows are the table.
+
+        The compiled updates edit the table in place (splice, compaction) instead of copying
+        it; the table attributes are views of these buffers. Whoever assigns new arrays to the
+        attributes (loading, the numpy path) simply makes the buffers stale: they are rebuilt
+        from the current arrays on the next call."""
+        current = (self.codes, self.levels, self.states, self.ijk)
+        stale = self._buf is None or any(a is not b for a, b in zip(current, self._views,
+                                                                     strict=False))
+        if stale or self._buf[0].shape[0] < rows:
+            n = self.n_leaves
+            cap = rows + rows // 8 + 256  # room for a few updates without reallocating
+            buf = (np.empty(cap, np.uint64), np.empty(cap, np.uint8), np.empty(cap, np.uint8),
+                   np.empty((cap, self.dims), self.ijk.dtype))
+            for b, a in zip(buf, current, strict=True):
+                b[:n] = a
+            self._buf = buf
+            self._set_rows(n)
+        return self._buf
+
+    def _set_rows(self, n: int) -> None:
+        """Make the table the first n rows of the buffers."""
+        b = self._buf
+        self.codes, self.levels, self.states, self.ijk = b[0][:n], b[1][:n], b[2][:n], b[3][:n]
+        self._views = (self.codes, self.levels, self.states, self.ijk)
 
     @property
     def root_size(self) -> float:
@@ -103,7 +132,12 @@ class SpatialTree:
         return (self.n_leaves - 1) // ((1 << self.dims) - 1)
 
     def memory_bytes(self) -> int:
-        return int(self.codes.nbytes + self.levels.nbytes + self.states.nbytes + self.ijk.nbytes)
+        """Bytes of the leaf table, including the spare capacity of its buffers."""
+        current = (self.codes, self.levels, self.states, self.ijk)
+        if self._buf is not None and all(a is b for a, b in zip(current, self._views,
+                                                                strict=False)):
+            current = self._buf
+        return int(sum(a.nbytes for a in current))
 
     def spans(self, levels: np.ndarray | None = None) -> np.ndarray:
         """Edge length of leaves in minimum cells."""
@@ -181,6 +215,9 @@ class SpatialTree:
         hi = np.asarray(hi, np.int64)
         if np.any(hi < lo):
             return np.zeros(0, np.int64)
+        if _kernels_on():
+            return _kernels["overlap_rows"](self.codes, self.ijk, self.levels, lo, hi,
+                                            self.depth, _RANGE_LEVELS)
         extent = int(np.max(hi - lo)) + 1
         shift = max(0, extent.bit_length() - 1 - _RANGE_LEVELS)  # piece node: 2**shift cells
         n_lo, n_hi = lo >> shift, hi >> shift
@@ -194,8 +231,6 @@ class SpatialTree:
         order = np.argsort(first, kind="stable")
         first, last = first[order], np.maximum.accumulate(last[order])
         first = np.maximum(first, np.concatenate([[0], last[:-1]]))  # drop overlaps
-        if _kernels_on():
-            return _kernels["overlap"](self.ijk, self.levels, first, last, lo, hi, self.depth)
         lengths = np.maximum(last - first, 0)
         rows = np.repeat(first - np.cumsum(np.concatenate([[0], lengths[:-1]])), lengths)
         rows += np.arange(rows.size)
@@ -207,7 +242,7 @@ class SpatialTree:
     # ---- the sweep -------------------------------------------------------------------------
     def sweep(
         self, classify: Classifier, box_min: np.ndarray, box_max: np.ndarray,
-        compiled: tuple | None = None,
+        compiled: tuple | None = None, premerge: bool = False,
     ) -> tuple[np.ndarray, int]:
         """Refine leaves straddling a solid's surface, set leaves inside it EMPTY (Alg. 1 l.2).
 
@@ -217,7 +252,9 @@ class SpatialTree:
         newly set EMPTY. `compiled` = (kinds, table, scale) from
         `finger_geometry.compiled_links`, the same solid as `classify`: with numba the whole
         descent then runs compiled (same visiting order, same decisions); whenever a distance
-        lies within rounding slack of a threshold it falls back to `classify`.
+        lies within rounding slack of a threshold it falls back to `classify`. `premerge`
+        (compiled path, for a `merge` right after): merge back refinement inside the split
+        leaves already while splicing; the boundary cells returned are then incomplete.
         """
         lo, hi = self.cell_range(box_min, box_max)
         self.touched = np.zeros(0, np.int64)  # leaves visited by the last sweep (for merge)
@@ -226,7 +263,7 @@ class SpatialTree:
         rows = self.overlapping_indices(lo, hi)
         src = src0 = rows[self.states[rows] != EMPTY]
         if compiled is not None and _kernels_on() and src.size:
-            done = self._sweep_compiled(compiled, src, lo, hi)
+            done = self._sweep_compiled(compiled, src, lo, hi, premerge)
             if done is not None:
                 return done
         c_ijk, c_lev, c_st = self.ijk[src].astype(np.int64), self.levels[src], self.states[src]
@@ -284,7 +321,8 @@ class SpatialTree:
         bnd = self.exact_leaf(morton_encode(np.concatenate(bnd_ijk)))
         return bnd[bnd >= 0], emptied
 
-    def _sweep_compiled(self, compiled, src, lo, hi) -> tuple[np.ndarray, int] | None:
+    def _sweep_compiled(self, compiled, src, lo, hi, premerge=False
+                        ) -> tuple[np.ndarray, int] | None:
         """`sweep` with the descent in `_descend_kernel`; None (nothing changed) if unsure."""
         kinds, table, scale = compiled
         ext = float(np.max(np.abs(np.concatenate([self.volume_min, self.volume_min
@@ -300,9 +338,13 @@ class SpatialTree:
         if not split0.any():
             self.touched = src
             return src[bnd0], int(emptied)
-        (self.codes, self.levels, self.states, self.ijk, self.touched, bnd
-         ) = _kernels["finish"](self.codes, self.levels, self.states, self.ijk, src, split0,
-                                bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd, self.depth)
+        n = self.n_leaves
+        total = n + int(n_new) - int(np.count_nonzero(split0))
+        buf = self._reserve(total)
+        total, self.touched, bnd = _kernels["finish"](
+            *buf, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd, self.depth,
+            premerge)
+        self._set_rows(total)
         return bnd, int(emptied)
 
     def _splice(self, keep, n_codes, n_ijk, n_lev, n_st, was_touched) -> None:
@@ -378,9 +420,10 @@ class SpatialTree:
             cand_codes = np.concatenate([cand_codes[~at], first[ok]])
             cand_lev = np.concatenate([cand_lev[~at], np.full(int(ok.sum()), level - 1)])
         if _kernels_on():
-            if dead.any():
-                self.codes, self.levels, self.states, self.ijk = _kernels["compact"](
-                    self.codes, self.levels, self.states, self.ijk, dead)
+            if dead.size:
+                self._reserve(self.n_leaves)
+                self._set_rows(_kernels["compact"](self.codes, self.levels, self.states,
+                                                   self.ijk, dead))
         elif dead.any():
             keep = ~dead
             self.codes, self.levels = self.codes[keep], self.levels[keep]
@@ -596,65 +639,135 @@ def _bisect(a, lo, hi, v):  # pragma: no cover - compiled
     return lo
 
 
-def _copy_rows(o_codes, o_lev, o_st, o_ijk, o, codes, levels, states, ijk, i0, i1
-               ):  # pragma: no cover - compiled
-    """Block copy of table rows [i0, i1) to output row o (slices: memcpy speed)."""
-    n = i1 - i0
-    if n > 0:
-        o_codes[o:o + n] = codes[i0:i1]
-        o_lev[o:o + n] = levels[i0:i1]
-        o_st[o:o + n] = states[i0:i1]
-        o_ijk[o:o + n] = ijk[i0:i1]
+def _move_rows(codes, levels, states, ijk, dst, i0, i1):  # pragma: no cover - compiled
+    """Rows [i0, i1) to row dst, in place (the ranges may overlap; no temporary copy)."""
+    if dst < i0:
+        for i in range(i0, i1):
+            _move_row(codes, levels, states, ijk, dst + i - i0, i)
+    elif dst > i0:
+        for i in range(i1 - 1, i0 - 1, -1):
+            _move_row(codes, levels, states, ijk, dst + i - i0, i)
 
 
-def _finish_kernel(codes, levels, states, ijk, src, split0, bnd0, n_ijk, n_lev, n_st, n_new,
-                   b_ijk, n_bnd, depth):  # pragma: no cover - compiled
-    """The sweep's bookkeeping after a compiled descent, in one pass: Morton-encode and sort
-    the new rows, splice them in place of the split rows (block copies of the kept runs),
-    list the touched rows (kept rows of `src`, every new row) and look up the boundary cells
-    (first the old rows flagged in `bnd0` in `src` order, then `b_ijk` in emission order).
-    New codes never equal a kept code: they are children of removed rows."""
+def _move_row(codes, levels, states, ijk, dst, src):  # pragma: no cover - compiled
+    codes[dst], levels[dst], states[dst] = codes[src], levels[src], states[src]
+    for a in range(ijk.shape[1]):
+        ijk[dst, a] = ijk[src, a]
+
+
+def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new,
+                   b_ijk, n_bnd, depth, premerge):  # pragma: no cover - compiled
+    """The sweep's bookkeeping after a compiled descent, in place: the first n rows of the
+    buffers are the table, which has room for the result. Each split row is replaced by its
+    new descendant leaves, which fill exactly its Morton range, so one backward pass moves the
+    rows after each split row up by the growth so far and writes the sorted descendants in the
+    gap (rows before the first split row do not move).
+
+    `premerge`: first merge full sibling groups among each split row's descendants (at most
+    back up to the split row itself), as `SpatialTree.merge` would right after this sweep —
+    most of the refinement of an update without contact merges back, so this saves writing
+    and re-reading it; the merge over the touched rows then does the rest (same result: merging
+    converges to one fixpoint). Only for updates without contact: merged away boundary cells
+    are then not needed.
+
+    Returns (rows in the table, touched rows: kept rows of `src` and every new row ascending,
+    boundary cells: first the old rows flagged in `bnd0` in `src` order, then `b_ijk` in
+    emission order)."""
     dims = ijk.shape[1]
-    n = codes.shape[0]
+    nd = 1 << dims
     nc = np.empty(n_new, np.uint64)
     for j in range(n_new):
         nc[j] = _morton_one(n_ijk, j, dims)
     order = _argsort_runs(nc)
-    keep = np.ones(n, np.bool_)
-    was_touched = np.zeros(n, np.bool_)
+    m = 0
     for s_i in range(src.shape[0]):
-        was_touched[src[s_i]] = True
-        if split0[s_i]:
-            keep[src[s_i]] = False
-    s_codes = np.empty(n_new, np.uint64)
-    s_lev = np.empty(n_new, n_lev.dtype)
-    s_st = np.empty(n_new, n_st.dtype)
-    s_ijk = np.empty((n_new, dims), ijk.dtype)
-    for jj in range(n_new):
-        j = order[jj]
-        s_codes[jj], s_lev[jj], s_st[jj] = nc[j], n_lev[j], n_st[j]
-        for a in range(dims):
-            s_ijk[jj, a] = n_ijk[j, a]
-    o_codes, o_lev, o_st, o_ijk, touched = _splice_kernel(
-        codes, levels, states, ijk, keep, was_touched, s_codes, s_lev, s_st, s_ijk)
-    total = o_codes.shape[0]
-    src_out = np.empty(src.shape[0], np.int64)
+        m += split0[s_i]
+    rows = np.empty(m, np.int64)  # split rows, ascending
+    cnt = np.empty(m, np.int64)  # new rows replacing each
+    o_code = np.empty(n_new, np.uint64)  # the new rows, sorted (and pre-merged)
+    o_lev = np.empty(n_new, np.uint8)
+    o_st = np.empty(n_new, np.uint8)
+    o_row = np.empty(n_new, np.int64)  # row of n_ijk holding the min corner
+    n_out = 0
+    k = 0
+    j = 0
     for s_i in range(src.shape[0]):
-        if bnd0[s_i]:
-            src_out[s_i] = _bisect(o_codes, 0, total, codes[src[s_i]])
+        if not split0[s_i]:
+            continue
+        r = src[s_i]
+        end = codes[r] + (np.uint64(1) << np.uint64(dims * (depth - int(levels[r]))))
+        start = n_out
+        while j < n_new and nc[order[j]] < end:
+            jj = order[j]
+            o_code[n_out], o_lev[n_out], o_st[n_out], o_row[n_out] = (
+                nc[jj], n_lev[jj], n_st[jj], jj)
+            n_out += 1
+            j += 1
+            while premerge and n_out - start >= nd:  # the stack top a full sibling group?
+                g = n_out - nd
+                lev = int(o_lev[g])
+                if lev <= int(levels[r]) or o_st[g] > EMPTY:
+                    break
+                step = np.uint64(1) << np.uint64(dims * (depth - lev))
+                if o_code[g] % (step << np.uint64(dims)) != 0:
+                    break
+                ok = True
+                for q in range(1, nd):
+                    if (o_lev[g + q] != lev or o_st[g + q] != o_st[g]
+                            or o_code[g + q] != o_code[g] + np.uint64(q) * step):
+                        ok = False
+                        break
+                if not ok:
+                    break
+                o_lev[g] = lev - 1
+                n_out = g + 1
+        rows[k], cnt[k] = r, n_out - start
+        k += 1
+    total = n + n_out - m
+    shift = total - n
+    hi_old = n
+    jn = n_out
+    for k in range(m - 1, -1, -1):
+        r = rows[k]
+        _move_rows(codes, levels, states, ijk, r + 1 + shift, r + 1, hi_old)
+        shift -= cnt[k] - 1
+        at = r + shift
+        for q in range(cnt[k]):
+            jj = jn - cnt[k] + q
+            codes[at + q], levels[at + q], states[at + q] = o_code[jj], o_lev[jj], o_st[jj]
+            for a in range(dims):
+                ijk[at + q, a] = n_ijk[o_row[jj], a]
+        jn -= cnt[k]
+        hi_old = r
+    n_new = n_out
+    touched = np.empty(src.shape[0] - m + n_new, np.int64)
     bnd = np.empty(n_bnd + src.shape[0], np.int64)
+    n_t = 0
     n_b = 0
+    k = 0
+    grown = 0  # rows added before the current old row
     for s_i in range(src.shape[0]):
-        if bnd0[s_i]:
-            bnd[n_b] = src_out[s_i]
-            n_b += 1
-    for k in range(n_bnd):
-        c = _morton_one(b_ijk, k, dims)
-        p = _bisect(o_codes, 0, total, c)
-        if p < total and o_codes[p] == c and o_lev[p] == depth:
+        r = src[s_i]
+        while k < m and rows[k] < r:
+            grown += cnt[k] - 1
+            k += 1
+        if split0[s_i]:
+            for q in range(cnt[k]):
+                touched[n_t] = r + grown + q
+                n_t += 1
+        else:
+            touched[n_t] = r + grown
+            n_t += 1
+            if bnd0[s_i]:
+                bnd[n_b] = r + grown
+                n_b += 1
+    for q in range(n_bnd):
+        c = _morton_one(b_ijk, q, dims)
+        p = _bisect(codes, 0, total, c)
+        if p < total and codes[p] == c and levels[p] == depth:
             bnd[n_b] = p
             n_b += 1
-    return o_codes, o_lev, o_st, o_ijk, touched, bnd[:n_b]
+    return total, touched, bnd[:n_b]
 
 
 def _splice_kernel(codes, levels, states, ijk, keep, was_touched, n_codes, n_lev, n_st, n_ijk
@@ -697,10 +810,11 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
                   ):  # pragma: no cover - compiled
     """`SpatialTree.merge` level by level, one parent group at a time (groups of one level are
     disjoint, so this equals the numpy version's all-at-once check). Edits `levels` in place
-    (255 = dropped) and returns the mask of dropped rows."""
+    (255 = dropped) and returns the dropped rows, ascending."""
     nd = 1 << dims
     n = codes.shape[0]
-    dead = np.zeros(n, np.bool_)
+    dead = np.empty(64, np.int64)
+    n_dead = 0
     cc = cand_codes.copy()
     cl = cand_lev.copy()
     m = cc.shape[0]
@@ -744,7 +858,9 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
                 continue
             levels[pos[0]] = level - 1
             for k in range(1, nd):
-                dead[pos[k]] = True
+                dead = _grow(dead, n_dead)
+                dead[n_dead] = pos[k]
+                n_dead += 1
                 levels[pos[k]] = 255
             merged[n_m] = first
             n_m += 1
@@ -765,31 +881,17 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
             cc[keep_n + g] = merged[g]
             cl[keep_n + g] = level - 1
         m = keep_n + n_m
-    return dead
+    return np.sort(dead[:n_dead])
 
 
 def _compact_kernel(codes, levels, states, ijk, dead):  # pragma: no cover - compiled
-    """Rows not `dead`, in order (the merge's final compaction), copied by runs."""
+    """Drop the rows `dead` (ascending) in place, the merge's final compaction; returns the new
+    row count. Rows before the first dead one stay where they are."""
     n = codes.shape[0]
-    n_keep = 0
-    for i in range(n):
-        n_keep += not dead[i]
-    o_codes = np.empty(n_keep, codes.dtype)
-    o_lev = np.empty(n_keep, levels.dtype)
-    o_st = np.empty(n_keep, states.dtype)
-    o_ijk = np.empty((n_keep, ijk.shape[1]), ijk.dtype)
-    o = 0
-    i = 0
-    while i < n:
-        while i < n and dead[i]:
-            i += 1
-        j = i
-        while j < n and not dead[j]:
-            j += 1
-        _copy_rows(o_codes, o_lev, o_st, o_ijk, o, codes, levels, states, ijk, i, j)
-        o += j - i
-        i = j
-    return o_codes, o_lev, o_st, o_ijk
+    for k in range(dead.shape[0]):
+        end = dead[k + 1] if k + 1 < dead.shape[0] else n
+        _move_rows(codes, levels, states, ijk, dead[k] - k, dead[k] + 1, end)
+    return n - dead.shape[0]
 
 
 def _overlap_kernel(ijk, levels, first, last, lo, hi, depth):  # pragma: no cover - compiled
@@ -815,6 +917,63 @@ def _overlap_kernel(ijk, levels, first, last, lo, hi, depth):  # pragma: no cove
     return out[:m]
 
 
+def _upper_bound(a, v):  # pragma: no cover - compiled
+    """np.searchsorted(a, v, "right") for one value."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+def _overlap_rows_kernel(codes, ijk, levels, lo, hi, depth, range_levels
+                         ):  # pragma: no cover - compiled
+    """`SpatialTree.overlapping_indices` in one call (same pieces, same rows)."""
+    dims = ijk.shape[1]
+    extent = 1
+    for a in range(dims):
+        extent = max(extent, hi[a] - lo[a] + 1)
+    bits = 0
+    while (1 << (bits + 1)) <= extent:
+        bits += 1  # = extent.bit_length() - 1
+    shift = max(0, bits - range_levels)
+    n_lo = lo >> shift
+    n_hi = hi >> shift
+    count = 1
+    for a in range(dims):
+        count *= n_hi[a] - n_lo[a] + 1
+    first = np.empty(count, np.int64)
+    last = np.empty(count, np.int64)
+    corner = np.empty((2, dims), np.int64)
+    node = n_lo.copy()
+    for q in range(count):  # pieces in meshgrid "ij" order (last axis fastest)
+        for a in range(dims):
+            corner[0, a] = max(node[a] << shift, lo[a])
+            corner[1, a] = min(((node[a] + 1) << shift) - 1, hi[a])
+        first[q] = _upper_bound(codes, _morton_one(corner, 0, dims)) - 1
+        last[q] = _upper_bound(codes, _morton_one(corner, 1, dims))
+        a = dims - 1
+        while a >= 0:
+            node[a] += 1
+            if node[a] <= n_hi[a]:
+                break
+            node[a] = n_lo[a]
+            a -= 1
+    order = np.argsort(first, kind="mergesort")
+    f2 = np.empty(count, np.int64)
+    l2 = np.empty(count, np.int64)
+    run = -(1 << 62)
+    for q in range(count):
+        prev = run
+        run = max(run, last[order[q]])
+        l2[q] = run
+        f2[q] = max(first[order[q]], prev if q else 0)
+    return _overlap_kernel(ijk, levels, f2, l2, lo, hi, depth)
+
+
 def _load_kernels() -> dict | None:
     """Compile the kernels with numba if it is installed and the classifier kernel is."""
     from grasp_nodes.core.space_sweeper import finger_geometry as fg
@@ -823,20 +982,23 @@ def _load_kernels() -> dict | None:
         return None
     import numba
 
-    global _splice_kernel, _classify_one, _morton_one, _copy_rows, _spread_one
-    global _argsort_runs, _bisect
+    global _splice_kernel, _classify_one, _morton_one, _spread_one
+    global _argsort_runs, _bisect, _overlap_kernel, _upper_bound, _move_rows, _move_row
     _classify_one = fg._classify_one
     _spread_one = numba.njit(cache=True, inline="always")(_spread_one)
     _morton_one = numba.njit(cache=True, inline="always")(_morton_one)
     _argsort_runs = numba.njit(cache=True)(_argsort_runs)
-    _copy_rows = numba.njit(cache=True, inline="always")(_copy_rows)
+    _move_row = numba.njit(cache=True, inline="always")(_move_row)
+    _move_rows = numba.njit(cache=True, inline="always")(_move_rows)
     _bisect = numba.njit(cache=True, inline="always")(_bisect)
     jit = numba.njit(cache=True)
+    _upper_bound = numba.njit(cache=True, inline="always")(_upper_bound)
+    _overlap_kernel = jit(_overlap_kernel)
     _splice_kernel = jit(_splice_kernel)
     return {"finish": jit(_finish_kernel), "descend": jit(_descend_kernel),
             "splice": _splice_kernel,
             "merge": jit(_merge_kernel), "compact": jit(_compact_kernel),
-            "overlap": jit(_overlap_kernel),
+            "overlap_rows": jit(_overlap_rows_kernel),
             "slack_eps": fg._SLACK_EPS}
 
 
