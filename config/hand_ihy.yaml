@@ -41,7 +41,13 @@ geometry:
   proximal_mass: 0.030     # 3D-printed link (§5.4.1 "3D printed version"); assumed
   distal_mass: 0.020       # assumed
   knuckle_mass: 0.010      # preshape gear/knuckle carrying a finger; assumed
-  open_splay: 0.40         # finger tilt outward (away from the palm centre) at the open stop
+  open_splay: 0.60         # finger tilt outward (away from the palm centre) at the open stop;
+                           # derived from the §5.4.3 protocol (not given anywhere): the tape
+                           # roll (115 mm) was grasped at 2 cm offsets "until the edges of the
+                           # graspable region were discovered", so the open tips must clear it
+                           # by a few grid steps: 0.60 rad -> tips ~194 mm apart, ~40 mm clear
+                           # per side (0.40 rad cleared it by 13-20 mm: every +-40 mm cell
+                           # failed by geometry for every controller; docs/status.md)
   proximal_max: 1.75       # proximal pin joint closing stop (from the open stop)
   distal_min: -0.50        # flexure hyper-extension limit
   distal_max: 1.70         # flexure bending limit

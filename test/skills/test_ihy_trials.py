@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -61,13 +63,43 @@ def test_fingerwalk_moves_the_object_towards_the_palm():
         world.close()
 
 
-def test_contact_relative_close_ignores_a_fingertip_resting_on_the_roll_at_the_start():
-    """§5.4.3 Fig. 5.9: at +40 mm the thumb tip lands on the roll's top rim during the approach.
-    That contact was not produced by closing, so the thumb keeps closing (it used to stop at
-    zero travel, press down on the rim and let the roll slip out on the lift)."""
-    r = run_trial("contact_relative_close", "tape_roll", offset=(0.04, 0.0))
-    print(r["outcome"], r["reason"], r.get("skill_extra"))
+def test_contact_relative_close_stops_a_finger_already_against_the_rolls_side():
+    """§5.4.3 "each finger moves independently, stopping when it contacts an object": at
+    y = +40 mm f1's palmar face already touches the roll's outer rim when the close starts.
+    That contact stops it (it used to be treated as an approach contact: f1 kept closing to
+    its travel limit, pushed with ~13 N and threw the roll out)."""
+    r = run_trial("contact_relative_close", "tape_roll", offset=(0.0, 0.04), seed=1)
+    print(r["outcome"], r["reason"])
     assert r["shaken"] and r["success"], r
+
+
+# §5.4.3 / Fig. 5.8 on the ends of the 20 mm offset cross (the cells inside, 0 and +-20 mm,
+# were measured to behave alike for both controllers: docs/status.md "Skills").
+TAPE_EDGE_CELLS = ((-0.04, 0.0), (0.04, 0.0), (0.0, -0.04), (0.0, 0.04))
+TAPE_CONTROLLERS = ("open_loop_close", "contact_relative_close")
+
+
+def _tape_trial(job):
+    skill, (dx, dy) = job
+    r = run_trial(skill, "tape_roll", hand="ihy", offset=(dx, dy), seed=1)
+    return job, bool(r["success"]), r["outcome"]
+
+
+def test_contact_relative_close_holds_the_tape_roll_where_compliant_open_loop_fails():
+    """§5.4.3, Figs. 5.8-5.9: "the admissible offset ... was larger than both open loop cases
+    because the fingers stopped against the object rather than pushing it away"; compliant
+    fingers under open-loop control were worst (Fig. 5.9e). Compliant hand, both controllers,
+    the edge cells of the 20 mm grid: contact-relative holds in strictly more cells, and in at
+    least one where open-loop does not."""
+    jobs = [(s, c) for s in TAPE_CONTROLLERS for c in TAPE_EDGE_CELLS]
+    with ProcessPoolExecutor(2) as pool:
+        res = {job: (ok, outcome) for job, ok, outcome in pool.map(_tape_trial, jobs)}
+    for (skill, (dx, dy)), (ok, outcome) in sorted(res.items()):
+        print(f"{skill:22s} dx={dx * 1000:+.0f} dy={dy * 1000:+.0f} mm held={ok} {outcome}")
+    held = {s: {c for c in TAPE_EDGE_CELLS if res[(s, c)][0]} for s in TAPE_CONTROLLERS}
+    crc, olc = held["contact_relative_close"], held["open_loop_close"]
+    assert len(crc) > len(olc), held
+    assert crc - olc, held
 
 
 def test_fixed_mount_ihy_trial_measures_the_disturbance_force():

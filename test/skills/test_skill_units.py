@@ -121,6 +121,37 @@ def test_contact_relative_close_stops_each_finger_and_tightens_4mm():
     assert tr.s["f1"] == pytest.approx(0.015 + 0.004, abs=2e-4)
 
 
+def test_contact_relative_close_keeps_closing_a_fingertip_resting_on_the_object():
+    """§5.4.3 "stopping when it contacts an object": a palmar contact present at the start
+    stops that finger at once; a fingertip end resting on the object (only the distal-most
+    taxel reads it) does not, until the contact moves onto the palmar taxels."""
+    taxels = (0.01, 0.02, 0.03)  # 3 distal taxels (§6.3), centres from the link base
+    hand = HandInfo("ihy", IHY.fingers, tuple(
+        LinkInfo(lk.name, lk.finger, lk.index, lk.length_m,
+                 taxels=tuple(f"{lk.name}_{k}" for k in range(3)), taxel_positions_m=taxels)
+        for lk in IHY.links), IHY.actuators, IHY.actuator_mode)
+    tip, palmar = taxels[-1], taxels[0]
+
+    def state(t: float) -> HandContactState:
+        where = {"f1_distal": palmar, "f2_distal": tip if t < 0.3 else palmar}
+        links = {lk.name: LinkContactState(lk.name, lk.name in where,
+                                           frozenset({"tactile"} if lk.name in where else ()),
+                                           location_along_link=where.get(lk.name, math.nan))
+                 for lk in hand.links}
+        return HandContactState(0, t, links)
+
+    tr = Travel(hand, 0.045)
+    crc = ContactRelativeClose(tr, hand.fingers, rate=0.01, beyond_m=0.01, tighten_m=0.004,
+                               dt=0.01)
+    t, done = 0.0, False
+    while not done and t < 20:
+        done = crc.step(hand, state(t))
+        t += 0.01
+    assert crc.stopped == {"f1": "contact", "f2": "contact", "f0": "limit"}
+    assert tr.s["f1"] == pytest.approx(0.004, abs=2e-4)  # stopped at once, then +4 mm
+    assert tr.s["f2"] == pytest.approx(0.003 + 0.004, abs=3e-4)  # closed until t = 0.3 s
+
+
 def test_stale_sensor_mid_skill_aborts_and_opens_the_hand():
     port = FakePort(IHY)
     det = ScriptedDetector(IHY, t_stale=0.3)

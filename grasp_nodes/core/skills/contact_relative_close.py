@@ -2,7 +2,13 @@
 
 "each finger closes independently until contact is detected (or a tendon travel limit beyond
 fingers in contact is exceeded). Then all fingers are tightened by 4mm additional tendon
-travel." States: move_to_target -> close (per finger) -> settle -> lift.
+travel." States: move_to_target -> close (per finger) -> settle -> lift. What counts as a
+finger's stopping contact: ihy_common.ContactRelativeClose (a fingertip end already resting on
+the roll's rim when the close starts does not stop it).
+
+Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
+the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
+§6.3 distal-deflection channel, which fills the flexure's blind spot.
 """
 
 from __future__ import annotations
@@ -12,7 +18,6 @@ from typing import ClassVar
 from grasp_nodes.core.skills.base import Param, register
 from grasp_nodes.core.skills.ihy_common import (
     OVERHEAD_PARAMS,
-    TRUSTED_SOURCES,
     OverheadIhySkill,
     preshape_param,
     tighten_param,
@@ -34,8 +39,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     }
 
     def on_arrived(self, t: float) -> None:
-        # taxels only, whatever use_deflection says (behaviour kept from before ihy_common)
-        self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"], TRUSTED_SOURCES)
+        self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"])
         self.goto("close", t)
 
     def _on_close(self, batch, contacts, t):

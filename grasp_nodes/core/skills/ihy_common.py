@@ -147,9 +147,37 @@ class LiftPhase:
         return self.move.finished
 
 
+def fingertip_end_contact(hand: HandInfo, contacts, finger: str,
+                          sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
+    """The finger touches only with the end of its fingertip: its distal link is in contact
+    by taxels and the contact centroid lies at the distal-most taxel (only that taxel reads
+    it; tactile_contact puts the centroid at the taxels above the release floor), and its
+    proximal link is free. With the finger open, that is the tip end resting on something
+    below it, not its palmar face against an object's side."""
+    touching = False
+    for n, s in contacts.links.items():
+        lk = hand.link(n)
+        if lk.finger != finger or not link_touching(s, sources):
+            continue
+        if lk.index != 1 or not lk.taxel_positions_m or "tactile" not in s.sources:
+            return False
+        if not s.location_along_link >= max(lk.taxel_positions_m) - 1e-9:  # NaN: not at the end
+            return False
+        touching = True
+    return touching
+
+
 class ContactRelativeClose:
     """§5.4.3: each finger closes independently until it touches, or until it has travelled
-    `beyond_m` more than the fingers already in contact; then all tighten by `tighten_m`."""
+    `beyond_m` more than the fingers already in contact; then all tighten by `tighten_m`.
+
+    "Stopping when it contacts an object" means a contact the closing finger makes. A finger
+    whose fingertip end already rests on the object when the close starts (the hand came down
+    on its top rim: fingertip_end_contact) is not stopped by that contact, which cannot oppose
+    the other fingers; it keeps closing until the contact ends or moves onto the finger's
+    palmar taxels (then it stops there), or until its travel limit. Any other contact present
+    at the start (the palmar face against the object's side) stops the finger at once.
+    """
 
     def __init__(self, travel: Travel, fingers, rate: float, beyond_m: float, tighten_m: float,
                  dt: float, sources: frozenset[str] = TRUSTED_SOURCES) -> None:
@@ -157,22 +185,21 @@ class ContactRelativeClose:
         self.rate, self.beyond, self.tighten, self.dt = rate, beyond_m, tighten_m, dt
         self.stopped: dict[str, str] = {}
         self.tightened = False
-        # fingers already touching when the close starts (e.g. a fingertip resting on top of
-        # the object after the approach): that contact is not one the close produced, so such a
-        # finger keeps closing until it leaves it and touches again (or hits the limit)
-        self._pre: set[str] | None = None
+        self._resting: set[str] | None = None  # fingertips resting on the object at the start
 
     def step(self, hand: HandInfo, contacts) -> bool:
         """One tick; True once every finger stopped and the tighten was applied."""
         touching_now = {f for f in self.fingers
                         if finger_in_contact(hand, contacts, f, sources=self.sources)}
-        if self._pre is None:
-            self._pre = set(touching_now)
-        self._pre &= touching_now  # a finger that lost its approach contact closes normally
+        at_tip = {f for f in touching_now
+                  if fingertip_end_contact(hand, contacts, f, self.sources)}
+        if self._resting is None:
+            self._resting = set(at_tip)
+        self._resting &= at_tip  # that contact ended or moved onto the palmar face
         for f in self.fingers:
             if f in self.stopped:
                 continue
-            if f in touching_now and f not in self._pre:
+            if f in touching_now and f not in self._resting:
                 self.stopped[f] = "contact"
                 continue
             touching = [self.tr.s[g] for g, why in self.stopped.items() if why == "contact"]

@@ -46,8 +46,8 @@ class SurfaceGrasp(DescendingIhySkill):
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "preshape_travel_m": Param(
-            0.005, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): r_prox x open_splay "
-            "(10 mm x 0.4 rad, config/hand_ihy.yaml) = 4 mm brings the proximal links "
+            0.007, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): r_prox x open_splay "
+            "(10 mm x 0.6 rad, config/hand_ihy.yaml) = 6 mm brings the proximal links "
             "vertical, +1 mm tilts the fingertip pads towards the table"),
         **descent_params("time for the fingers to reach the preshape; assumed (RX-28 at its "
                          "torque limit needs ~0.3 s)"),
