@@ -17,7 +17,8 @@ from grasp_nodes.experiments.trial import plan_trial, run_trial
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.parametrize("skill", ["surface_grasp", "pinch_grasp", "contact_relative_close"])
+@pytest.mark.parametrize("skill", ["surface_grasp", "pinch_grasp", "contact_relative_close",
+                                   "open_loop_close", "tactile_force_close"])
 def test_ihy_skill_succeeds_on_its_template_from_the_nominal_pose(skill):
     obj = get_skill_class(skill).template_object
     r = run_trial(skill, obj)

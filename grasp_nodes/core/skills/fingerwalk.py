@@ -3,7 +3,10 @@
 1 close the fingers onto the object (contact-relative); 2 tighten by a fixed amount (roll onto
 the fingertips); 3-9 repeat: for f in (f0, f1): open f by `release_m`, close it until contact,
 tighten it again; until a proximal or palm contact (object in the hand) or `max_cycles`
-(the time-out of §6.3.3). The arm holds still: the object stays on its support.
+(the time-out of §6.3.3). The arm holds still while walking: the object stays on its support.
+Once it is in the hand the skill lifts it (the point of the walk: "a power grasp against the
+palm (a stronger grasp more suited to tool use)", §6.3.3), so the trial's 3 s shake judges
+the grasp the walk produced.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ class Fingerwalk(OverheadIhySkill):
     template_object = "cylinder:r=0.025,h=0.09,mass=0.05,mu=0.5"
     summary = "§6.3.3 Algorithm 4: walk an object from a fingertip pinch towards the palm"
     TARGET_MODE = "palm_above"
+    LIFTED = "object walked into the hand (palm / proximal contact) and lifted"
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "preshape": preshape_param("spherical", "assumed: three fingers around a round object"),
@@ -66,7 +70,7 @@ class Fingerwalk(OverheadIhySkill):
             return ArmCmd("stop"), self.tr.cmd()
         if self._in_hand(contacts):
             self.extra["cycles"] = self.cycle
-            self.finish("success", "object reached the palm / proximal links", t)
+            self.lift_after(0.0, batch, t)
         elif self.cycle >= self.p["max_cycles"]:
             self.extra["cycles"] = self.cycle
             self.finish("timeout", f"no palm/proximal contact after {self.cycle} cycles", t)

@@ -3,7 +3,15 @@
 "compliant fingers with a closed loop control loop wrapped around the contact forces measured by
 the tactile sensors (in this case a simple hysteresis controller)": per finger, tighten while
 its taxel force is below `force_lo_n`, loosen above `force_hi_n`, hold in between; after
-`hold_s` the grasp is lifted. The band is assumed (§5.4.4 gives no numbers).
+`hold_s` the grasp is lifted. §5.4.4 gives no numbers for the band, only that the
+contact-relative controller was "tuned to match the force applied by the closed-loop
+controller": the default band brackets what contact_relative_close's 4 mm tighten applies in
+simulation, 1.9-2.7 N per finger on the taxels (tape roll, nominal pose).
+
+Template object: the tape roll (the §5.4.3 light object, grasped and shaken like the other
+closing skills). The §5.4.4 experiment itself, the 107 mm cylinder on the F/T mount, is the
+ch5-forces preset (`grasp reproduce ch5-forces`): there the force is measured, nothing is
+lifted (the 0.5 kg cylinder needs more squeeze than the band gives).
 """
 
 from __future__ import annotations
@@ -23,14 +31,16 @@ from grasp_nodes.core.skills.ihy_common import (
 @register
 class TactileForceClose(OverheadIhySkill):
     name = "tactile_force_close"
-    template_object = "cylinder_107"
+    template_object = "tape_roll"
     summary = "§5.4.4 hysteresis loop on taxel forces, then lift"
     LIFTED = "force-regulated close and lifted"
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "preshape": preshape_param("spherical", "assumed: around a round object from above"),
-        "force_lo_n": Param(0.5, 0.0, 20.0, "tighten below this finger force; assumed"),
-        "force_hi_n": Param(1.5, 0.0, 40.0, "loosen above this finger force; assumed"),
+        "force_lo_n": Param(1.5, 0.0, 20.0, "tighten below this finger force (taxels); "
+                            "matched to the contact-relative close (§5.4.4, module doc)"),
+        "force_hi_n": Param(3.0, 0.0, 40.0, "loosen above this finger force (taxels); "
+                            "matched to the contact-relative close (§5.4.4, module doc)"),
         "hold_s": Param(2.0, 0.1, 20.0, "run the loop this long before lifting; assumed"),
     }
 
