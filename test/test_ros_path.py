@@ -16,6 +16,7 @@ import launch_fixtures
 import pytest
 from rosbags.highlevel import AnyReader
 
+from grasp_nodes.core.skills.base import get_skill_class
 from grasp_nodes.experiments.demo import run_demo
 from grasp_nodes.experiments.trial import run_trial
 from grasp_nodes.experiments.trial_ros import run_trial_ros
@@ -32,9 +33,14 @@ def _trace(record: dict) -> list[tuple[float, str]]:
     return [(round(float(t), 3), s) for t, s in record["state_trace"]]
 
 
-@pytest.mark.parametrize(("skill", "obj"), [("feed_forward_grasp", "pvc_tube"),
-                                            ("surface_grasp", "allen_wrench")])
-def test_in_process_and_ros_trials_agree(ros_domain, skill, obj):
+# every grasping skill on its template object from the nominal pose (issue 6); fingerwalk is
+# missing while its walk ejects the test cylinder (docs/status.md), exploration_stroke runs on
+# the test finger (test/mapping)
+@pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
+                                   "pinch_grasp", "contact_relative_close", "open_loop_close",
+                                   "tactile_force_close"])
+def test_in_process_and_ros_trials_agree(ros_domain, skill):
+    obj = get_skill_class(skill).template_object
     local = run_trial(skill, obj, seed=0)
     ros = run_trial_ros(skill, obj, seed=0, timeout_s=300.0)
     print(f"{skill} on {obj}: in-process {local['outcome']} in {local['duration_s']:.3f} s, "
