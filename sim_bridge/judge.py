@@ -101,8 +101,13 @@ class TrialJudge:
 def shake(port, judge: TrialJudge, hold: HandCmd | None = None, duration_s: float = SHAKE_S,
           amplitude_m: float = SHAKE_AMPLITUDE_M, period_s: float = SHAKE_PERIOD_S) -> None:
     """§5.4.3: shake the object for 3 s (arm moved side to side and up/down around its pose,
-    hand command held), observing the ground truth every tick."""
-    centre = np.asarray(port.read().arm_pose, dtype=float)
+    hand command held), observing the ground truth every tick.
+
+    Centred on the arm's last commanded goal, not on its measured pose: a series-elastic arm
+    carrying a heavy object hangs below its goal (§5.4.1, Baxter: several cm under load), and
+    centring on where it sags would lower the object by that much before the shake starts."""
+    goal = getattr(getattr(judge.world, "arm", None), "goal", None)
+    centre = np.asarray(port.read().arm_pose if goal is None else goal, dtype=float)
     n = math.ceil(duration_s / port.control_period)
     hand = hold or HandCmd("hold")
     for k in range(n):

@@ -33,12 +33,11 @@ def _trace(record: dict) -> list[tuple[float, str]]:
     return [(round(float(t), 3), s) for t, s in record["state_trace"]]
 
 
-# every grasping skill on its template object from the nominal pose (issue 6); fingerwalk is
-# missing while its walk ejects the test cylinder (docs/status.md), exploration_stroke runs on
-# the test finger (test/mapping)
+# every grasping skill on its template object from the nominal pose (issue 6);
+# exploration_stroke runs on the test finger (test/mapping)
 @pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
                                    "pinch_grasp", "contact_relative_close", "open_loop_close",
-                                   "tactile_force_close"])
+                                   "tactile_force_close", "fingerwalk"])
 def test_in_process_and_ros_trials_agree(ros_domain, skill):
     obj = get_skill_class(skill).template_object
     local = run_trial(skill, obj, seed=0)

@@ -76,6 +76,7 @@ RE_WHY = {"x_hi": "§2.6: the reactive region is limited on the side by the gras
 IHY_NOTE = ("the i-HY offsets are world x/y from the pre-grasp pose over the object "
             "(grasp_nodes/experiments/trial.py); the thesis does not say how its offsets were "
             "applied on the Baxter, whose own error was several cm (§5.4.1)")
+POWER_GRASP = {"preshape": 0.0}  # §5.4.2 "open-loop power grasps" (ihy_common.PRESHAPE_NAMES)
 CH2_GRID, CH2_QUICK = ("0:140:10", "-60:70:10", None), ("0:120:60", "-40:40:40", None)
 PRESETS: dict[str, Preset] = {p.name: p for p in (
     Preset("ch2-cylinder", "§2.4-2.6, Fig. 2.6", "SDM hand on the 48 mm PVC tube", (
@@ -99,10 +100,10 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     Preset("ch5-bottle", "§5.4.2, Fig. 5.7", "i-HY power grasp of the 1.5 kg water bottle", (
         Condition("stiff", "open_loop_close", "ihy_stiff", "water_bottle",
                   ("0", None, "-180:150:30"), ("0", None, "-60:60:60"), seeds=3,
-                  thesis={"yaw": (-math.radians(30), math.radians(30))}),
+                  params=POWER_GRASP, thesis={"yaw": (-math.radians(30), math.radians(30))}),
         Condition("compliant", "open_loop_close", "ihy", "water_bottle",
                   ("0", None, "-180:150:30"), ("0", None, "-60:60:60"), seeds=3,
-                  thesis={"yaw_fail": 1})),
+                  params=POWER_GRASP, thesis={"yaw_fail": 1})),
         "§5.4.2: stiff fingers handle only ±30°, compliant ones all orientations but one",
         compare="yaw", protocol_note=IHY_NOTE),
     Preset("ch5-tape", "§5.4.3, Fig. 5.8", "i-HY fingertip grasp of the tape roll", (

@@ -31,6 +31,7 @@ import numpy as np
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.errors import SkillError, SpecError
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
+from grasp_nodes.core.skills.ihy_common import PRESHAPE_NAMES
 from grasp_nodes.core.skills.runner import run_skill
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
@@ -52,6 +53,13 @@ IHY_TIP_TABLE_M = 0.025
 # * fingerwalk (§6.3.3) walks an object standing on its support towards the palm: palm
 #   IHY_CLEARANCE_M above the top, so the tips pinch its lower part and the palm is in reach;
 PALM_ABOVE_TOP_SKILLS = {"fingerwalk": IHY_CLEARANCE_M}
+# A closing skill in the power preshape (§5.4.2: "a cylindrical power grasp primitive", "the
+# fingers wrap around the body of the bottle") also puts the palm IHY_CLEARANCE_M above the
+# object's top, so the proximal links wrap its upper half and the tips reach below its middle;
+# tips at mid-height (the §5.4.3 fingertip grasp) leave a low object (the 90 mm lying bottle:
+# palm 46 mm above it) only to the fingertips. The tips still stay IHY_TIP_TABLE_M above the
+# table.
+POWER_PRESHAPE = PRESHAPE_NAMES.index("power")
 MOUNTS = ("fixed", "free")
 ELONGATED_RATIO = 1.2  # horizontal extents differing this much define a major axis (assumed)
 
@@ -72,7 +80,8 @@ def _object_box(world) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
-def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
+def _zero_pose(world, hand: str, skill: str = "surface_grasp",
+               params: dict | None = None) -> np.ndarray:
     """The lab's zero position from ground truth (as the experimenter set it up, §2.4/§5.4.1).
 
     SDM (§2.4): "the point at which the hand contacts the object without any deflection,
@@ -80,7 +89,10 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
     normal until its first touch (`_sdm_first_touch`). Overhead i-HY: palm
     centre over the object's (x, y), yawed so the fingers (closing along palm x) close across
     the narrower horizontal extent (Alg. 2 step 2), open fingertips `IHY_CLEARANCE_M` above
-    the object's top. The target is in world coordinates: the arm's calibration offset and
+    the object's top (guarded-descent skills), or for the other closing skills at the
+    object's mid-height, or with the palm that far above the top (fingerwalk, power
+    preshape: `params` are the skill's resolved parameters). The target is in world
+    coordinates: the arm's calibration offset and
     sag (Baxter profile, §5.4.1) are part of the variation the skill must absorb.
     """
     lo, hi = _object_box(world)
@@ -98,6 +110,8 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp") -> np.ndarray:
         z = hi[2] + reach + IHY_CLEARANCE_M
     elif skill in PALM_ABOVE_TOP_SKILLS:
         z = hi[2] + PALM_ABOVE_TOP_SKILLS[skill]
+    elif round((params or {}).get("preshape", -1.0)) == POWER_PRESHAPE:
+        z = max(hi[2] + IHY_CLEARANCE_M, IHY_TIP_TABLE_M + reach)
     else:
         z = max(centre[2], IHY_TIP_TABLE_M) + reach
     return np.array([centre[0], centre[1], z, yaw])
@@ -175,7 +189,7 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
     if mount is not None and mount not in MOUNTS:
         raise SkillError(f"mount must be one of {MOUNTS} (or None = the hand's default), "
                          f"got {mount!r}")
-    cls(params or {})  # bad overrides fail here, before any simulation
+    resolved = cls(params or {}).p  # bad overrides fail here, before any simulation
     sdm = hand.startswith("sdm")
     arm = "wam" if sdm else "baxter"
     mount = mount or default_mount(hand)
@@ -184,12 +198,19 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
         probe.load_scene(hand, object_spec, mount, seed=seed)
         if probe.obj is None:
             raise SpecError("a trial needs an object (got 'none')")
-        zero = _zero_pose(probe, hand, skill)
+        zero = _zero_pose(probe, hand, skill, resolved)
     finally:
         probe.close()
     start = _start_pose(zero, hand)
     target = zero + np.array([dx, dy, 0.0, dyaw])
     target[3] = (target[3] + math.pi) % (2 * math.pi) - math.pi  # yaw offsets wrap (ch5-bottle)
+    if not sdm:
+        # §5.4.2: "the hand was rotated in 30 degrees increments around the vertical axis" and
+        # then the grasp executed: the yaw is set up before the approach, which then only
+        # descends. Turning on the way down (1 rad/s, up to 4 rad the long way round the
+        # wrist's +-pi range) outlasted the 2 s descent, and the approach, which arrives on
+        # x, y, z alone, started the close while the hand still turned.
+        start[3] = target[3]
     return TrialPlan(skill, object_spec, hand, mount, arm, int(seed), (dx, dy, dyaw),
                      tuple(float(v) for v in start), tuple(float(v) for v in target),
                      (not sdm) if shake is None else bool(shake), dict(params or {}))

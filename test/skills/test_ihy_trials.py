@@ -34,34 +34,64 @@ def test_surface_grasp_reports_a_miss_off_the_end_of_the_wrench():
     assert not r["success"] and r["skill_outcome"] == "missed"
 
 
-def test_fingerwalk_moves_the_object_towards_the_palm():
-    """Alg. 4 on an object standing on the table: ends on palm/proximal contact or on its
-    cycle time-out, and the object has moved up towards the palm (ground truth)."""
+def _walk(params: dict | None = None):
+    """Run fingerwalk on its template; return (result, palm-object gaps while walking (m),
+    ground-truth hand-link forces on the object when the walk ended)."""
     from sim_bridge.sim_port import SimHandPort
     from sim_bridge.world import SimConfig, SimWorld
 
     obj = get_skill_class("fingerwalk").template_object
-    plan = plan_trial("fingerwalk", obj)
+    plan = plan_trial("fingerwalk", obj, params=params)
     world = SimWorld(SimConfig.from_yaml(arm=plan.arm))
     try:
         world.load_scene(plan.hand, obj, plan.mount, arm_start=plan.start)
         port, gt = SimHandPort(world), world.ground_truth
         gaps: list[float] = []
-        skill = get_skill_class("fingerwalk")()
+        end_forces: dict[str, float] = {}
+        skill = get_skill_class("fingerwalk")(plan.params)
 
         def watch(*_):
             if skill.state in ("roll", "release", "reclose"):
                 gaps.append(float(gt.arm_pose()[2] - gt.object_pose()[2]))
+                end_forces.clear()
+                end_forces.update(gt.contact_forces())
 
         res = run_skill(skill, port, HandContactDetector(port.hand),
                         SkillRequest(target=plan.target), on_tick=watch)
         print(res.outcome, res.reason, f"palm-object gap {gaps[0] * 1000:.1f} -> "
-              f"{min(gaps) * 1000:.1f} mm")
-        assert res.outcome in ("success", "timeout")
-        assert gaps and gaps[0] - min(gaps) > 0.001
-        assert np.isfinite(res.duration_s)
+              f"{min(gaps) * 1000:.1f} mm", {k: round(v, 1) for k, v in end_forces.items()
+                                              if v > 0.05})
+        return res, gaps, end_forces
     finally:
         world.close()
+
+
+def test_fingerwalk_walks_the_object_into_the_palm():
+    """Alg. 4 on the standing cylinder: the walk raises it towards the palm by a clear margin
+    (ground truth; the palm starts ~20 mm above its top) and ends on a palm / proximal contact
+    that is really the object (not fingers pressing on each other)."""
+    res, gaps, forces = _walk()
+    assert res.outcome == "success", res.reason
+    assert gaps[0] - min(gaps) > 0.010
+    assert forces.get("palm", 0.0) > 0.05 or any(
+        forces.get(f"{f}_proximal", 0.0) > 0.05 for f in ("f0", "f1"))
+    assert np.isfinite(res.duration_s)
+
+
+def test_fingerwalk_trial_holds_the_walked_object_through_the_shake():
+    r = run_trial("fingerwalk", get_skill_class("fingerwalk").template_object)
+    print(r["outcome"], r["reason"], f"rise {r['object_rise_m'] * 1000:.0f} mm")
+    assert r["shaken"] and r["success"], r
+    assert r["object_rise_m"] > 0.02
+
+
+def test_fingerwalk_reports_the_ejection_instead_of_finger_on_finger_contacts():
+    """Opening the walker 6 mm (past its contact) leaves the 120 deg finger-thumb pinch, which
+    ejects the cylinder; the fingers then press on each other. The skill must say so (it used
+    to lift and claim the object in the hand)."""
+    res, _, forces = _walk({"release_m": 0.006})
+    assert res.outcome == "ejected", res.reason
+    assert not any(v > 0.05 for v in forces.values())  # ground truth: nothing touches it
 
 
 def test_contact_relative_close_stops_a_finger_already_against_the_rolls_side():

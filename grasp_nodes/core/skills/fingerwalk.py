@@ -1,12 +1,38 @@
 """Fingerwalk manipulation, thesis §6.3.3, Algorithm 4 (Fig. 6.10).
 
-1 close the fingers onto the object (contact-relative); 2 tighten by a fixed amount (roll onto
-the fingertips); 3-9 repeat: for f in (f0, f1): open f by `release_m`, close it until contact,
-tighten it again; until a proximal or palm contact (object in the hand) or `max_cycles`
-(the time-out of §6.3.3). The arm holds still while walking: the object stays on its support.
-Once it is in the hand the skill lifts it (the point of the walk: "a power grasp against the
-palm (a stronger grasp more suited to tool use)", §6.3.3), so the trial's 3 s shake judges
-the grasp the walk produced.
+1 close the fingers onto the object (contact-relative, §5.4.3); 2 tighten by a fixed amount
+(roll onto the fingertips); 3-9 repeat: for f in (f0, f1): open f by `release_m`, close it
+until contact, tighten it again; until a proximal or palm contact (object in the hand) or
+`max_cycles` (the time-out of §6.3.3). The thumb (f2) never releases: "when one finger is
+released, the resulting finger-thumb pinch must be stable enough that the object does not
+maintain contact with the released finger or eject" (§6.3.3). The arm holds still while
+walking. The walking finger is loosened, not opened (`release_m` < `tighten_m`): its tip
+slides back on the surface while it stays in light contact, and each re-tighten rolls the
+object a little further (measured on the template, release 2 / 3 / 4 / 5 / 6 mm with the
+4 mm tighten: walked into the palm / walked / held but no gain (time-out) / ejected / ejected:
+a release past the contact leaves the spherical finger-thumb pinch, whose contacts are 120 deg
+apart, i.e. 30 deg off the line between them, outside the 26.6 deg friction cone of mu 0.5).
+Once the object is in the hand the skill lifts it (the point of the walk: "a power
+grasp against the palm (a stronger grasp more suited to tool use)", §6.3.3), so the trial's
+3 s shake judges the grasp the walk produced.
+
+What the hand can know about the object (the taxels cannot tell finger-on-finger from
+finger-on-object; with the spherical preshape f0 and f1 meet at about the travel at which
+they touch a 50 mm cylinder, so a travel window alone cannot tell either):
+
+* the three-fingered grasp (§6.3.3 "it is necessary to create a three-fingered grasp"): the
+  initial close must stop every finger on a contact, else `missed`;
+* the pinch that holds while a finger walks: the thumb and the other finger must still read
+  contact once the walker has released, else `ejected`;
+* the re-grip (Alg. 4 line 6 "close finger until contact"): the walker must touch within
+  `regrip_window_m` of the travel at which it last touched the object; a finger closing past
+  that has lost the object (it may go on to touch the other finger), so the skill ends
+  `ejected` instead of counting that contact;
+* "in the hand" (line 9) = palm or walking-finger proximal contact WHILE the thumb and both
+  walking fingers read contact and every finger's last close ended on contact within its
+  window. A thumb that lost the object reads no contact (it opposes the fingers across the
+  object), so fingers pressing on each other after an ejection cannot end the walk as a
+  success. Limit: a finger pressing on the thumb's taxels would still read as contact.
 """
 
 from __future__ import annotations
@@ -25,7 +51,8 @@ from grasp_nodes.core.skills.ihy_common import (
     tighten_param,
 )
 
-WALK_FINGERS = ("f0", "f1")
+WALK_FINGERS = ("f0", "f1")  # Alg. 4 {Finger1, Finger2}
+THUMB = "f2"  # keeps the finger-thumb pinch (§6.3.3)
 
 
 @register
@@ -39,22 +66,49 @@ class Fingerwalk(OverheadIhySkill):
         **OVERHEAD_PARAMS,
         "preshape": preshape_param("spherical", "assumed: three fingers around a round object"),
         "tighten_m": tighten_param("tightening that rolls the object (as §5.4.3)"),
-        "release_m": Param(0.006, 0.0, 0.03, "opening that releases one finger; assumed"),
+        "release_m": Param(0.002, 0.0, 0.03, "loosening of the walking finger: §6.3.3 'the "
+                           "amount by which the finger must be loosened for the distal flexure "
+                           "to overcome surface friction', a fixed tendon length; assumed = "
+                           "half the tighten: loosened, not opened, so each re-tighten nets "
+                           "tighten - release of closure (module doc)"),
+        "regrip_window_m": Param(0.004, 0.0, 0.045, "a re-closing finger must touch within "
+                                 "this travel past its last object contact, else the object "
+                                 "is lost; assumed = one tighten amount (§5.4.3)"),
         "max_cycles": Param(6, 1, 100, "time-out in cycles (§6.3.3); assumed"),
     }
 
     def first_state(self) -> str:
         self.cycle, self.k = 0, 0
+        self.touch_travel: dict[str, float] = {}  # travel at each finger's last object contact
         return super().first_state()
 
     def _crc(self, fingers) -> ContactRelativeClose:
-        # beyond = the whole travel: each finger closes until it touches (Alg. 4)
+        # beyond = the whole travel: each finger closes until it touches (Alg. 4 lines 1, 6)
         return self.contact_close(fingers, self.p["max_travel_m"])
 
+    def _touching(self, contacts, finger: str) -> bool:
+        return finger_in_contact(self.hand, contacts, finger, sources=self.src)
+
+    def _lost_by(self, contacts, fingers) -> list[str]:
+        """Fingers of `fingers` that no longer read a contact."""
+        return [f for f in fingers if not self._touching(contacts, f)]
+
     def _in_hand(self, contacts) -> bool:
+        """Alg. 4 line 9 on the object, not on another finger (module doc)."""
+        if self._lost_by(contacts, (*WALK_FINGERS, THUMB)):
+            return False
         return palm_in_contact(contacts, self.src) or any(
             finger_in_contact(self.hand, contacts, f, links=(0,), sources=self.src)
             for f in WALK_FINGERS)
+
+    def _record_touches(self) -> None:
+        """Remember where each finger of the close just ended stopped on the object."""
+        for f in self.crc.stopped:
+            self.touch_travel[f] = self.tr.s[f] - self.p["tighten_m"]
+
+    def _eject(self, why: str, t: float) -> None:
+        self.extra["cycles"] = self.cycle
+        self.finish("ejected", why, t)
 
     def on_arrived(self, t: float) -> None:
         self.crc = self._crc(self.hand.fingers)
@@ -62,13 +116,22 @@ class Fingerwalk(OverheadIhySkill):
 
     def _on_initial_close(self, batch, contacts, t):
         if self.crc.step(self.hand, contacts):
-            self.goto("roll", t)
+            missed = [f for f, why in self.crc.stopped.items() if why != "contact"]
+            if missed:
+                self.finish("missed", f"no three-fingered grasp (§6.3.3): {missed} closed "
+                            f"without touching", t)
+            else:
+                self._record_touches()
+                self.goto("roll", t)
         return ArmCmd("stop"), self.tr.cmd()
 
     def _on_roll(self, batch, contacts, t):
         if self.elapsed(t) < self.p["settle_s"]:
             return ArmCmd("stop"), self.tr.cmd()
-        if self._in_hand(contacts):
+        lost = self._lost_by(contacts, (*WALK_FINGERS, THUMB))
+        if lost:
+            self._eject(f"the object left the grasp: {lost} no longer touch it", t)
+        elif self._in_hand(contacts):
             self.extra["cycles"] = self.cycle
             self.lift_after(0.0, batch, t)
         elif self.cycle >= self.p["max_cycles"]:
@@ -83,14 +146,35 @@ class Fingerwalk(OverheadIhySkill):
 
     def _on_release(self, batch, contacts, t):
         if self.elapsed(t) >= self.p["settle_s"]:
-            self.crc = self._crc((self.walker,))
-            self.goto("reclose", t)
+            holding = [f for f in (*WALK_FINGERS, THUMB) if f != self.walker]
+            lost = self._lost_by(contacts, holding)
+            if lost:
+                self._eject(f"the finger-thumb pinch did not hold after releasing "
+                            f"{self.walker} (§6.3.3): {lost} no longer touch the object", t)
+            else:
+                self.crc = self._crc((self.walker,))
+                self.goto("reclose", t)
         return ArmCmd("stop"), self.tr.cmd()
 
     def _on_reclose(self, batch, contacts, t):
-        if self.crc.step(self.hand, contacts):
-            self.k += 1
-            if self.k % 2 == 0:
-                self.cycle += 1
-            self.goto("roll", t)
+        f = self.walker
+        window_end = self.touch_travel[f] + self.p["regrip_window_m"]
+        if (not self.crc.stopped and self.tr.s[f] >= self.touch_travel[f]
+                and self._touching(contacts, f)):
+            # back where it last touched and touching: the grip is regained (line 6), even if
+            # only the tip end reads it (ContactRelativeClose would keep closing a tip end
+            # resting on the object, the approach-from-above case of §5.4.3)
+            self.crc.stopped[f] = "contact"
+        if not self.crc.stopped and self.tr.s[f] > window_end:
+            self._eject(f"{f} closed {1000 * (self.tr.s[f] - self.touch_travel[f]):.1f} mm "
+                        f"past its last object contact without touching: object lost", t)
+        elif self.crc.step(self.hand, contacts):
+            if self.crc.stopped.get(f) != "contact":
+                self._eject(f"{f} found no object on re-closing", t)
+            else:
+                self._record_touches()
+                self.k += 1
+                if self.k % 2 == 0:
+                    self.cycle += 1
+                self.goto("roll", t)
         return ArmCmd("stop"), self.tr.cmd()

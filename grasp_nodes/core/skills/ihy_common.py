@@ -135,16 +135,30 @@ class Travel:
 
 
 class LiftPhase:
+    """Lift the palm `lift_m` straight up. Ends when the arm arrives or once the move's own
+    duration (lift_m / lift_speed_m_s + settle_s) has passed, never on the guarded move's
+    stall test: Baxter's series-elastic arm (§5.4.1: "positioning errors of several cm under
+    load, especially in the z-direction") barely moves at first under a heavy object (the
+    1.5 kg bottle of §5.4.2) while its spring takes up the weight, which the stall test read as
+    "blocked" and ended the lift before the object left the table."""
+
     def __init__(self, p: dict, pose) -> None:
         self.move = GuardedMove(pose_plus(np.asarray(pose, float), np.array([0, 0, p["lift_m"]])),
                                 p["lift_speed_m_s"])
+        self.duration_s = p["lift_m"] / p["lift_speed_m_s"] + p["settle_s"]
+        self.t0: float | None = None
+        self.done = False
 
-    def step(self, batch, contacts) -> ArmCmd:
-        return self.move.command(batch, contacts)
+    def step(self, batch, contacts, t: float) -> ArmCmd:
+        if self.t0 is None:
+            self.t0 = t
+        arm = self.move.command(batch, contacts)
+        self.done = self.move.status == "arrived" or t - self.t0 >= self.duration_s
+        return arm
 
     @property
     def finished(self) -> bool:
-        return self.move.finished
+        return self.done
 
 
 def fingertip_end_contact(hand: HandInfo, contacts, finger: str,
@@ -312,7 +326,7 @@ class OverheadIhySkill(Skill):
             self.goto("lift", t)
 
     def _on_lift(self, batch, contacts, t):
-        arm = self.lift.step(batch, contacts)
+        arm = self.lift.step(batch, contacts, t)
         if self.lift.finished:
             self.finish("success", self.LIFTED, t)
         return arm, self.tr.cmd()

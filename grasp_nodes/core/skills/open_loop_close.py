@@ -1,5 +1,6 @@
 """Open-loop close (baseline of §5.4.2-5.4.3): move to the target, drive every tendon to a
-fixed travel, lift. Works with stiff (`ihy_stiff`) or compliant fingers."""
+fixed travel, lift. Works with stiff (`ihy_stiff`) or compliant fingers.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ class OpenLoopClose(OverheadIhySkill):
     LIFTED = "closed open-loop and lifted"
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
-        "preshape": preshape_param("spherical", "§5.4.3: 'spherical fingertip grasp'"),
+        "preshape": preshape_param("spherical", "§5.4.3: 'spherical fingertip grasp' "
+                                   "(§5.4.2's bottle is a power grasp: preshape 0)"),
         "close_travel_m": Param(0.03, 0.0, 0.045, "tendon travel of the close; assumed"),
         "close_time_s": Param(1.5, 0.05, 10.0, "wait for the close; assumed"),
     }
