@@ -15,14 +15,18 @@ import pytest
 from grasp_nodes.experiments.trial import run_trial
 
 pytestmark = pytest.mark.integration
-XS = (0.0, 0.08, 0.12)  # m, +x only (symmetry in x assumed, §2.4)
-YS = (-0.08, 0.0, 0.04)
 SKILLS = ("feed_forward_grasp", "reactive_align_grasp")
-# reactive/feed-forward basin area ratio from the §2.6 extents (x symmetric):
-# tube (240 x 100) / (160 x 80) = 1.9 -- the tube alone does not double; block (240 x 220) /
-# (180 x 70) = 4.2. The test asks "more than doubling" (§2.1) of the block and, for the tube,
-# a ratio of at least 1.5 (the thesis' 1.9 less one cell of this 9-cell grid).
-MIN_RATIO = {"pvc_tube": 1.5, "wood_block": 2.0}
+# x >= 0 only (symmetry in x assumed, §2.4). Each object's 3 x 3 grid reaches past the
+# simulated feed-forward basin on every side, so the cell counts compare basin areas rather
+# than the grid's: full sweeps (docs/status.md) put the feed-forward basin at x <= 100 mm,
+# y -80...+100 mm on the tube (its 107 mm long open fingers reach it from 80 mm short) and at
+# x <= 60 mm, y -40...+70 mm on the block.
+GRIDS = {"pvc_tube": ((0.0, 0.08, 0.16), (-0.10, 0.0, 0.08)),
+         "wood_block": ((0.0, 0.08, 0.12), (-0.08, 0.0, 0.04))}
+# "more than doubling" (§2.1). The thesis' own §2.6 extents give 4.2 for the block
+# ((240 x 220) / (180 x 70)) but only 1.9 for the tube ((240 x 100) / (160 x 80)); in
+# simulation the tube doubles too (wide sweep x 0..160, y -100..100 mm: >= 2.1).
+MIN_RATIO = {"pvc_tube": 2.0, "wood_block": 2.0}
 
 
 def _trial(job):
@@ -32,7 +36,8 @@ def _trial(job):
 
 
 def _grid(obj: str) -> dict:
-    jobs = [(s, obj, x, y) for s in SKILLS for x in XS for y in YS]
+    xs, ys = GRIDS[obj]
+    jobs = [(s, obj, x, y) for s in SKILLS for x in xs for y in ys]
     with ProcessPoolExecutor(2) as pool:
         return {job: (ok, f) for job, ok, f in pool.map(_trial, jobs)}
 
@@ -50,15 +55,16 @@ def test_reactive_basin_is_at_least_double_with_lower_force(obj):
     ff, ra = n_ok["feed_forward_grasp"], n_ok["reactive_align_grasp"]
     assert ra >= MIN_RATIO[obj] * ff, n_ok
     # somewhere reactive succeeds where feed-forward fails
-    rescued = [(x, y) for x in XS for y in YS
+    xs, ys = GRIDS[obj]
+    rescued = [(x, y) for x in xs for y in ys
                if res[("reactive_align_grasp", obj, x, y)][0]
                and not res[("feed_forward_grasp", obj, x, y)][0]]
     assert rescued
     # where both succeed, reactive pushes less (F/T 20-sample median, §2.4); §2.6 3-5 N
-    both = [(x, y) for x in XS for y in YS
+    both = [(x, y) for x in xs for y in ys
             if res[("reactive_align_grasp", obj, x, y)][0]
             and res[("feed_forward_grasp", obj, x, y)][0]]
-    ra_max = max(res[("reactive_align_grasp", obj, x, y)][1] for x in XS for y in YS
+    ra_max = max(res[("reactive_align_grasp", obj, x, y)][1] for x in xs for y in ys
                  if res[("reactive_align_grasp", obj, x, y)][0])
     ff_max = max(res[("feed_forward_grasp", obj, x, y)][1] for x, y in both)
     print(obj, f"max planar force: reactive {ra_max:.1f} N, feed-forward {ff_max:.1f} N")
