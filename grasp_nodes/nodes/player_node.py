@@ -22,6 +22,7 @@ from grasp_nodes.bag.player import Player, PlayOptions, selected_topics
 from grasp_nodes.bag.reader import BagMessage, BagReader
 
 PUBLISHER_DEPTH = 100
+MATCH_SETTLE_S = 0.3  # after every publisher sees a subscriber (wait_for_subscribers)
 
 
 def qos_from_recorded(profiles: list[dict]) -> QoSProfile:
@@ -79,6 +80,12 @@ class PlayerNode(Node):
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in self._pubs.values()):
+                # the count rises when this side discovers the reader; the reader may match
+                # this writer a moment later, and a volatile reader misses what was sent
+                # before that (a lost first message under load): let discovery settle
+                settle = time.monotonic() + MATCH_SETTLE_S
+                while time.monotonic() < settle:
+                    self._executor.spin_once(timeout_sec=0.02)
                 return True
             self._executor.spin_once(timeout_sec=0.05)
         return timeout_s <= 0
