@@ -106,8 +106,7 @@ def shake(port, judge: TrialJudge, hold: HandCmd | None = None, duration_s: floa
     Centred on the arm's last commanded goal, not on its measured pose: a series-elastic arm
     carrying a heavy object hangs below its goal (§5.4.1, Baxter: several cm under load), and
     centring on where it sags would lower the object by that much before the shake starts."""
-    goal = getattr(getattr(judge.world, "arm", None), "goal", None)
-    centre = np.asarray(port.read().arm_pose if goal is None else goal, dtype=float)
+    centre = np.array(judge.world.arm.goal, dtype=float)
     n = math.ceil(duration_s / port.control_period)
     hand = hold or HandCmd("hold")
     for k in range(n):

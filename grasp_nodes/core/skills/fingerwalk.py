@@ -94,9 +94,8 @@ class Fingerwalk(OverheadIhySkill):
         return [f for f in fingers if not self._touching(contacts, f)]
 
     def _in_hand(self, contacts) -> bool:
-        """Alg. 4 line 9 on the object, not on another finger (module doc)."""
-        if self._lost_by(contacts, (*WALK_FINGERS, THUMB)):
-            return False
+        """Alg. 4 line 9; `_on_roll` asks only once every finger still reads contact, so this
+        is on the object, not on another finger (module doc)."""
         return palm_in_contact(contacts, self.src) or any(
             finger_in_contact(self.hand, contacts, f, links=(0,), sources=self.src)
             for f in WALK_FINGERS)

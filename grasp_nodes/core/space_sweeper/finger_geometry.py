@@ -356,14 +356,18 @@ def _grid(length: float, spacing: float) -> np.ndarray:
     return np.linspace(0.0, length, max(2, int(np.ceil(length / spacing - 1e-9)) + 1))
 
 
-def forward_surface_points(link: Link, spacing: float) -> tuple[np.ndarray, float]:
+def covering_radius(dims: int, spacing: float) -> float:
+    """Every point of a surface sampled by `forward_surface_points` at `spacing` lies within
+    this distance of some sample: spacing / 2 on 2D curves, spacing / sqrt(2) on 3D surfaces."""
+    return 0.5 * spacing if dims == 2 else spacing / np.sqrt(2.0)
+
+
+def forward_surface_points(link: Link, spacing: float) -> np.ndarray:
     """Points on the link's forward-facing surface (the part `forward_mask` keeps: capsule
-    pad half and the front of its tip cap; box pad and tip faces) and their covering radius:
-    every point of that surface lies within the radius of some sample (spacing / 2 on 2D
-    curves, spacing / sqrt(2) on 3D surfaces). Lets a contact set be narrowed below its cells:
-    once every sample of a cell is swept by at least the radius, so is the surface in it."""
+    pad half and the front of its tip cap; box pad and tip faces), within `covering_radius`
+    of every point of it. Lets a contact set be narrowed below its cells: once every sample of
+    a cell is swept by at least the radius, so is the surface in it."""
     if link.dims == 2:
-        rho = 0.5 * spacing
         if isinstance(link, Capsule):
             ab = link.tip - link.base
             length = float(np.linalg.norm(ab))
@@ -373,14 +377,13 @@ def forward_surface_points(link: Link, spacing: float) -> tuple[np.ndarray, floa
             ang = _grid(0.5 * np.pi, spacing / link.radius)
             cap = link.tip + link.radius * (np.cos(ang)[:, None] * f + np.sin(ang)[:, None]
                                             * axis)
-            return np.concatenate([pad, cap]), rho
+            return np.concatenate([pad, cap])
         h = 0.5 * link.thickness
         pad = np.column_stack([_grid(link.length, spacing), np.full_like(
             _grid(link.length, spacing), h)])
         y = _grid(link.thickness, spacing) - h
         tip = np.column_stack([np.full_like(y, link.length), y])
-        return np.concatenate([pad, tip]) @ link.rotation.T + link.origin, rho
-    rho = spacing / np.sqrt(2.0)
+        return np.concatenate([pad, tip]) @ link.rotation.T + link.origin
     if isinstance(link, Capsule):
         ab = link.tip - link.base
         length = float(np.linalg.norm(ab))
@@ -392,20 +395,20 @@ def forward_surface_points(link: Link, spacing: float) -> tuple[np.ndarray, floa
         phi = _grid(np.pi, spacing / r) - 0.5 * np.pi
         ring = np.cos(phi)[:, None] * f + np.sin(phi)[:, None] * b  # [n_phi, 3]
         side = link.base + t[:, None, None] * axis + r * ring[None]
-        caps = []  # quarter sphere, rings spaced `spacing / sqrt 2`: within rho of a sample
+        caps = []  # quarter sphere, rings spaced `spacing / sqrt 2`: within the covering radius
         fine = spacing / np.sqrt(2.0)
         for psi in _grid(0.5 * np.pi, fine / r):
             ph = _grid(np.pi, fine / max(r * np.cos(psi), 1e-12)) - 0.5 * np.pi
             u = (np.cos(psi) * (np.cos(ph)[:, None] * f + np.sin(ph)[:, None] * b)
                  + np.sin(psi) * axis)
             caps.append(link.tip + r * u)
-        return np.concatenate([side.reshape(-1, 3), *caps]), rho
+        return np.concatenate([side.reshape(-1, 3), *caps])
     h = link._half()
     xs, ys, zs = (_grid(link.length, spacing), _grid(link.thickness, spacing) - h[1],
                   _grid(link.width, spacing) - h[2])
     pad = np.stack(np.meshgrid(xs, [h[1]], zs, indexing="ij"), -1).reshape(-1, 3)
     tip = np.stack(np.meshgrid([link.length], ys, zs, indexing="ij"), -1).reshape(-1, 3)
-    return np.concatenate([pad, tip]) @ link.rotation.T + link.origin, rho
+    return np.concatenate([pad, tip]) @ link.rotation.T + link.origin
 
 
 def _rot2(angle: float) -> np.ndarray:

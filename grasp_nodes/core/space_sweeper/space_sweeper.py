@@ -38,6 +38,7 @@ from grasp_nodes.core.space_sweeper.finger_geometry import (
     Link,
     classify_cells,
     compiled_links,
+    covering_radius,
     forward_surface_points,
 )
 from grasp_nodes.core.space_sweeper.spatial_tree import (
@@ -280,7 +281,7 @@ class SpaceSweeper:
             gone[mine & (depth <= least + self._sample_radius())] = False
 
     def _sample_radius(self) -> float:
-        return self.sample_spacing / (2.0 if self.dims == 2 else np.sqrt(2.0))
+        return covering_radius(self.dims, self.sample_spacing)
 
     def _reached_cells(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Minimum cells [n, 2**dims, dims] each sample's covering ball may reach into (the ball
@@ -338,7 +339,7 @@ class SpaceSweeper:
         """Alg. 1 l.3: cells holding the contacting links' forward surface, minus known-empty
         space; the surface samples that narrow the set below its cells go with it."""
         tree = self.tree
-        pts = np.concatenate([forward_surface_points(lk, self.sample_spacing)[0]
+        pts = np.concatenate([forward_surface_points(lk, self.sample_spacing)
                               for lk in links])
         pts = pts[-finger.sdf(pts) < self._sample_radius()]  # not inside another link
         cells, real = self._reached_cells(pts)
