@@ -12,18 +12,59 @@ Node modules use `node_main` for their console script:
     main = node_main(ContactDetectorNode)
 
 which makes `module:main` a standard console script *and* composable (`main.node_class`).
+
+Stopping (SIGINT/SIGTERM): rclpy's own signal handler shuts the context down at once, from the
+signal, while a callback may be half way (its next publish fails with "publisher's context is
+invalid"; KeyboardInterrupt lands inside whatever library runs). So rclpy is initialised
+without its handlers and ours only set `stop_requested()`. The spin loop ends between two
+callbacks, callbacks still running on worker threads finish (blocking services watch
+`stop_requested()` and answer), and only then are the nodes destroyed and the context shut
+down. A second signal while stopping ends the process at once (the launcher escalates
+SIGINT -> SIGTERM -> SIGKILL).
 """
 
 from __future__ import annotations
 
 import importlib
+import logging
+import os
+import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from grasp_nodes.core.errors import ConfigError
 
 SPIN_PERIOD_S = 0.1  # bounded wait per spin_once: shutdown is noticed within this time
+DRAIN_TIMEOUT_S = 3.0  # wait this long for running callbacks before destroying the nodes
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_STOP = threading.Event()
+_log = logging.getLogger("grasp_nodes.spin")
+
+
+def stop_requested() -> bool:
+    """True once this process got SIGINT/SIGTERM: long callbacks should return now."""
+    return _STOP.is_set()
+
+
+def _on_stop_signal(signum: int, _frame: Any) -> None:
+    if _STOP.is_set():  # asked twice: end now, without unwinding through a callback
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
+    _STOP.set()
+
+
+def install_stop_signals() -> bool:
+    """Route SIGINT/SIGTERM to `stop_requested()` (main thread only; False elsewhere)."""
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _on_stop_signal)
+    return True
 
 
 def resolve_entry(entry: str) -> Any:
@@ -62,15 +103,36 @@ def resolve_node_class(entry: str) -> type:
 
 
 def spin_until_shutdown(executor: Any, context: Any = None) -> None:
-    """Spin in bounded steps until the context shuts down (SIGINT/SIGTERM or rclpy.shutdown)."""
+    """Spin in bounded steps until a stop signal, rclpy.shutdown or Ctrl-C.
+
+    A callback that raises is logged with its traceback and the node keeps serving: one bad
+    message or request must not take a node down (the executors re-raise callback errors
+    from spin_once)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     try:
-        while rclpy.ok(context=context):
-            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        while rclpy.ok(context=context) and not _STOP.is_set():
+            try:
+                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception:
+                _log.exception("a callback raised; the node keeps running")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+
+
+def wait_idle(executor: Any, timeout_s: float) -> bool:
+    """Wait until no callback runs on an executor's worker threads (nobody spins, so none
+    starts). rclpy 7.1's Executor.shutdown does not wait for them; the MultiThreadedExecutor
+    keeps its running callbacks in `_futures` (other executors run callbacks in spin_once)."""
+    deadline = time.monotonic() + timeout_s
+    while any(not f.done() for f in list(getattr(executor, "_futures", ()))):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def make_executor_for(nodes: Sequence[Any]) -> Any:
@@ -90,10 +152,14 @@ def make_executor_for(nodes: Sequence[Any]) -> Any:
 
 
 def spin_nodes(factories: Sequence[Callable[[], Any]], args: list[str] | None = None) -> int:
-    """Init rclpy, build the nodes, spin them together on one executor, clean up."""
+    """Init rclpy, build the nodes, spin them together on one executor, then stop in order:
+    callbacks end, the nodes are destroyed, the context shuts down."""
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    _STOP.clear()  # a new run (tests may spin nodes more than once in one process)
+    install_stop_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     executor = None
     try:
@@ -103,7 +169,11 @@ def spin_nodes(factories: Sequence[Callable[[], Any]], args: list[str] | None = 
             executor.add_node(node)
         spin_until_shutdown(executor)
     finally:
+        _STOP.set()  # however the loop ended: blocking callbacks return now
         if executor is not None:
+            if not wait_idle(executor, DRAIN_TIMEOUT_S):
+                _log.warning("callbacks still running after %.0f s; stopping anyway",
+                             DRAIN_TIMEOUT_S)
             executor.shutdown(timeout_sec=1.0)
         for node in nodes:
             node.destroy_node()

@@ -43,7 +43,7 @@ from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
 from grasp_nodes.core.skills.base import open_hand_cmd
-from grasp_nodes.launch.component import node_main
+from grasp_nodes.launch.component import node_main, stop_requested
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -322,7 +322,7 @@ class SkillExecutorNode(Node):
             if held is not None:  # the simulator waits on this tick: start the skill on it
                 self._answer_locked(*held)
         while not run.done.wait(0.1):
-            if not self.context.ok():  # shutting down: the tick callbacks no longer run
+            if not self.context.ok() or stop_requested():  # no more ticks will run
                 return self._refuse(response, name, "skill_executor is shutting down")
         result = run.result
         self.get_logger().info(f"skill {name}: {result.outcome} ({result.reason})")
@@ -366,7 +366,7 @@ class SkillExecutorNode(Node):
         wait_s = float(self.get_parameter("perception.image_wait_s").value)
         deadline = time.monotonic() + wait_s
         while (self._image is None or self._camera_info is None) and \
-                time.monotonic() < deadline and self.context.ok():
+                time.monotonic() < deadline and self.context.ok() and not stop_requested():
             time.sleep(0.05)  # a service thread: the ticks group keeps receiving meanwhile
         if self._image is None or self._camera_info is None:
             raise SkillError("empty request (use perception) but no overhead camera image "
