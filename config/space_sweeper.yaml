@@ -11,3 +11,5 @@ space_sweeper:
     publish_rate_hz: 2.0           # /map/* rate (low: RViz/Foxglove)
     contact_wait_ticks: 5          # ticks a tick waits for its /contacts before mapped without
     frame_id: world
+    maps_dir: runs/maps            # save_map/load_map name files relative to this (read-only;
+                                   # relative to the working directory, created at start)

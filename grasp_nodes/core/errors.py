@@ -27,3 +27,7 @@ class MapError(GraspNodesError, ValueError):
 
 class SkillError(GraspNodesError, RuntimeError):
     """A skill cannot be run (unknown name, bad request, busy)."""
+
+
+class PathError(GraspNodesError, ValueError):
+    """A caller-named file path is malformed or leads outside the directory it must stay in."""

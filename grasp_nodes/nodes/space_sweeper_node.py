@@ -14,6 +14,10 @@ Outputs (at `publish_rate_hz`, also before any data: launch readiness waits for 
 Services: ~/reset (Trigger), ~/set_target_volume (SetTargetVolume), ~/save_map and ~/load_map
 (MapFile). Bad input (zero/negative extent, resolution <= 0, NaN, a map file of another
 version or truncated) is refused with a clear message; the current map is kept.
+Map files live in `maps_dir` (read-only parameter, default runs/maps under the working
+directory, created at start): a request names an .npz file relative to it; absolute paths,
+`..` and symlinks leading out are refused (core.confined_paths), and a save never replaces a
+file that is not a space-sweeper map.
 
 Hands: "test_finger" maps its two links; for other hands (i-HY, SDM) the hand's first finger is
 mapped if it has two links, with the approximations documented in `finger_state` (proximal
@@ -38,10 +42,11 @@ from std_msgs.msg import ColorRGBA
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from grasp_nodes.core.confined_paths import ConfinedDir
 from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import finger_pose_from_batch, kinematics_for
-from grasp_nodes.core.space_sweeper.map_io import load_map, save_map
+from grasp_nodes.core.space_sweeper.map_io import is_map_file, load_map, save_map
 from grasp_nodes.core.space_sweeper.spatial_tree import STATE_NAMES
 from grasp_nodes.launch.component import node_main
 from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
@@ -86,10 +91,14 @@ class SpaceSweeperNode(Node):
             description="ticks to wait for a tick's ContactState before mapping it without",
             integer_range=[IntegerRange(from_value=0, to_value=100, step=1)], read_only=True))
         d("frame_id", "world", ParameterDescriptor(description="map frame", read_only=True))
+        d("maps_dir", "runs/maps", ParameterDescriptor(
+            description="directory of the map files save_map/load_map name (relative to the "
+            "working directory; created at start)", read_only=True))
         g = self.get_parameter
         self.dims = int(g("dims").value)
         self.frame_id = str(g("frame_id").value)
         self.wait_ticks = int(g("contact_wait_ticks").value)
+        self.maps = ConfinedDir.at(str(g("maps_dir").value), "maps_dir", create=True)
         from sim_bridge.hands.base import create_hand
 
         self.hand = create_hand(str(g("hand").value)).info()
@@ -220,20 +229,27 @@ class SpaceSweeperNode(Node):
 
     def _srv_save(self, request, response):
         try:
-            if not request.path:
-                raise MapError("empty path")
-            save_map(self.sweeper, request.path)
+            path = self.maps.resolve(request.path, suffixes=(".npz",))
+            if path.exists() and not is_map_file(path):
+                raise MapError(f"{request.path!r} exists and is not a space-sweeper map: "
+                               "not replaced")
+            if not path.parent.is_dir():
+                raise MapError(f"no directory {path.parent.relative_to(self.maps.root)} in "
+                               f"maps_dir {self.maps.root}")
+            save_map(self.sweeper, path)
         except (GraspNodesError, OSError) as exc:
             response.success, response.message = False, f"save failed: {exc}"
             return response
-        response.success, response.message = True, f"saved {self.sweeper.n_nodes()} nodes"
+        response.success = True
+        response.message = f"saved {self.sweeper.n_nodes()} nodes to {path}"
         return response
 
     def _srv_load(self, request, response):
         try:
+            path = self.maps.resolve(request.path, suffixes=(".npz",), must_exist=True)
             candidate = SpaceSweeper(self.dims, self.sweeper.tree.volume_min,
                                      self.sweeper.tree.volume_max, self.sweeper.min_node_size)
-            load_map(candidate, request.path)
+            load_map(candidate, path)
             if candidate.dims != self.dims:
                 raise MapError(f"{request.path} is a {candidate.dims}D map, node is "
                                f"{self.dims}D")

@@ -29,10 +29,10 @@ NODE = "/space_sweeper"
 PERIOD = 0.01
 
 
-def graph() -> GraphSpec:
+def graph(maps_dir) -> GraphSpec:
     return GraphSpec(nodes=(NodeSpec(
         "space_sweeper", "grasp_nodes.nodes.space_sweeper_node:main", param_files=(CONFIG,),
-        parameters={"publish_rate_hz": 5.0, "min_node_size": 0.004},
+        parameters={"publish_rate_hz": 5.0, "min_node_size": 0.004, "maps_dir": str(maps_dir)},
         wait_topics=("/map/snapshot",),
         wait_services=("~/reset", "~/set_target_volume", "~/save_map", "~/load_map")),))
 
@@ -89,7 +89,7 @@ def _volume(lo, hi, size=0.0) -> SetTargetVolume.Request:
 
 
 def test_node_maps_and_services(start_graph, ros_probe, tmp_path):
-    start_graph(graph())
+    start_graph(graph(tmp_path))
     probe = ros_probe
     first = _snapshot(probe)  # published before any data
     assert first.dims == 2 and list(first.count_per_state) == [1, 0, 0, 0]
@@ -106,7 +106,7 @@ def test_node_maps_and_services(start_graph, ros_probe, tmp_path):
     saved = tuple(snap.count_per_state)
 
     path = tmp_path / "m.npz"
-    assert _ok(probe, MapFile, "/save_map", MapFile.Request(path=str(path))).success
+    assert _ok(probe, MapFile, "/save_map", MapFile.Request(path=path.name)).success
     # bad input is refused, the map stays
     for req in (_volume([0.0, 0.0], [0.0, 0.1]), _volume([0.1, 0.0], [0.0, 0.1]),
                 _volume([float("nan"), 0.0], [0.1, 0.1]), _volume([0, 0], [0.1, 0.1], -1.0)):
@@ -115,13 +115,13 @@ def test_node_maps_and_services(start_graph, ros_probe, tmp_path):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     for p in (bad, tmp_path / "missing.npz"):
-        resp = _ok(probe, MapFile, "/load_map", MapFile.Request(path=str(p)))
+        resp = _ok(probe, MapFile, "/load_map", MapFile.Request(path=p.name))
         assert not resp.success and "load failed" in resp.message
     assert tuple(_snapshot(probe).count_per_state) == saved
 
     assert _ok(probe, Trigger, "/reset", Trigger.Request()).success
     assert probe.spin_until(lambda: tuple(_snapshot(probe).count_per_state) == (1, 0, 0, 0), 5)
-    assert _ok(probe, MapFile, "/load_map", MapFile.Request(path=str(path))).success
+    assert _ok(probe, MapFile, "/load_map", MapFile.Request(path=path.name)).success
     assert probe.spin_until(lambda: tuple(_snapshot(probe).count_per_state) == saved, 5)
 
     resp = _ok(probe, SetTargetVolume, "/set_target_volume",

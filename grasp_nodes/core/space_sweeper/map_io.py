@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import tempfile
 import zlib
 from pathlib import Path
 
@@ -51,10 +52,26 @@ def save_map(sweeper: SpaceSweeper, path: str | os.PathLike) -> None:
         "checksum": np.array(_checksum(arrays), np.uint64),
     }
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays, **meta)
-    os.replace(tmp, path)
+    # a fresh temporary name (O_EXCL: never an existing file or a planted symlink), renamed
+    # over the target at the end: a reader sees the old map or the new one, never half
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **arrays, **meta)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def is_map_file(path: str | os.PathLike) -> bool:
+    """True if `path` is a space-sweeper map file of any version (safe to replace by a save);
+    False for anything else, readable or not."""
+    try:
+        with np.load(Path(path), allow_pickle=False) as z:
+            return "format" in z.files and str(z["format"]) == FORMAT
+    except Exception:  # not an npz, not readable, a plain .npy (no context manager): no
+        return False
 
 
 def load_map(sweeper: SpaceSweeper, path: str | os.PathLike) -> None:
