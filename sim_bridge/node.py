@@ -38,7 +38,9 @@ from std_srvs.srv import Trigger
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
+from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.launch.component import node_main
+from sim_bridge.spec_paths import confine_spec_paths, spec_roots
 
 SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -62,6 +64,9 @@ class SimBridgeNode(Node):
             overrides["arm"] = self.get_parameter("arm").value
         cfg = SimConfig.from_yaml(**overrides)
         self.world = SimWorld(cfg)
+        self._file_roots, skipped = spec_roots(list(self.get_parameter("mesh_dirs").value))
+        for note in skipped:
+            self.get_logger().info(f"mesh_dirs entry skipped: {note}")
         self._pubs = self._make_publishers()
         self._latest_cmd: ControlCmd | None = None
         self._waiting_tick: int | None = None
@@ -113,6 +118,10 @@ class SimBridgeNode(Node):
                                         0.0, 30.0))
         d("camera_size", [160, 120], ParameterDescriptor(description="[width, height] px"))
         d("camera_height_m", 1.0, _float("camera height above the table", 0.2, 5.0))
+        d("mesh_dirs", ["runs/meshes"], ParameterDescriptor(
+            description="directories a scene's mesh:path= / compound:path= names a file in "
+            "(relative to the working directory; catalog objects keep their own files)",
+            read_only=True))
 
     def _make_publishers(self) -> dict:
         types = rc.message_types()
@@ -129,6 +138,7 @@ class SimBridgeNode(Node):
         return 0.02  # lockstep: only the resend watchdog runs on the timer
 
     def _load(self, hand: str, spec: str, mount: str, pose: list, seed: int) -> None:
+        spec = confine_spec_paths(spec, self._file_roots)  # a file a request names: mesh_dirs
         pose3 = None
         if spec.strip().lower() != "none" and any(abs(v) > 0 for v in pose):
             if len(pose) != 3:
@@ -270,9 +280,10 @@ class SimBridgeNode(Node):
     def _on_load_scene(self, request: LoadScene.Request, response: LoadScene.Response):
         scene = request.scene
         o = scene.object
-        yaw = 2.0 * math.atan2(o.pose.orientation.z, o.pose.orientation.w or 1.0)
-        pose = [o.pose.position.x, o.pose.position.y, yaw]
+        q = o.pose.orientation
         try:
+            yaw = planar_yaw(q.x, q.y, q.z, q.w, "object pose orientation")
+            pose = [o.pose.position.x, o.pose.position.y, yaw]
             self._load(scene.hand or self.get_parameter("hand").value,
                        o.spec or "none", o.mount or "free", pose, int(scene.seed))
         except (GraspNodesError, ValueError) as exc:

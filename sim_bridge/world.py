@@ -35,6 +35,7 @@ from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_port import ControlCmd, JointSample, SampleBatch, SensorBatch
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_urdf_parts, validate_arm_cmd
 from sim_bridge.hands.base import SimHand, create_hand
+from sim_bridge.object_bounds import check_object_bounds
 from sim_bridge.urdf_builder import robot_xml, write_temp_urdf
 
 log = logging.getLogger(__name__)
@@ -263,6 +264,7 @@ class SimWorld:
                     raise SpecError(f"object_pose must be [x, y, yaw] or [x, y, z, yaw]: {pose}")
                 x, y, z, yaw = pose if len(pose) == 4 else (pose[0], pose[1], None, pose[2])
                 spec = replace(spec, pose=(x, y, z, yaw))
+            check_object_bounds(spec)  # size, mass, friction, pose: before the scene changes
         start = arm_start if arm_start is not None else self.config.arm_start
         if start is None:
             start = hand_obj.default_arm_start() or DEFAULT_ARM_START

@@ -41,6 +41,7 @@ from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError, SkillError
 from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
+from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
 from grasp_nodes.core.skills.base import open_hand_cmd
 from grasp_nodes.launch.component import node_main, stop_requested
@@ -343,7 +344,7 @@ class SkillExecutorNode(Node):
         timeout = float(request.timeout_s) if request.timeout_s > 0 else None
         if request.has_target:
             p, q = request.target.position, request.target.orientation
-            yaw = 2.0 * math.atan2(q.z, q.w) if (q.z or q.w) else 0.0
+            yaw = planar_yaw(q.x, q.y, q.z, q.w, "target orientation")  # refuses a zero quaternion
             target = (p.x, p.y, p.z, yaw)
             if not all(math.isfinite(v) for v in target):
                 raise SkillError(f"target pose must be finite, got {target}")
