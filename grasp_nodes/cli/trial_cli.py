@@ -72,13 +72,17 @@ def cmd_trial(args: argparse.Namespace) -> int:
 
 def cmd_skills(args: argparse.Namespace) -> int:
     import grasp_nodes.core.skills  # noqa: F401 - registers the skills
+    from grasp_nodes.core.object_classes import class_for_skill
     from grasp_nodes.core.skills.base import SKILLS
 
     rows = []
     for name in sorted(SKILLS):
         cls = SKILLS[name]
+        oc = class_for_skill(name)
         rows.append({"name": name, "hands": list(cls.hands), "template_object":
                      cls.template_object, "summary": cls.summary,
+                     "object_class": None if oc is None else {
+                         "name": oc.name, "description": oc.describe()},
                      "params": {k: {"default": p.default, "min": p.lo, "max": p.hi, "doc": p.doc}
                                 for k, p in cls.all_params().items()}})
     if args.json:
@@ -87,6 +91,8 @@ def cmd_skills(args: argparse.Namespace) -> int:
     for row in rows:
         print(f"{row['name']}  hands={','.join(row['hands'])}  template={row['template_object']}"
               f"  - {row['summary']}")
+        oc = row["object_class"]
+        print(f"    class: {oc['description'] if oc else '(none declared: nothing refused)'}")
         for key, p in row["params"].items():
             print(f"    {key} = {p['default']:g}  [{p['min']:g}, {p['max']:g}]  {p['doc']}")
     return 0
@@ -107,7 +113,8 @@ def add_trial_subcommands(subparsers) -> None:
     p.add_argument("--record", metavar="DIR", help="record a bag of the trial (ROS)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_trial)
-    s = subparsers.add_parser("skills", help="list skills, their hands and parameters")
+    s = subparsers.add_parser("skills", help="list skills, their hands, object classes and "
+                              "parameters")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_skills)
 

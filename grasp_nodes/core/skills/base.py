@@ -25,7 +25,7 @@ from grasp_nodes.core.errors import SkillError
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, HandInfo, SensorBatch
 
 OUTCOMES = ("success", "missed", "pushed_away", "slipped", "ejected", "ambiguous_contact",
-            "timeout", "aborted", "rejected")
+            "timeout", "aborted", "rejected", "refused")
 # Reachable palm poses [x, y, z, yaw]: the arm profiles' workspace in config/sim.yaml.
 WORKSPACE_LO = np.array([-0.6, -0.6, 0.0, -math.pi])
 WORKSPACE_HI = np.array([0.6, 0.6, 0.6, math.pi])
@@ -206,13 +206,24 @@ class Skill(ABC):
         base = hand_name.removesuffix("_stiff")
         return any(base == h or base.startswith(h + "_") for h in cls.hands)
 
+    def refusal(self, estimate: Any) -> str:
+        """Why a perceived object is clearly outside this skill's object class
+        (config/object_classes.yaml, §6.2), "" if it may be inside: refused, not tried."""
+        from grasp_nodes.core.object_classes import class_for_skill
+
+        cls = class_for_skill(self.name)
+        admission = cls.admits(estimate) if cls is not None else None
+        return admission.reason if admission is not None and not admission else ""
+
     def target_from_estimate(self, estimate: Any, hand: HandInfo) -> np.ndarray:
         """Palm pose for this skill's template grasp from a perception estimate."""
         raise SkillError(f"skill {self.name!r} cannot use a perception estimate")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self, request: SkillRequest, hand: HandInfo, t: float) -> None:
-        """Validate everything, then enter the first state (nothing changes on SkillError)."""
+        """Validate everything, then enter the first state (nothing changes on SkillError).
+        An estimate clearly outside the skill's object class ends the skill at once with
+        outcome "refused" (a result, not an error)."""
         if self.state != "idle":
             raise SkillError(f"skill {self.name!r} already started")
         if not self.supports(hand.name):
@@ -220,6 +231,13 @@ class Skill(ABC):
         params = self.resolve_params(request.params, base=self.p)
         if request.timeout_s is not None:
             params["timeout_s"] = self.COMMON["timeout_s"].check("timeout_s", request.timeout_s)
+        refusal = self.refusal(request.estimate) if request.estimate is not None else ""
+        if refusal:
+            self.p, self.hand, self.request = params, hand, request
+            self.t_start = self.t_state = float(t)
+            self.state = "refused"
+            self.finish("refused", refusal, t)
+            return
         if request.target is not None:
             target = validate_pose(request.target)
         elif request.estimate is not None:

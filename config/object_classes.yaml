@@ -1,0 +1,249 @@
+# The object class each grasping skill is meant for (thesis §6.2: a skill is a template grasp
+# plus the basin of objects and offsets around it), read by grasp_nodes.core.object_classes.
+#
+# Units: m, kg, rad. Extents are of the object's footprint and height as it rests:
+#   width  = its smaller horizontal extent, length = its larger one (length >= width),
+#   height = its vertical extent; across_m (hand-frame classes only) = its extent along the
+#   palm's x axis, across the fingers, at the hand's fixed yaw.
+# Every number carries a `source`: a thesis section, a config file it is derived from, or
+# "assumed" (with the reason). Nothing here was tuned to make a trial succeed.
+#
+# `skills` maps a skill to its class and to the offset basin the generality benchmark
+# (`grasp generality`) draws its offset trials from. Skills that share a class and a basin get
+# the same sampled objects and offsets (the comparisons of issue #18: reactive vs feed-forward,
+# contact-relative vs open-loop).
+
+hands:
+  ihy:
+    payload_kg:
+      fingertip:
+        value: 0.39
+        source: >-
+          §5.2 eq. 5.1, m_max = 2 k dx_max / g at the nominal dx_max = 15 mm, with the model's
+          fingertip stiffness k = 126 N/m (config/hand_ihy.yaml; the table `grasp budget`
+          prints, grasp_nodes.experiments.presets.hand_mass_range)
+      power:
+        value: 1.5
+        source: "§5.4.2: the compliant i-HY held the ~1.5 kg water bottle in a power grasp"
+  sdm:
+    payload_kg:
+      power:
+        value: 0.5
+        source: >-
+          assumed: the thesis gives no SDM payload (the D&H papers were not available
+          offline); about the friction limit 2 mu F / g of the simulated close at mu = 0.3
+          (80 N tendon tension, config/hands.yaml; 40 N gave 4.4 N of squeeze, docs/status.md,
+          so ~8.8 N at 80 N)
+
+defaults:
+  mass_min_kg:
+    value: 0.01
+    source: "issue #18; §5.2: hands should grasp 'from a few grams (e.g. a pencil)'"
+  mu:
+    value: [0.3, 0.9]
+    source: >-
+      issue #18 (assumed; §5.2: 'often between 0.2 and 0.5 for many common objects'); the
+      object's pybullet coefficient, multiplied with the finger pad's 1.0
+  yaw_rad:
+    value: [-3.141592653589793, 3.141592653589793]
+    source: "assumed: objects lie in any orientation (§5.4.1, Alg. 2 step 2 aligns the hand)"
+
+# How a perceived ObjectEstimate (equivalent ellipse of the segmented blob, §5.4.1) is
+# compared with the class (`admits`): only an estimate clearly outside is refused.
+perception:
+  ellipse_factor:
+    value: [0.8, 1.16]
+    source: >-
+      second moments (grasp_nodes/core/perception.py): the equivalent-ellipse axis is 1.155 x
+      a rectangle's side, 1 x an ellipse's axis, 0.82 x an equilateral triangle's side
+  tolerance:
+    value: 0.10
+    source: "assumed: relative segmentation error of an extent (a few pixels on 5 cm)"
+  height_tolerance_m:
+    value: 0.005
+    source: "assumed: depth-camera error of the top face"
+
+# How the benchmark samples a class (grasp_nodes.experiments.object_sampler).
+sampling:
+  density_kg_m3:
+    value: [100.0, 8000.0]
+    source: "assumed: foam to steel; bounds the mass a sampled size can have"
+
+classes:
+  surface:
+    summary: "objects lying on a surface, wider than a finger, a few mm up to about a finger length tall"
+    section: "§6.3.1-6.3.2, Fig. 6.2"
+    hand: ihy
+    grasp: fingertip
+    shapes: [box, cylinder, mesh, compound]
+    compounds: [L, T, rod]
+    width_m:
+      value: [0.022, 0.10]
+      source: >-
+        min: the finger width 22 mm (config/hand_ihy.yaml geometry.finger_width; §6.3.2 'the
+        Surface Grasp cannot grasp objects smaller than the width of the fingers'); max
+        assumed: the palm width (100 mm), across which the fingertips oppose
+    length_m:
+      value: [0.022, 0.15]
+      source: "assumed: up to 1.5 palm widths (the §6.3.1 allen wrench is 114.5 mm long)"
+    height_m:
+      value: [0.005, 0.11]
+      source: >-
+        issue #18 / §6.3.1: 'from a few mm tall' (5 mm assumed) 'up to about a finger length'
+        (proximal 65 + distal 45 mm, config/hand_ihy.yaml)
+
+  pinch:
+    summary: "small objects on a surface, narrower than a finger"
+    section: "§6.3.2"
+    hand: ihy
+    grasp: fingertip
+    shapes: [box, cylinder, sphere, mesh]
+    width_m:
+      value: [0.005, 0.022]
+      source: "§6.3.2: narrower than a finger (22 mm, config/hand_ihy.yaml); 5 mm assumed"
+    length_m:
+      value: [0.005, 0.08]
+      source: >-
+        assumed: the pinch aligns with the major axis; longer objects twist out of the
+        fingertips under their own weight (§6.3.2)
+    height_m:
+      value: [0.005, 0.045]
+      source: "assumed: up to the distal link (45 mm, config/hand_ihy.yaml) the tips pinch"
+
+  open_hand:
+    summary: "objects that fit inside the open hand (spherical fingertip grasp)"
+    section: "§5.4, §5.4.3-5.4.4"
+    hand: ihy
+    grasp: fingertip
+    shapes: [box, cylinder, sphere, mesh, compound]
+    compounds: [ring, L, stack]
+    width_m:
+      value: [0.022, 0.12]
+      source: >-
+        min assumed: a finger width (narrower objects are the pinch's); max assumed: about
+        the 115 mm tape roll of §5.4.3 and the 107 mm cylinder of §5.4.4; the open tips are
+        194 mm apart (config/hand_ihy.yaml open_splay 0.60), leaving room for the offsets
+    length_m:
+      value: [0.022, 0.12]
+      source: "as width_m"
+    height_m:
+      value: [0.02, 0.12]
+      source: >-
+        min: about the 24 mm tape roll of §5.4.3 (the closes put the open tips 25 mm above
+        the table, trial.IHY_TIP_TABLE_M); max assumed: with the tips at mid-height the palm
+        stays >= 30 mm above the top
+
+  fingerwalk:
+    summary: "objects a three-finger grasp takes whose profile does not block the walking finger"
+    section: "§6.3.3"
+    hand: ihy
+    grasp: fingertip
+    shapes: [box, cylinder, sphere, mesh]
+    mesh_sides: [6, 12]
+    width_m:
+      value: [0.03, 0.08]
+      source: >-
+        assumed around the 50 mm template cylinder: 'the object must fit inside the hand'
+        for the first three-finger grasp (§6.3.3)
+    length_m:
+      value: [0.03, 0.08]
+      source: "as width_m"
+    height_m:
+      value: [0.05, 0.12]
+      source: "assumed around the 90 mm template: the walk rolls it up towards the palm"
+
+  sdm_grasper:
+    summary: "upright objects the 100 mm grasper takes"
+    section: "§2.4, §2.6"
+    hand: sdm
+    grasp: power
+    frame: hand
+    shapes: [box, cylinder, sphere, mesh, compound]
+    compounds: [stack, L, T]
+    across_m:
+      value: [0.02, 0.10]
+      source: "§2.6: 'limited by the width of the grasper (100mm)' (config/hands.yaml grasper_width_m)"
+    width_m:
+      value: [0.02, 0.10]
+      source: "assumed: from 20 mm (the thesis' objects: the 48 mm tube, the 38 mm block) to the grasper width"
+    length_m:
+      value: [0.02, 0.12]
+      source: >-
+        assumed: the fingers (70 + 50 mm links, config/hands.yaml) wrap an object about
+        their length deep
+    height_m:
+      value: [0.06, 0.20]
+      source: >-
+        assumed: tall enough for both finger pairs (50 mm apart, config/hands.yaml
+        finger_spacing_z_m); the thesis' objects stand upright in the mount (§2.4; 150 mm
+        assumed in config/objects.yaml)
+
+# Offset basins the benchmark draws its offset trials from (m, m, rad; the trial's offset).
+# frame: object = dx along the object's length axis, dy along its width, rotated by the
+# object's yaw into the world (the i-HY offsets are world x, y; the basins were measured with
+# the object at yaw 0); hand = the trial's own offset frame (SDM: x across the palm, y along
+# the approach, §2.4). shape: box = uniform in the box; cross = on one axis at a time (a
+# basin measured along the axes only).
+basins:
+  ch2_reactive:
+    frame: hand
+    shape: box
+    x_m: [-0.14, 0.14]
+    y_m: [-0.06, 0.07]
+    yaw_rad: [0.0, 0.0]
+    source: >-
+      computed: docs/status.md `grasp reproduce ch2-cylinder / ch2-block` (session 2): the
+      reactive grasp held over x +-140 mm (x >= 0 mirrored, §2.4), y -60...+70 mm on both
+      objects (the tube grid's edges); feed-forward inside it: x +-100 (tube) / +-60 (block)
+  ch5_tape_contact_relative:
+    frame: object
+    shape: cross
+    x_m: [-0.04, 0.02]
+    y_m: [-0.04, 0.04]
+    yaw_rad: [0.0, 0.0]
+    source: >-
+      computed: docs/status.md §5.4.3 tape cross (session 2, 20 mm steps): contact-relative
+      held at x -40...+20 mm (pushed away at +40) and y -40...+40 mm; measured along the
+      axes only (compliant open-loop failed at y +-40 there)
+  ch6_wrench:
+    frame: object
+    shape: box
+    x_m: [-0.04, 0.0]
+    y_m: [0.0, 0.0]
+    yaw_rad: [0.0, 0.0]
+    source: >-
+      computed: docs/status.md `grasp reproduce ch6-wrench` (session 2): held along the
+      wrench's long axis x -40...0 mm; y and yaw not swept
+  assumed_tactile:
+    frame: object
+    shape: box
+    x_m: [-0.02, 0.02]
+    y_m: [-0.02, 0.02]
+    yaw_rad: [0.0, 0.0]
+    source: "assumed: no basin computed for tactile_force_close; one §5.4.3 grid step (20 mm)"
+  assumed_pinch:
+    frame: object
+    shape: box
+    x_m: [-0.01, 0.01]
+    y_m: [-0.01, 0.01]
+    yaw_rad: [0.0, 0.0]
+    source: >-
+      assumed: no basin computed for pinch_grasp; half a finger width (the pinch tips meet
+      at the centre, §6.3.2)
+  assumed_fingerwalk:
+    frame: object
+    shape: box
+    x_m: [-0.01, 0.01]
+    y_m: [-0.01, 0.01]
+    yaw_rad: [0.0, 0.0]
+    source: "assumed: no basin computed for fingerwalk (tried at the nominal pose only, docs/status.md)"
+
+skills:
+  surface_grasp: {class: surface, basin: ch6_wrench}
+  pinch_grasp: {class: pinch, basin: assumed_pinch}
+  contact_relative_close: {class: open_hand, basin: ch5_tape_contact_relative}
+  open_loop_close: {class: open_hand, basin: ch5_tape_contact_relative}
+  tactile_force_close: {class: open_hand, basin: assumed_tactile}
+  fingerwalk: {class: fingerwalk, basin: assumed_fingerwalk}
+  reactive_align_grasp: {class: sdm_grasper, basin: ch2_reactive}
+  feed_forward_grasp: {class: sdm_grasper, basin: ch2_reactive}
