@@ -24,8 +24,10 @@ import numpy as np
 from grasp_nodes.core.errors import SkillError
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, HandInfo, SensorBatch
 
+# "stalled": the graph's control ticks stopped under a running skill (the skill executor's
+# wall-clock watchdog, docs/design.md "Epochs and ticks"); never reached in-process.
 OUTCOMES = ("success", "missed", "pushed_away", "slipped", "ejected", "ambiguous_contact",
-            "timeout", "aborted", "rejected", "refused")
+            "timeout", "aborted", "rejected", "refused", "stalled")
 # Reachable palm poses [x, y, z, yaw]: the arm profiles' workspace in config/sim.yaml.
 WORKSPACE_LO = np.array([-0.6, -0.6, 0.0, -math.pi])
 WORKSPACE_HI = np.array([0.6, 0.6, 0.6, math.pi])
