@@ -172,11 +172,12 @@ classes:
         assumed: the fingers (70 + 50 mm links, config/hands.yaml) wrap an object about
         their length deep
     height_m:
-      value: [0.06, 0.20]
+      value: [0.08, 0.20]
       source: >-
-        assumed: tall enough for both finger pairs (50 mm apart, config/hands.yaml
-        finger_spacing_z_m); the thesis' objects stand upright in the mount (§2.4; 150 mm
-        assumed in config/objects.yaml)
+        min derived: the palm is 80 mm tall (finger pairs 50 mm apart + 20 mm links + 10 mm,
+        config/hands.yaml, sim_bridge/hands/sdm_hand.py); centred on the object's mid-height
+        (§2.4 zero position) it clears the table only above that; max assumed: the thesis'
+        objects stand upright in the mount (§2.4; 150 mm assumed in config/objects.yaml)
 
 # Offset basins the benchmark draws its offset trials from (m, m, rad; the trial's offset).
 # frame: object = dx along the object's length axis, dy along its width, rotated by the

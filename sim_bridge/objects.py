@@ -4,6 +4,7 @@ Spec grammar (metres, kilograms, radians)::
 
     box:x=..,y=..,z=..        cylinder:r=..,h=..        sphere:r=..
     mesh:path=FILE.obj|FILE.stl,scale=..
+    compound:path=FILE.yaml   (one object of shape compound in config/objects.yaml entry syntax)
     NAME                      NAME:key=..   (a catalog entry with overrides, e.g. pvc_tube:mu=0.3)
 
 each with optional ``mass=``, ``mu=`` (pybullet lateral friction) and pose keys ``px=, py=, pz=,
@@ -195,14 +196,35 @@ def parse_object_spec(spec: str, catalog: dict[str, ObjectSpec] | None = None) -
         return _parse_primitive(head, keys, text)
     if head == "mesh":
         return _parse_mesh(keys, text, None)
+    if head == "compound":
+        return _parse_compound_file(keys, text)
     if catalog is None:
         catalog = load_object_catalog()
     if head not in catalog:
         raise SpecError(
-            f"unknown object {head!r} in {text!r}; shapes: box, cylinder, sphere, mesh; "
+            f"unknown object {head!r} in {text!r}; shapes: box, cylinder, sphere, mesh, compound; "
             f"catalog names: {', '.join(sorted(catalog))}"
         )
     return _override(catalog[head], keys, text)
+
+
+def _parse_compound_file(keys: dict[str, str], spec: str) -> ObjectSpec:
+    """A compound from its own YAML file (a catalog entry without the catalog), + common keys."""
+    _reject_unknown(keys, ("path", *COMMON_KEYS), spec)
+    if not keys.get("path"):
+        raise SpecError(f"compound spec {spec!r} needs path=FILE.yaml")
+    path = Path(keys["path"]).expanduser()
+    try:
+        entry = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise SpecError(f"cannot read compound {path}: {exc}") from exc
+    if not isinstance(entry, dict) or entry.get("shape") != "compound":
+        raise SpecError(f"compound file {path} must hold one mapping with shape: compound")
+    try:
+        base = _entry_to_spec(path.stem, entry, path.parent)
+    except (TypeError, ValueError) as exc:
+        raise SpecError(f"compound file {path}: {exc}") from exc
+    return _apply_common(base, keys, spec)
 
 
 def _override(base: ObjectSpec, keys: dict[str, str], spec: str) -> ObjectSpec:
@@ -443,12 +465,15 @@ def _obj_for_pybullet(path: str) -> str:
 # ----------------------------------------------------------------------------- spawning
 
 
-def _collision_and_visual(client: int, spec: ObjectSpec) -> tuple[int, int]:
+def _collision_and_visual(client: int, spec: ObjectSpec,
+                          concave: bool = False) -> tuple[int, int]:
     kw = {"physicsClientId": client}
     if spec.shape == "mesh":
         file = _obj_for_pybullet(spec.mesh_path)
         scale = [spec.mesh_scale] * 3
-        col = p.createCollisionShape(p.GEOM_MESH, fileName=file, meshScale=scale, **kw)
+        flags = p.GEOM_FORCE_CONCAVE_TRIMESH if concave else 0
+        col = p.createCollisionShape(p.GEOM_MESH, fileName=file, meshScale=scale, flags=flags,
+                                     **kw)
         vis = p.createVisualShape(p.GEOM_MESH, fileName=file, meshScale=scale,
                                   rgbaColor=spec.rgba, **kw)
         if col < 0 or vis < 0:
@@ -553,6 +578,18 @@ class SimObject:
         self._removed = True
 
 
+def _mesh_is_convex(spec: ObjectSpec) -> bool:
+    from sim_bridge.object_geometry import is_convex  # trimesh; imports this module
+
+    return is_convex(spec)
+
+
+def _solid_inertia(spec: ObjectSpec) -> list[float]:
+    from sim_bridge.object_geometry import solid_inertia_diagonal
+
+    return solid_inertia_diagonal(spec)
+
+
 def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
                  rng: np.random.Generator | None = None) -> SimObject:
     """Create `spec` in the world: "free" resting on the table, or "fixed" in a FixedMount.
@@ -566,9 +603,12 @@ def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
     x, y, z, yaw = spec.pose
     if z is None:
         z = -spec.z_extent()[0]  # lowest point on the table top (z = 0)
-    col, vis = _collision_and_visual(client, spec)
+    concave = mount == "fixed" and spec.shape == "mesh" and not _mesh_is_convex(spec)
+    col, vis = _collision_and_visual(client, spec, concave)
     body = p.createMultiBody(spec.mass, col, vis, basePosition=[x, y, z],
                              baseOrientation=p.getQuaternionFromEuler((0, 0, yaw)), **kw)
+    if concave:  # pybullet gives a triangle mesh no inertia: the filled solid's
+        p.changeDynamics(body, -1, localInertiaDiagonal=_solid_inertia(spec), **kw)
     p.changeDynamics(body, -1, lateralFriction=spec.mu, **kw)
     obj = SimObject(client, spec, body)
     if mount == "fixed":

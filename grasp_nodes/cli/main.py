@@ -22,6 +22,7 @@ _SUBCOMMANDS: list[tuple[str, str]] = [
     ("grasp_nodes.cli.trial_cli", "add_trial_subcommands"),
     ("grasp_nodes.cli.map_cli", "add_map_subcommands"),
     ("grasp_nodes.cli.experiment_cli", "add_experiment_subcommands"),
+    ("grasp_nodes.cli.generality_cli", "add_generality_subcommands"),
     ("grasp_nodes.cli.calibrate_cli", "add_calibrate_subcommands"),
 ]
 

@@ -56,6 +56,9 @@ def test_numbers_taken_from_other_config_files_still_match_them():
     assert catalog.classes["surface"].height.hi == pytest.approx(
         ihy["proximal_length"] + ihy["distal_length"])
     assert catalog.classes["sdm_grasper"].across.hi == sdm["grasper_width_m"]  # §2.6
+    # the SDM palm, centred on the object's mid-height, must clear the table
+    assert catalog.classes["sdm_grasper"].height.lo >= sdm["finger_spacing_z_m"] + \
+        sdm["link_height_m"]
     from grasp_nodes.experiments.presets import hand_mass_range
 
     m_max = hand_mass_range("ihy")["cases"]["nominal"]["m_max_kg"]  # §5.2 eq. 5.1
