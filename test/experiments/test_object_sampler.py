@@ -113,3 +113,21 @@ def test_masses_span_the_class_log_uniformly(catalog, tmp_path):
     objs = sample_objects(cls, catalog.density_kg_m3, 60, 5, tmp_path)
     logm = np.log10([o.mass_kg for o in objs])
     assert logm.min() < math.log10(0.03) and logm.max() > math.log10(0.15)
+
+
+@pytest.mark.parametrize("text, needle", [
+    (None, "needs path=FILE.yaml"),
+    ("shape: box\nx: 0.1\n", "must hold one mapping with shape: compound"),
+    ("shape: compound\nmass: 0.1\nparts: [{shape: box, x: 0.1}]\n", "bad box part"),
+    ("shape: compound\nparts: [[unclosed\n", "cannot read compound"),
+])
+def test_compound_files_that_are_not_compounds_are_spec_errors(tmp_path, text, needle):
+    from grasp_nodes.core.errors import SpecError
+
+    path = tmp_path / "c.yaml"
+    if text is not None:
+        path.write_text(text)
+    spec = f"compound:path={path}" if text is not None else "compound:mass=0.1"
+    with pytest.raises(SpecError) as err:
+        parse_object_spec(spec)
+    assert needle in str(err.value)
