@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import math
 
 import numpy as np
@@ -213,3 +214,16 @@ def test_bad_requests_still_raise_before_any_class_check(ihy):
     with pytest.raises(SkillError, match="no parameter"):
         skill.start(SkillRequest(estimate=estimate(0.2, 0.2), params={"bogus": 1}), ihy, 0.0)
     assert skill.state == "idle" and not skill.done
+
+
+def test_grasp_skills_shows_each_class(capsys):
+    from grasp_nodes.cli.main import main
+
+    assert main(["skills"]) == 0
+    out = capsys.readouterr().out
+    assert "class: objects lying on a surface, wider than a finger" in out
+    assert "class: (none declared: nothing refused)" in out  # exploration_stroke
+    assert main(["skills", "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["pinch_grasp"]["object_class"]["name"] == "pinch"
+    assert rows["exploration_stroke"]["object_class"] is None
