@@ -2,12 +2,19 @@
 
 The simulator node publishes a SensorBatch as topics; downstream nodes rebuild it with
 `TickAssembler`, so the core sees exactly what it sees in-process.
+
+Stamps are ROS time, which keeps running across scene epochs (docs/design.md "Epochs and
+ticks"): a stamp is `epoch_start + t`, with `t` the time inside the epoch and `epoch_start`
+whole seconds. `to_time(t, epoch_start_sec)` / `from_time(stamp, epoch_start_sec)` convert
+between them exactly (the seconds are subtracted as integers), so a tick of any epoch turns
+into the same floats as the same tick on a freshly started graph.
 """
 
 from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,13 +71,21 @@ _HAND_MODES = {"hold": HandCommand.MODE_HOLD, "position": HandCommand.MODE_POSIT
                "tension": HandCommand.MODE_TENSION}
 
 
-def to_time(t: float) -> Time:
+def to_time(t: float, epoch_start_sec: int = 0) -> Time:
+    """ROS time of epoch time `t` (s) in an epoch starting at `epoch_start_sec`."""
     sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
-    return Time(sec=int(sec), nanosec=int(nanosec))
+    return Time(sec=int(sec) + int(epoch_start_sec), nanosec=int(nanosec))
 
 
-def from_time(stamp: Time) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+def from_time(stamp: Time, epoch_start_sec: int = 0) -> float:
+    """Epoch time (s) of a ROS stamp; bit-identical to the stamp of a fresh epoch 0."""
+    return (stamp.sec - int(epoch_start_sec)) + stamp.nanosec * 1e-9
+
+
+def shift_stamp(msg, epoch_start_sec: int):
+    """Move a message stamped in epoch time (to_time(t)) into ROS time; returns `msg`."""
+    msg.header.stamp.sec += int(epoch_start_sec)
+    return msg
 
 
 # ---- sensors -> messages -------------------------------------------------------------------
@@ -169,37 +184,39 @@ def arm_pose_msg(pose: np.ndarray, t: float, frame_id: str = "world") -> PoseSta
 
 # ---- messages -> sensors -------------------------------------------------------------------
 
-def _batch(names, stamp, period, n_samples, values) -> SampleBatch:
+def _batch(names, stamp, period, n_samples, values, epoch_start_sec: int = 0) -> SampleBatch:
     data = np.asarray(values, dtype=float).reshape(int(n_samples), len(names))
-    return SampleBatch(tuple(names), from_time(stamp), float(period), data)
+    return SampleBatch(tuple(names), from_time(stamp, epoch_start_sec), float(period), data)
 
 
-def piezo_from_msg(msg: PiezoArray) -> SampleBatch:
+def piezo_from_msg(msg: PiezoArray, epoch_start_sec: int = 0) -> SampleBatch:
     return _batch(msg.pad_names, msg.header.stamp, msg.sample_period_s, msg.n_samples,
-                  msg.voltage)
+                  msg.voltage, epoch_start_sec)
 
 
-def taxels_from_msg(msg: TaxelArray) -> SampleBatch:
+def taxels_from_msg(msg: TaxelArray, epoch_start_sec: int = 0) -> SampleBatch:
     return _batch(msg.taxel_names, msg.header.stamp, msg.sample_period_s, msg.n_samples,
-                  msg.pressure)
+                  msg.pressure, epoch_start_sec)
 
 
-def flexure_from_msg(msg: FlexureSignals) -> SampleBatch:
+def flexure_from_msg(msg: FlexureSignals, epoch_start_sec: int = 0) -> SampleBatch:
     names = [f"{j}/{k}" for j in msg.joint_names for k in range(msg.channels_per_joint)]
-    return _batch(names, msg.header.stamp, msg.sample_period_s, msg.n_samples, msg.voltage)
+    return _batch(names, msg.header.stamp, msg.sample_period_s, msg.n_samples, msg.voltage,
+                  epoch_start_sec)
 
 
-def joint_sample_from_msg(msg: JointState) -> JointSample:
+def joint_sample_from_msg(msg: JointState, epoch_start_sec: int = 0) -> JointSample:
     effort = np.asarray(msg.effort, dtype=float) if len(msg.effort) else None
-    return JointSample(tuple(msg.name), from_time(msg.header.stamp),
+    return JointSample(tuple(msg.name), from_time(msg.header.stamp, epoch_start_sec),
                        np.asarray(msg.position, dtype=float), effort)
 
 
-def wrench_from_msg(msg: WrenchBatch) -> SampleBatch:
+def wrench_from_msg(msg: WrenchBatch, epoch_start_sec: int = 0) -> SampleBatch:
     rows = [[w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
             for w in msg.samples]
     data = np.asarray(rows, dtype=float).reshape(len(rows), 6)
-    return SampleBatch(WRENCH_NAMES, from_time(msg.header.stamp), msg.sample_period_s, data)
+    return SampleBatch(WRENCH_NAMES, from_time(msg.header.stamp, epoch_start_sec),
+                       msg.sample_period_s, data)
 
 
 def arm_pose_from_msg(msg: PoseStamped) -> np.ndarray:
@@ -211,10 +228,13 @@ def arm_pose_from_msg(msg: PoseStamped) -> np.ndarray:
 
 # ---- commands ------------------------------------------------------------------------------
 
-def command_msg(cmd: ControlCmd, t: float) -> ControlCommand:
+def command_msg(cmd: ControlCmd, t: float, epoch: int = 0,
+                epoch_start_sec: int = 0) -> ControlCommand:
+    """The command answering tick (`epoch`, `cmd.tick`), stamped at its time `t`."""
     msg = ControlCommand()
-    msg.header.stamp = to_time(t)
+    msg.header.stamp = to_time(t, epoch_start_sec)
     msg.tick = int(cmd.tick)
+    msg.epoch = int(epoch)
     msg.arm.mode = _ARM_MODES[cmd.arm.mode]
     if cmd.arm.target is not None:
         x, y, z, yaw = (float(v) for v in cmd.arm.target)
@@ -258,21 +278,43 @@ class TickAssembler:
     SimTick has arrived together with all the messages it announced, oldest first. Memory is
     bounded: at most `max_pending` ticks are held; older incomplete ones are dropped (and
     counted in `dropped`).
+
+    Epochs (docs/design.md "Epochs and ticks"): a SimTick of a newer epoch starts that epoch
+    here: the older epoch's undelivered ticks are abandoned (the simulator no longer waits on
+    them; counted in `abandoned`), tick numbers and repeats start over, and messages stamped
+    before the new epoch's start are dropped as stale (`stale`). A SimTick of an older epoch
+    is stale too. Batches carry their epoch and epoch-relative times; `epoch`,
+    `epoch_start_sec`, `hand` and `period_s` describe the current epoch (None / 0 / "" / 0.01
+    before the first SimTick).
+
+    `accept(kind, msg) -> bool`, if given, is asked for every message as its tick is built;
+    a message it refuses is left out of the batch (the tick goes on without it).
     """
 
-    def __init__(self, kinds: set[str] | None = None, max_pending: int = 50) -> None:
+    def __init__(self, kinds: set[str] | None = None, max_pending: int = 50,
+                 accept: Callable[[str, object], bool] | None = None) -> None:
         self.kinds = set(TOPICS) - {"tick", "command", "contacts"} if kinds is None else kinds
         self.max_pending = max_pending
+        self.accept = accept
         self.dropped = 0
+        self.abandoned = 0
+        self.stale = 0
+        self.epoch: int | None = None
+        self.epoch_start_sec = 0
+        self.hand = ""
+        self.period_s = 0.01  # control period of the latest SimTick (design.md default before)
         self._topic_kind = {TOPICS[k]: k for k in self.kinds}
         self._loose: list[tuple[str, float, object]] = []  # messages before their tick
         self._ticks: dict[int, _Pending] = {}
         self.last_tick = -1  # newest tick handed out; repeats of it or older are dropped
-        self._last_time = -math.inf
+        self._last_time = -math.inf  # ROS time: runs on across epochs
         self._repeats: list[int] = []
 
     def add(self, kind: str, msg) -> None:
         if kind == "tick":
+            if not self._enter_epoch(msg):
+                return
+            self.period_s = float(msg.period_s)
             if int(msg.tick) <= self.last_tick:
                 # a re-announced tick we already delivered: the simulator is still waiting
                 # for its answer, so the node should repeat what it published for it
@@ -285,9 +327,40 @@ class TickAssembler:
             t = _stamp_of(kind, msg)
             if t <= self._last_time + 1e-6:
                 return  # belongs to a tick already delivered (a re-sent message)
+            if t < self.epoch_start_sec - 1e-6:
+                self.stale += 1  # stamped before the current epoch began
+                return
             self._loose.append((kind, t, msg))
             self._claim_loose()
         self._bound()
+
+    def _enter_epoch(self, msg) -> bool:
+        """Follow the SimTick's epoch; False for a SimTick of an older epoch (stale)."""
+        epoch = int(getattr(msg, "epoch", 0))
+        if self.epoch is not None and epoch < self.epoch:
+            self.stale += 1
+            return False
+        if self.epoch is None or epoch > self.epoch:
+            self.abandoned += len(self._ticks) if self.epoch is not None else 0
+            self._ticks.clear()
+            self._repeats.clear()
+            self.last_tick = -1
+            self.epoch = epoch
+            start = getattr(msg, "epoch_start", None)
+            self.epoch_start_sec = int(start.sec) if start is not None else 0
+            self.hand = str(getattr(msg, "hand", ""))
+            before = len(self._loose)
+            self._loose = [m for m in self._loose if m[1] >= self.epoch_start_sec - 1e-6]
+            self.stale += before - len(self._loose)
+            self._on_new_epoch()
+        return True
+
+    def _on_new_epoch(self) -> None:
+        """Hook for subclasses that keep per-tick state of their own."""
+
+    def tick_time(self, tick_msg) -> float:
+        """ROS time (s) at the end of an announced tick."""
+        return self.epoch_start_sec + float(tick_msg.sim_time_s)
 
     def _claim_loose(self) -> None:
         keep = []
@@ -302,8 +375,11 @@ class TickAssembler:
     def _owner(self, t: float) -> _Pending | None:
         for pending in self._ticks.values():
             tm = pending.tick_msg
+            if tm is None:
+                continue
+            end = self.tick_time(tm)
             # 1 us tolerance: stamps are rounded to ns and times may be epoch-sized floats
-            if tm is not None and tm.sim_time_s - tm.period_s + 1e-6 < t <= tm.sim_time_s + 1e-6:
+            if end - tm.period_s + 1e-6 < t <= end + 1e-6:
                 return pending
         return None
 
@@ -334,17 +410,24 @@ class TickAssembler:
                 break
             del self._ticks[tick]
             self._mark_delivered(pending)
-            out.append(_to_batch(pending))
+            out.append(self._to_batch(pending))
         return out
 
     def pop_repeats(self) -> list[int]:
-        """Ticks re-announced after they were delivered (answer them again), oldest first."""
+        """Ticks of the current epoch re-announced after they were delivered (answer them
+        again), oldest first."""
         out, self._repeats = self._repeats, []
         return out
 
     def _mark_delivered(self, pending: _Pending) -> None:
         self.last_tick = max(self.last_tick, int(pending.tick_msg.tick))
-        self._last_time = max(self._last_time, float(pending.tick_msg.sim_time_s))
+        self._last_time = max(self._last_time, self.tick_time(pending.tick_msg))
+
+    def _to_batch(self, pending: _Pending) -> SensorBatch:
+        if self.accept is not None:
+            for kind, msgs in pending.items.items():
+                msgs[:] = [m for m in msgs if self.accept(kind, m)]
+        return _to_batch(pending, self.epoch_start_sec)
 
 
 def _stamp_of(kind: str, msg) -> float:
@@ -356,20 +439,22 @@ def _stamp_of(kind: str, msg) -> float:
     return t
 
 
-def _to_batch(pending: _Pending) -> SensorBatch:
+def _to_batch(pending: _Pending, epoch_start_sec: int = 0) -> SensorBatch:
     tm = pending.tick_msg
     items = pending.items
-    batch = SensorBatch(tick=int(tm.tick), t=float(tm.sim_time_s))
+    e0 = int(epoch_start_sec)
+    batch = SensorBatch(tick=int(tm.tick), t=float(tm.sim_time_s),
+                        epoch=int(getattr(tm, "epoch", 0)))
     if items.get("piezo"):
-        batch.piezo = _concat([piezo_from_msg(m) for m in items["piezo"]])
+        batch.piezo = _concat([piezo_from_msg(m, e0) for m in items["piezo"]])
     if items.get("taxels"):
-        batch.taxels = _concat([taxels_from_msg(m) for m in items["taxels"]])
+        batch.taxels = _concat([taxels_from_msg(m, e0) for m in items["taxels"]])
     if items.get("flexure"):
-        batch.flexure = _concat([flexure_from_msg(m) for m in items["flexure"]])
+        batch.flexure = _concat([flexure_from_msg(m, e0) for m in items["flexure"]])
     if items.get("wrench"):
-        batch.wrench = _concat([wrench_from_msg(m) for m in items["wrench"]])
-    batch.encoders = [joint_sample_from_msg(m) for m in items.get("encoders", [])]
-    batch.servos = [joint_sample_from_msg(m) for m in items.get("servos", [])]
+        batch.wrench = _concat([wrench_from_msg(m, e0) for m in items["wrench"]])
+    batch.encoders = [joint_sample_from_msg(m, e0) for m in items.get("encoders", [])]
+    batch.servos = [joint_sample_from_msg(m, e0) for m in items.get("servos", [])]
     if items.get("arm_pose"):
         batch.arm_pose = arm_pose_from_msg(items["arm_pose"][-1])
     if items.get("arm_velocity"):

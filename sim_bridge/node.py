@@ -12,10 +12,20 @@ Pacing (parameter `pacing`):
 - `realtime`: one tick every control_period / real_time_factor of wall time, with the latest
   command (hold if none).
 
-Services: /sim/load_scene (grasp_interfaces/LoadScene), /sim/reset (std_srvs/Trigger), and
-the lab's judgement /sim/judge (grasp_interfaces/JudgeTrial: ground truth — lifted out of the
-mount, held through 3 s of shaking — for trial scripts only; no node of the graph reads it).
-A bad scene or command is refused with a reason and the current scene keeps running.
+Services: /sim/load_scene (grasp_interfaces/LoadScene), /sim/reset (grasp_interfaces/
+ResetScene), and the lab's judgement /sim/judge (grasp_interfaces/JudgeTrial: ground truth —
+lifted out of the mount, held through 3 s of shaking — for trial scripts only; no node of the
+graph reads it). A bad scene or command is refused with a reason and the current scene keeps
+running.
+
+Scene changes (docs/design.md "Epochs and ticks"): load and reset first ask the skill executor
+(`/skills/scene_change`, grasp_nodes.nodes.scene_change): while a skill runs they are refused
+("busy: ...") unless the request says abort_running, in which case the executor aborts the
+skill through its safe stop — this node keeps ticking meanwhile, which is why it spins on a
+multi-threaded executor, the world behind a lock — and the scene changes after it. Every
+change starts a new epoch: ticks and sim time restart at 0, ROS time (stamps, /clock) runs on
+from a whole second past the old epoch's end, and tick 0 comes with a freshly rendered
+overhead image, so nothing of the old scene can pass for the new one.
 
 After a scene loads, tick 0 is the state before any physics step (as SimHandPort.read()
 before the first advance), so a lockstep graph replays an in-process run tick for tick.
@@ -24,22 +34,26 @@ before the first advance), so a lockstep graph replays an in-process run tick fo
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections.abc import Callable
 
+from builtin_interfaces.msg import Time
 from grasp_interfaces.msg import ControlCommand, SimTick
-from grasp_interfaces.srv import JudgeTrial, LoadScene
+from grasp_interfaces.srv import JudgeTrial, LoadScene, ResetScene
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
-from std_srvs.srv import Trigger
 
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
 from grasp_nodes.core.planar_orientation import planar_yaw
-from grasp_nodes.launch.component import node_main
+from grasp_nodes.launch.component import node_main, stop_requested
+from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.spec_paths import confine_spec_paths, spec_roots
 
 SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -53,6 +67,9 @@ def _float(desc: str, lo: float, hi: float) -> ParameterDescriptor:
 class SimBridgeNode(Node):
     """pybullet simulation of the hand, arm, object and sensors (lockstep or real time)."""
 
+    # a scene change waits for the skill executor's safe stop, which needs ticks meanwhile
+    NEEDS_MULTI_THREADED_EXECUTOR = True
+
     def __init__(self, **kwargs) -> None:
         super().__init__("sim_bridge", **kwargs)
         self._declare_parameters()
@@ -60,8 +77,6 @@ class SimBridgeNode(Node):
 
         overrides = {"physics_dt": self.get_parameter("physics_dt").value,
                      "control_period": self.get_parameter("control_period").value}
-        if self.get_parameter("arm").value:
-            overrides["arm"] = self.get_parameter("arm").value
         cfg = SimConfig.from_yaml(**overrides)
         self.world = SimWorld(cfg)
         self._file_roots, skipped = spec_roots(list(self.get_parameter("mesh_dirs").value))
@@ -76,16 +91,27 @@ class SimBridgeNode(Node):
         self._last_publish_wall = time.monotonic()
         self._next_camera_t = 0.0
         self._bad_commands = 0
+        self._epoch = 0
+        self._epoch_start_sec = 0
+        self._world_lock = threading.RLock()  # ticks and judge vs a scene change's thread
+        world = MutuallyExclusiveCallbackGroup()
+        scenes = MutuallyExclusiveCallbackGroup()  # one scene change at a time
+        self._executor_gate = SceneChangeClient(self, ReentrantCallbackGroup(), stop_requested)
         self.create_subscription(ControlCommand, rc.TOPICS["command"], self._on_command,
-                                 SENSOR_QOS)
-        self.create_service(LoadScene, "/sim/load_scene", self._on_load_scene)
-        self.create_service(Trigger, "/sim/reset", self._on_reset)
-        self.create_service(JudgeTrial, "/sim/judge", self._on_judge)
+                                 SENSOR_QOS, callback_group=world)
+        self.create_service(LoadScene, "/sim/load_scene", self._on_load_scene,
+                            callback_group=scenes)
+        self.create_service(ResetScene, "/sim/reset", self._on_reset, callback_group=scenes)
+        self.create_service(JudgeTrial, "/sim/judge", self._on_judge, callback_group=world)
         self._judge = None
         p = self.get_parameter
-        self._load(p("hand").value, p("object").value, p("mount").value,
-                   list(p("object_pose").value), int(p("seed").value))
-        self._timer = self.create_timer(self._timer_period(), self._on_timer)
+        start = [float(v) for v in p("arm_start").value]
+        self._build_scene(p("hand").value, p("object").value, p("mount").value,
+                          list(p("object_pose").value), int(p("seed").value),
+                          p("arm").value or None, tuple(start) if len(start) == 4 else None)
+        self._begin_epoch()
+        self._timer = self.create_timer(self._timer_period(), self._on_timer,
+                                        callback_group=world)
         self.get_logger().info(
             f"sim_bridge up: hand={p('hand').value} object={p('object').value!r} "
             f"mount={p('mount').value} pacing={p('pacing').value} "
@@ -118,6 +144,9 @@ class SimBridgeNode(Node):
                                         0.0, 30.0))
         d("camera_size", [160, 120], ParameterDescriptor(description="[width, height] px"))
         d("camera_height_m", 1.0, _float("camera height above the table", 0.2, 5.0))
+        d("scene_change_timeout_s", 60.0, _float(
+            "wall s a scene change waits for the skill executor (its safe stop included)",
+            1.0, 3600.0))
         d("mesh_dirs", ["runs/meshes"], ParameterDescriptor(
             description="directories a scene's mesh:path= / compound:path= names a file in "
             "(relative to the working directory; catalog objects keep their own files)",
@@ -137,24 +166,34 @@ class SimBridgeNode(Node):
             return self.world.config.control_period / self.get_parameter("real_time_factor").value
         return 0.02  # lockstep: only the resend watchdog runs on the timer
 
-    def _load(self, hand: str, spec: str, mount: str, pose: list, seed: int) -> None:
+    def _build_scene(self, hand: str, spec: str, mount: str, pose: list, seed: int,
+                     arm: str | None, arm_start: tuple | None) -> None:
+        """Replace the world's scene (SpecError etc. before anything changes)."""
         spec = confine_spec_paths(spec, self._file_roots)  # a file a request names: mesh_dirs
         pose3 = None
         if spec.strip().lower() != "none" and any(abs(v) > 0 for v in pose):
             if len(pose) != 3:
                 raise GraspNodesError(f"object_pose must be [x, y, yaw], got {pose}")
             pose3 = tuple(pose)
-        start = [float(v) for v in self.get_parameter("arm_start").value]
         self.world.load_scene(hand, spec, mount, object_pose=pose3, seed=seed,
-                              arm_start=tuple(start) if len(start) == 4 else None)
+                              arm_start=arm_start, arm=arm)
+
+    def _begin_epoch(self) -> None:
+        """Publish the scene's tick 0 (with a fresh image) and forget the old scene's state."""
         from sim_bridge.judge import TrialJudge
         from sim_bridge.sim_port import SimHandPort
 
         self._judge = TrialJudge(self.world) if self.world.obj is not None else None
         self._latest_cmd = None
+        self._waiting_tick = None
         self._next_camera_t = 0.0
         self._rt_origin = None
         self._publish_batch(SimHandPort(self.world).read())
+
+    def _next_epoch_start(self) -> int:
+        """Whole seconds at least 1 s past the current epoch's last stamp (ROS time never
+        runs back, and no old stamp falls into a tick window of the new epoch)."""
+        return math.floor(self._epoch_start_sec + self.world.now) + 2
 
     # ---- ticking ---------------------------------------------------------------------------
     def _publish_batch(self, batch: SensorBatch) -> None:
@@ -164,10 +203,11 @@ class SimBridgeNode(Node):
         sent: list[tuple[str, object]] = []
 
         def pub(kind: str, msg) -> None:
-            self._pubs[kind].publish(msg)
+            self._pubs[kind].publish(rc.shift_stamp(msg, e0))  # epoch time -> ROS time
             sent.append((kind, msg))
             counts[rc.TOPICS[kind]] = counts.get(rc.TOPICS[kind], 0) + 1
 
+        e0 = self._epoch_start_sec
         if batch.piezo is not None and batch.piezo.n_samples:
             pub("piezo", rc.piezo_msg(batch.piezo))
         if batch.taxels is not None and batch.taxels.n_samples:
@@ -185,32 +225,38 @@ class SimBridgeNode(Node):
             pub("arm_pose", rc.arm_pose_msg(batch.arm_pose, batch.t))
         if batch.arm_velocity is not None:
             pub("arm_velocity", rc.arm_velocity_msg(batch.arm_velocity, batch.t))
-        self._maybe_publish_camera(batch.t)
+        sent += self._maybe_publish_camera(batch.t)  # not counted: no tick waits on it
         tick = SimTick(tick=int(batch.tick), sim_time_s=float(batch.t),
                        period_s=float(self.world.config.control_period),
-                       lockstep=self.get_parameter("pacing").value == "lockstep")
-        tick.header.stamp = rc.to_time(batch.t)
+                       lockstep=self.get_parameter("pacing").value == "lockstep",
+                       epoch=self._epoch, epoch_start=Time(sec=e0), hand=self.world.scene.hand)
+        tick.header.stamp = rc.to_time(batch.t, e0)
         tick.topics = list(counts)
         tick.message_counts = list(counts.values())
         self._pubs["tick"].publish(tick)
-        self._pubs["clock"].publish(Clock(clock=rc.to_time(batch.t)))
+        self._pubs["clock"].publish(Clock(clock=rc.to_time(batch.t, e0)))
         self._last_tick_msg = tick
         self._last_sent = sent
         self._waiting_tick = int(batch.tick)
         self._last_publish_wall = time.monotonic()
 
-    def _maybe_publish_camera(self, t: float) -> None:
+    def _maybe_publish_camera(self, t: float) -> list[tuple[str, object]]:
+        """Render and publish the overhead camera when due (and at every epoch's t = 0);
+        returns what was published, for the lockstep re-send."""
         rate = self.get_parameter("camera_rate_hz").value
         if t + 1e-9 < self._next_camera_t:
-            return
+            return []
         self._next_camera_t = t + (1.0 / rate if rate > 0 else math.inf)
         w, h = (int(v) for v in self.get_parameter("camera_size").value)
         rgb, _depth, intr = self.world.render_overhead(
             center_xy=(0.0, 0.0), height_m=self.get_parameter("camera_height_m").value,
             width_px=w, height_px=h)
-        stamp = rc.to_time(t)
-        self._pubs["image"].publish(rc.image_msg(rgb, stamp))
-        self._pubs["camera_info"].publish(rc.camera_info_msg(intr, stamp))
+        stamp = rc.to_time(t, self._epoch_start_sec)
+        sent = [("image", rc.image_msg(rgb, stamp)), ("camera_info", rc.camera_info_msg(intr,
+                                                                                      stamp))]
+        for kind, msg in sent:
+            self._pubs[kind].publish(msg)
+        return sent
 
     def _step(self, cmd: ControlCmd | None) -> None:
         try:
@@ -233,17 +279,24 @@ class SimBridgeNode(Node):
         except (ValueError, KeyError, IndexError) as exc:
             self.get_logger().warning(f"malformed command: {exc}", throttle_duration_sec=1.0)
             return
-        if self.get_parameter("pacing").value != "lockstep":
-            self._latest_cmd = cmd
-            return
-        if self._waiting_tick is None or cmd.tick != self._waiting_tick:
-            return  # a stale or early answer: lockstep only accepts the tick it announced
-        self._waiting_tick = None
-        self._step(cmd)
+        with self._world_lock:
+            if int(msg.epoch) != self._epoch:
+                return  # an answer for a scene that is gone
+            if self.get_parameter("pacing").value != "lockstep":
+                self._latest_cmd = cmd
+                return
+            if self._waiting_tick is None or cmd.tick != self._waiting_tick:
+                return  # a stale or early answer: lockstep only accepts the tick it announced
+            self._waiting_tick = None
+            self._step(cmd)
 
     def _on_timer(self) -> None:
         if not self.context.ok():
             return
+        with self._world_lock:
+            self._on_timer_locked()
+
+    def _on_timer_locked(self) -> None:
         if self.get_parameter("pacing").value == "realtime":
             self._realtime_catch_up()
             return
@@ -283,28 +336,49 @@ class SimBridgeNode(Node):
         q = o.pose.orientation
         try:
             yaw = planar_yaw(q.x, q.y, q.z, q.w, "object pose orientation")
-            pose = [o.pose.position.x, o.pose.position.y, yaw]
-            self._load(scene.hand or self.get_parameter("hand").value,
-                       o.spec or "none", o.mount or "free", pose, int(scene.seed))
+            start = tuple(float(v) for v in scene.arm_start)
+            if len(start) not in (0, 4):
+                raise GraspNodesError(f"arm_start must be [x, y, z, yaw] or empty, got "
+                                      f"{list(start)}")
+            args = (scene.hand or self.world.scene.hand, o.spec or "none", o.mount or "free",
+                    [o.pose.position.x, o.pose.position.y, yaw], int(scene.seed),
+                    scene.arm or None, start or None)
         except (GraspNodesError, ValueError) as exc:
-            response.success, response.message = False, f"scene refused: {exc}"
-            self.get_logger().warning(response.message)
-            return response
-        response.success = True
-        response.message = f"loaded hand={scene.hand} object={o.spec!r} mount={o.mount}"
-        self.get_logger().info(response.message)
-        return response
+            return self._answer(response, False, f"scene refused: {exc}")
+        what = f"hand={args[0]} object={args[1]!r} mount={args[2]}"
+        return self._change_scene(response, f"loaded {what}", bool(request.abort_running),
+                                  lambda: self._build_scene(*args))
 
-    def _on_reset(self, _request, response: Trigger.Response):
+    def _on_reset(self, request: ResetScene.Request, response: ResetScene.Response):
+        return self._change_scene(response, "scene reset", bool(request.abort_running),
+                                  self.world.reset)
+
+    def _change_scene(self, response, done: str, abort_running: bool,
+                      change: Callable[[], None]):
+        """Ask the skill executor, change the scene, start a new epoch, tell the executor."""
+        wait_s = float(self.get_parameter("scene_change_timeout_s").value)
+        may, why = self._executor_gate.begin(abort_running, wait_s)
+        if not may:
+            return self._answer(response, False, f"{why}; the scene was not changed")
+        epoch = 0
         try:
-            from sim_bridge.sim_port import SimHandPort
+            with self._world_lock:
+                start = self._next_epoch_start()
+                change()  # GraspNodesError: the old scene is still there, same epoch
+                self._epoch, self._epoch_start_sec = self._epoch + 1, start
+                self._begin_epoch()
+                epoch = self._epoch
+        except (GraspNodesError, ValueError) as exc:
+            return self._answer(response, False, f"scene refused: {exc}")
+        finally:
+            self._executor_gate.end(epoch, wait_s)
+        note = "" if why in ("no skill running", "no skill executor to ask") else f" ({why})"
+        return self._answer(response, True, f"{done}, epoch {epoch}{note}")
 
-            self.world.reset()
-            self._publish_batch(SimHandPort(self.world).read())
-        except GraspNodesError as exc:
-            response.success, response.message = False, str(exc)
-            return response
-        response.success, response.message = True, "scene reset"
+    def _answer(self, response, success: bool, message: str):
+        response.success, response.message = success, message
+        log = self.get_logger().info if success else self.get_logger().warning
+        log(message)
         return response
 
     def _on_judge(self, request: JudgeTrial.Request, response: JudgeTrial.Response):
@@ -313,14 +387,15 @@ class SimBridgeNode(Node):
         from sim_bridge.judge import shake
         from sim_bridge.sim_port import SimHandPort
 
-        if self._judge is None:
-            response.success, response.outcome = False, "missed"
-            response.reason = "no object in the scene"
-            return response
-        if request.shake:
-            shake(SimHandPort(self.world), self._judge)
-            self._publish_batch(self.world.last_batch)
-        verdict = self._judge.judge(request.skill_outcome or "success")
+        with self._world_lock:
+            if self._judge is None:
+                response.success, response.outcome = False, "missed"
+                response.reason = "no object in the scene"
+                return response
+            if request.shake:
+                shake(SimHandPort(self.world), self._judge)
+                self._publish_batch(self.world.last_batch)
+            verdict = self._judge.judge(request.skill_outcome or "success")
         response.success, response.outcome = bool(verdict.success), verdict.outcome
         response.reason = verdict.reason
         response.rise_m, response.displacement_m = float(verdict.rise_m), float(

@@ -14,7 +14,9 @@ space_sweeper_node.ready_ticks/map_tick/snapshot_msg). Differences from a live n
 because a bag has no wall clock: an announced tick that never completes is released only when a
 newer tick completes or at the end of the bag (never by `tick_timeout_s`); /map/snapshot is
 written once, at the end, stamped with the last tick's sim time (the node publishes at
-`publish_rate_hz` of wall time); /diagnostics is not produced.
+`publish_rate_hz` of wall time); /diagnostics is not produced. A new scene epoch in the bag
+(a load or reset, docs/design.md "Epochs and ticks") starts a fresh detector and map, as in
+the nodes.
 """
 
 from __future__ import annotations
@@ -98,20 +100,36 @@ class ContactDetectorProcessor:
 
     def __init__(self, hand: str, params: dict | None = None, frame_id: str = "hand",
                  calibration_file: str = "") -> None:
-        from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS, HandContactDetector
+        from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS
         from grasp_nodes.nodes import contact_detector_node as cd
 
         self._cd = cd
-        self.hand = cd.resolve_hand(hand)
-        self.detector = HandContactDetector(self.hand, {**DEFAULT_PARAMS, **(params or {})})
-        self.flexure_angles = (cd.FlexureAngles(self.hand, calibration_file)
-                               if self.hand.flexure_joints else None)
-        self.checker = cd.MessageChecker(
-            self.hand, self.flexure_angles.n_channels if self.flexure_angles else None)
-        self.assembler = cd.OverdueTickAssembler(set(cd.KINDS))
+        self._params = {**DEFAULT_PARAMS, **(params or {})}
+        self._calibration_file = calibration_file
+        self._build(hand)
+        self.assembler = cd.OverdueTickAssembler(set(cd.KINDS), accept=self._accept_for_hand)
         self.frame_id = frame_id
         self.kind_of = {cd.TOPICS[k]: k for k in (*cd.KINDS, "tick")}
         self.stats = {"ticks": 0, "failed_updates": 0, "rejected": 0, "forced": 0}
+
+    def _build(self, hand: str) -> None:
+        """A fresh detector for `hand` (at the start and at every new epoch, as the node)."""
+        from grasp_nodes.core.contact_fusion import HandContactDetector
+
+        self.hand = self._cd.resolve_hand(hand)
+        self.detector = HandContactDetector(self.hand, self._params)
+        self.flexure_angles = (self._cd.FlexureAngles(self.hand, self._calibration_file)
+                               if self.hand.flexure_joints else None)
+        self.checker = self._cd.MessageChecker(
+            self.hand, self.flexure_angles.n_channels if self.flexure_angles else None)
+
+    def _accept_for_hand(self, kind: str, msg) -> bool:
+        try:
+            self.checker.check_hand(kind, msg)
+        except self._cd.INPUT_ERRORS:
+            self.stats["rejected"] += 1
+            return False
+        return True
 
     @property
     def input_topics(self) -> tuple[str, ...]:
@@ -122,11 +140,14 @@ class ContactDetectorProcessor:
         if kind is None:
             return []
         try:
-            self._cd.check_input(self.checker, kind, msg)
+            self._cd.check_input(self.checker, kind, msg, hand_part=False)
         except self._cd.INPUT_ERRORS:
             self.stats["rejected"] += 1
             return []
+        epoch = self.assembler.epoch
         self.assembler.add(kind, msg)
+        if epoch is not None and self.assembler.epoch != epoch:
+            self._build(self.assembler.hand or self.hand.name)
         # no wall clock offline: only a newer complete tick releases an incomplete one
         return self._run(self.assembler.pop_ready(math.inf))
 
@@ -136,15 +157,17 @@ class ContactDetectorProcessor:
     def _run(self, batches) -> list[tuple[str, Any]]:
         out = []
         for batch in batches:
+            e0 = self.assembler.epoch_start_sec
             try:
-                _, msg = self._cd.detect_tick(self.detector, batch, (), self.frame_id)
+                _, msg = self._cd.detect_tick(self.detector, batch, (), self.frame_id, e0)
             except self._cd.DETECTOR_ERRORS:
                 self.stats["failed_updates"] += 1
                 continue
             self.stats["ticks"] += 1
             out.append(("/contacts", msg))
             try:
-                angles = self._cd.joint_angles_msg(self.flexure_angles, batch, self.frame_id)
+                angles = self._cd.joint_angles_msg(self.flexure_angles, batch, self.frame_id,
+                                                   e0)
             except self._cd.INPUT_ERRORS:
                 self.stats["rejected"] += 1
                 continue
@@ -188,20 +211,32 @@ class SpaceSweeperProcessor:
         from grasp_nodes.ros_conversions import joint_sample_from_msg
 
         if topic in self.INPUTS:
+            epoch = self.assembler.epoch
             self.assembler.add(self.INPUTS[topic], msg)
+            if epoch is not None and self.assembler.epoch != epoch:
+                self._start_epoch()
             for batch in self.assembler.pop_complete():
                 self.batches[batch.tick] = batch
         elif topic == "/hand/joint_angles":
-            s = joint_sample_from_msg(msg)
+            s = joint_sample_from_msg(msg, self.assembler.epoch_start_sec)
             self.angles.append((s.t, s))
             del self.angles[:-20]
             return []
         elif topic == "/contacts":
-            self.contacts[int(msg.tick)] = msg
+            if self.assembler.epoch is None or int(msg.epoch) == self.assembler.epoch:
+                self.contacts[int(msg.tick)] = msg
         else:
             return []
         self._map(self.wait_ticks)
         return []
+
+    def _start_epoch(self) -> None:
+        """A new scene: the map starts over, as in the node."""
+        self.batches.clear()
+        self.contacts.clear()
+        self.angles.clear()
+        self.q = None
+        self.sweeper.reset()
 
     def finish(self) -> list[tuple[str, Any]]:
         from grasp_nodes.ros_conversions import to_time

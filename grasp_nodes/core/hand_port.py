@@ -93,6 +93,9 @@ class SensorBatch:
     wrench: SampleBatch | None = None  # mount F/T: names fx,fy,fz,tx,ty,tz
     arm_pose: np.ndarray | None = None  # measured palm pose [x, y, z, yaw]
     arm_velocity: np.ndarray | None = None  # [vx, vy, vz, wyaw]
+    # scene epoch (docs/design.md "Epochs and ticks"): a scene load or reset starts a new one
+    # and restarts tick and t; always 0 in-process, where a port holds one scene
+    epoch: int = 0
 
 
 @dataclass

@@ -1,4 +1,5 @@
-"""A small ROS client for the skill services and the simulator's judge (trials, the demo)."""
+"""A small ROS client for the skill services and the simulator's services (trials, the demo,
+the soak): /skills/<name>, /sim/judge, /sim/load_scene, /sim/reset."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import math
 from grasp_nodes.core.errors import GraspNodesError, SkillError
 
 JUDGE_TIMEOUT_S = 180.0
+SCENE_TIMEOUT_S = 120.0  # a load waits for the executor's safe stop when aborting a skill
 
 
 class SkillClient:
@@ -24,6 +26,7 @@ class SkillClient:
         self._context = rclpy.Context()
         rclpy.init(context=self._context, domain_id=self.domain_id)
         self._node = rclpy.create_node(self.name, context=self._context)
+        self._clients: dict[str, object] = {}
         self._executor = SingleThreadedExecutor(context=self._context)  # two calls: plain
         self._executor.add_node(self._node)
         return self
@@ -39,11 +42,14 @@ class SkillClient:
     def _call(self, srv_type, name: str, request, timeout_s: float):
         from grasp_nodes.nodes.runtime import spin_until
 
-        client = self._node.create_client(srv_type, name)
+        client = self._clients.get(name)
+        if client is None:  # one client per service: a soak makes thousands of calls
+            client = self._clients[name] = self._node.create_client(srv_type, name)
         if not spin_until(self._executor, client.service_is_ready, 60.0):
             raise GraspNodesError(f"service {name} is not available")
         future = client.call_async(request)
         if not spin_until(self._executor, future.done, timeout_s):
+            client.remove_pending_request(future)
             raise GraspNodesError(f"{name} gave no answer within {timeout_s:.0f} s")
         return future.result()
 
@@ -66,6 +72,32 @@ class SkillClient:
         if not response.accepted:
             raise SkillError(f"/skills/{skill} refused the request: {response.result.reason}")
         return result_dict(response.result)
+
+    def load_scene(self, hand: str, object_spec: str, mount: str = "free", seed: int = 0,
+                   arm: str = "", arm_start=(), abort_running: bool = False) -> str:
+        """/sim/load_scene (object at its spec's pose); GraspNodesError with the simulator's
+        reason if refused (busy, bad scene). Returns its message."""
+        from grasp_interfaces.srv import LoadScene
+
+        request = LoadScene.Request(abort_running=abort_running)
+        request.scene.hand, request.scene.seed, request.scene.arm = hand, int(seed), arm
+        request.scene.arm_start = [float(v) for v in arm_start]
+        request.scene.object.spec, request.scene.object.mount = object_spec, mount
+        request.scene.object.pose.orientation.w = 1.0
+        response = self._call(LoadScene, "/sim/load_scene", request, SCENE_TIMEOUT_S)
+        if not response.success:
+            raise GraspNodesError(f"/sim/load_scene refused: {response.message}")
+        return response.message
+
+    def reset(self, abort_running: bool = False) -> str:
+        """/sim/reset; GraspNodesError with the reason if refused. Returns its message."""
+        from grasp_interfaces.srv import ResetScene
+
+        response = self._call(ResetScene, "/sim/reset",
+                              ResetScene.Request(abort_running=abort_running), SCENE_TIMEOUT_S)
+        if not response.success:
+            raise GraspNodesError(f"/sim/reset refused: {response.message}")
+        return response.message
 
     def judge(self, skill_outcome: str, shake: bool) -> dict:
         """The simulator's ground-truth judgement (/sim/judge), after an optional 3 s shake."""

@@ -6,6 +6,11 @@ process) is launched with the planned scene; the trial is a call of /skills/<ski
 lab's judgement comes from /sim/judge (ground truth, shaking included). The skill executor
 holds the simulator at tick 0 until the skill starts, so the skill sees the same ticks as an
 in-process run and, in lockstep, the same trajectory.
+
+`TrialSession` runs any number of trials back to back on ONE such graph: each trial loads its
+plan's scene through /sim/load_scene (or, for the same scene again, /sim/reset), which starts
+a new epoch (docs/design.md "Epochs and ticks") in which every node starts over as freshly
+launched, so each trial gives the result a fresh graph gives.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from grasp_nodes.core.errors import SkillError
 from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.experiments.trial import TrialPlan, plan_trial, trial_record
 from grasp_nodes.launch import GraphSpec, NodeSpec, launch
@@ -81,6 +87,41 @@ def _run_metadata(plan: TrialPlan) -> dict[str, str]:
 
 def _call_skill_and_judge(plan: TrialPlan, running, timeout_s: float) -> tuple[dict, dict]:
     with SkillClient(running.domain_id, "grasp_trial_client") as client:
-        result = client.run(plan.skill, plan.target, plan.params, timeout_s)
-        verdict = client.judge(result["outcome"], plan.shake and result["success"])
+        return _skill_and_judge(plan, client, timeout_s)
+
+
+def _skill_and_judge(plan: TrialPlan, client: SkillClient, timeout_s: float
+                     ) -> tuple[dict, dict]:
+    result = client.run(plan.skill, plan.target, plan.params, timeout_s)
+    verdict = client.judge(result["outcome"], plan.shake and result["success"])
     return result, verdict
+
+
+def _scene_of(plan: TrialPlan) -> tuple:
+    return (plan.hand, plan.object_spec, plan.mount, plan.seed, plan.arm, plan.start)
+
+
+class TrialSession:
+    """Trials back to back on one running trial graph (`trial_graph`, any plan's): each
+    `run(plan)` loads the plan's scene (`reset=True`: resets the scene the previous trial
+    loaded, which must be the plan's), calls the skill and the judge; the same dict as
+    run_trial_ros."""
+
+    def __init__(self, client: SkillClient) -> None:
+        self.client = client
+        self._scene: tuple | None = None
+
+    def run(self, plan: TrialPlan, timeout_s: float = 600.0, reset: bool = False) -> dict:
+        scene = _scene_of(plan)
+        if reset:
+            if scene != self._scene:
+                raise SkillError(f"reset would re-run {self._scene}, not the plan's {scene}")
+            self.client.reset()
+        else:
+            self.client.load_scene(plan.hand, plan.object_spec, plan.mount, plan.seed,
+                                   plan.arm, plan.start)
+            self._scene = scene
+        result, verdict = _skill_and_judge(plan, self.client, timeout_s)
+        out = trial_record(plan, result, verdict, plan.shake and result["success"])
+        out["path"] = "ros"
+        return out

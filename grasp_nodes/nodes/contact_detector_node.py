@@ -68,13 +68,13 @@ from grasp_nodes.nodes.contact_msgs import contact_state_msg
 from grasp_nodes.ros_conversions import (
     TOPICS,
     TickAssembler,
-    _to_batch,
     arm_pose_from_msg,
     flexure_from_msg,
     from_time,
     joint_sample_from_msg,
     message_types,
     piezo_from_msg,
+    shift_stamp,
     taxels_from_msg,
     to_time,
 )
@@ -188,7 +188,12 @@ def _check_names(names, known: set[str], what: str) -> None:
 
 
 class MessageChecker:
-    """Rejects (ConfigError with the reason) messages the hand's detector cannot take."""
+    """Rejects (ConfigError with the reason) messages the hand's detector cannot take.
+
+    Two parts: `check_generic` (stamp, sizes, NaN: the same for every hand) and `check_hand`
+    (names and channel counts of this hand); `check` does both. In sim_tick mode the node runs
+    the hand part only when a message joins its tick, because the messages of a new scene's
+    first tick may arrive before the /sim/tick that names the new scene's hand."""
 
     def __init__(self, hand: HandInfo, flexure_channels: int | None) -> None:
         self.pads = {lk.piezo_pad for lk in hand.links if lk.piezo_pad}
@@ -199,20 +204,37 @@ class MessageChecker:
         self.flexure_channels = flexure_channels
 
     def check(self, kind: str, msg) -> None:
+        self.check_generic(kind, msg)
+        self.check_hand(kind, msg)
+
+    def check_generic(self, kind: str, msg) -> None:
         stamp = from_time(msg.header.stamp)
         if not math.isfinite(stamp):
             raise ConfigError(f"{kind}: bad stamp")
         getattr(self, f"_{kind}")(msg)
 
+    def check_hand(self, kind: str, msg) -> None:
+        if kind == "piezo" and self.pads:
+            _check_names(msg.pad_names, self.pads, "piezo pads")
+        elif kind == "taxels" and self.taxels:
+            _check_names(msg.taxel_names, self.taxels, "taxels")
+        elif kind == "flexure" and self.flexure:
+            _check_names(msg.joint_names, self.flexure, "flexure joints")
+            n_ch = int(msg.channels_per_joint)
+            if self.flexure_channels is not None and n_ch != self.flexure_channels:
+                raise ConfigError(f"flexure: {n_ch} channels per joint, calibration needs "
+                                  f"{self.flexure_channels}")
+        elif kind in ("encoders", "servos"):
+            known = self.encoders if kind == "encoders" else self.servos
+            if known and not set(msg.name) <= known:
+                what = "joint_states" if kind == "encoders" else "servo_states"
+                raise ConfigError(f"{what}: unknown names {sorted(set(msg.name) - known)}")
+
     def _piezo(self, msg: PiezoArray) -> None:
         _check_batch(msg.pad_names, msg.n_samples, msg.sample_period_s, msg.voltage, "piezo")
-        if self.pads:
-            _check_names(msg.pad_names, self.pads, "piezo pads")
 
     def _taxels(self, msg: TaxelArray) -> None:
         _check_batch(msg.taxel_names, msg.n_samples, msg.sample_period_s, msg.pressure, "taxels")
-        if self.taxels:
-            _check_names(msg.taxel_names, self.taxels, "taxels")
 
     def _flexure(self, msg: FlexureSignals) -> None:
         n_ch = int(msg.channels_per_joint)
@@ -220,27 +242,20 @@ class MessageChecker:
             raise ConfigError("flexure: channels_per_joint < 1")
         names = [f"{j}/{k}" for j in msg.joint_names for k in range(n_ch)]
         _check_batch(names, msg.n_samples, msg.sample_period_s, msg.voltage, "flexure")
-        if self.flexure:
-            _check_names(msg.joint_names, self.flexure, "flexure joints")
-            if self.flexure_channels is not None and n_ch != self.flexure_channels:
-                raise ConfigError(f"flexure: {n_ch} channels per joint, calibration needs "
-                                  f"{self.flexure_channels}")
 
-    def _joints(self, msg: JointState, known: set[str], what: str) -> None:
+    def _joints(self, msg: JointState, what: str) -> None:
         if len(msg.position) != len(msg.name) or len(msg.name) == 0:
             raise ConfigError(f"{what}: {len(msg.name)} names, {len(msg.position)} positions")
         if len(msg.effort) not in (0, len(msg.name)):
             raise ConfigError(f"{what}: {len(msg.effort)} efforts for {len(msg.name)} names")
         if not (_finite(msg.position) and _finite(msg.effort)):
             raise ConfigError(f"{what}: NaN or inf in the data")
-        if known and not set(msg.name) <= known:
-            raise ConfigError(f"{what}: unknown names {sorted(set(msg.name) - known)}")
 
     def _encoders(self, msg: JointState) -> None:
-        self._joints(msg, self.encoders, "joint_states")
+        self._joints(msg, "joint_states")
 
     def _servos(self, msg: JointState) -> None:
-        self._joints(msg, self.servos, "servo_states")
+        self._joints(msg, "servo_states")
 
     def _arm_pose(self, msg: PoseStamped) -> None:
         p, q = msg.pose.position, msg.pose.orientation
@@ -262,17 +277,20 @@ class OverdueTickAssembler(TickAssembler):
     a newer tick is complete (DDS keeps per-topic order, so its missing message is lost) or
     it has waited `timeout_s` of wall time since its SimTick arrived."""
 
-    def __init__(self, kinds: set[str], max_pending: int = 50) -> None:
-        super().__init__(kinds, max_pending)
+    def __init__(self, kinds: set[str], max_pending: int = 50, accept=None) -> None:
+        super().__init__(kinds, max_pending, accept)
         self.forced = 0
         self._arrived: dict[int, float] = {}
 
     def add(self, kind: str, msg) -> None:
-        if kind == "tick":
+        super().add(kind, msg)  # first: a new epoch must forget the old ticks' arrivals
+        if kind == "tick" and int(msg.tick) in self._ticks:
             self._arrived.setdefault(int(msg.tick), time.monotonic())
-        super().add(kind, msg)
         if len(self._arrived) > len(self._ticks):
             self._arrived = {k: v for k, v in self._arrived.items() if k in self._ticks}
+
+    def _on_new_epoch(self) -> None:
+        self._arrived.clear()  # tick numbers start over: an old arrival is not this tick's
 
     def pop_ready(self, timeout_s: float, now: float | None = None) -> list[SensorBatch]:
         now = time.monotonic() if now is None else now
@@ -287,7 +305,7 @@ class OverdueTickAssembler(TickAssembler):
             self.forced += 1
             if pending.tick_msg is not None:
                 self._mark_delivered(pending)
-            out.append(_to_batch(pending))
+            out.append(self._to_batch(pending))
             out += self.pop_complete()
         return out
 
@@ -318,30 +336,36 @@ INPUT_ERRORS = (GraspNodesError, ValueError, TypeError, OverflowError)
 DETECTOR_ERRORS = (GraspNodesError, ValueError, IndexError, FloatingPointError)
 
 
-def check_input(checker: MessageChecker, kind: str, msg) -> None:
-    """Raise (one of INPUT_ERRORS) if a sensor or /sim/tick message must be skipped."""
+def check_input(checker: MessageChecker, kind: str, msg, hand_part: bool = True) -> None:
+    """Raise (one of INPUT_ERRORS) if a sensor or /sim/tick message must be skipped;
+    `hand_part` False leaves the hand's names to `checker.check_hand` (sim_tick mode)."""
     if kind == "tick":
         check_tick(msg)
-    else:
+    elif hand_part:
         checker.check(kind, msg)
+    else:
+        checker.check_generic(kind, msg)
 
 
 def detect_tick(detector: HandContactDetector, batch: SensorBatch,
-                extra_stale: tuple[str, ...] = (), frame_id: str = "hand"
-                ) -> tuple[HandContactState, ContactState]:
-    """One detector update and its /contacts message; raises one of DETECTOR_ERRORS."""
+                extra_stale: tuple[str, ...] = (), frame_id: str = "hand",
+                epoch_start_sec: int = 0) -> tuple[HandContactState, ContactState]:
+    """One detector update and its /contacts message (tick and epoch of the batch, stamped in
+    ROS time); raises one of DETECTOR_ERRORS."""
     state = detector.update(batch)
-    return state, contact_state_msg(state, extra_stale, frame_id)
+    msg = contact_state_msg(state, extra_stale, frame_id)
+    msg.epoch = int(batch.epoch)
+    return state, shift_stamp(msg, epoch_start_sec)
 
 
 def joint_angles_msg(flexure_angles: FlexureAngles | None, batch: SensorBatch,
-                     frame_id: str = "hand") -> JointState | None:
+                     frame_id: str = "hand", epoch_start_sec: int = 0) -> JointState | None:
     """/hand/joint_angles of a tick (None: no flexure sensors or no flexure samples)."""
     if flexure_angles is None or batch.flexure is None or batch.flexure.n_samples == 0:
         return None
     names, theta, t = flexure_angles.angles(batch.flexure)
     msg = JointState()
-    msg.header.stamp = to_time(t)
+    msg.header.stamp = to_time(t, epoch_start_sec)
     msg.header.frame_id = frame_id
     msg.name = list(names)
     msg.position = [float(v) for v in theta]
@@ -361,6 +385,7 @@ class ContactDetectorNode(Node):
                               f"got {self.tick_source!r}")
         self._node_values = {k: self._p(k) for k in NODE_PARAMS}
         params = {k: self._p(k) for k in DEFAULT_PARAMS}
+        self._flexure_cache: dict[str, FlexureAngles] = {}
         self._build_hand(str(self._p("hand")), params)  # ConfigError/SpecError: fail at start
         self.rejected: dict[str, int] = dict.fromkeys((*KINDS, "tick"), 0)
         self.processed = 0
@@ -372,7 +397,7 @@ class ContactDetectorNode(Node):
         self._since = time.monotonic()
         self._timer_tick = 0
         self._buffers = {k: deque(maxlen=TIMER_BUFFER) for k in KINDS}
-        self._assembler = OverdueTickAssembler(set(KINDS))
+        self._assembler = OverdueTickAssembler(set(KINDS), accept=self._accept_for_hand)
 
         frame = str(self._p("frame_id"))
         self._frame = frame
@@ -430,8 +455,10 @@ class ContactDetectorNode(Node):
         hand = resolve_hand(name)
         detector = HandContactDetector(hand, params)
         angles = None
-        if hand.flexure_joints:
-            angles = FlexureAngles(hand, str(self._p("flexure_calibration_file")))
+        if hand.flexure_joints:  # cached: reading the calibrations takes ~0.5 s, and a graph
+            angles = self._flexure_cache.get(name) or FlexureAngles(  # may switch per scene
+                hand, str(self._p("flexure_calibration_file")))
+            self._flexure_cache[name] = angles
         checker = MessageChecker(hand, angles.n_channels if angles else None)
         self.hand, self.detector, self.flexure_angles, self.checker = (
             hand, detector, angles, checker)
@@ -506,7 +533,7 @@ class ContactDetectorNode(Node):
 
     def _on_sensor(self, kind: str, msg) -> None:
         try:
-            check_input(self.checker, kind, msg)
+            check_input(self.checker, kind, msg, hand_part=self.tick_source == "timer")
         except INPUT_ERRORS as exc:
             self._reject(kind, exc)
             return
@@ -518,6 +545,16 @@ class ContactDetectorNode(Node):
         self._assembler.add(kind, msg)
         self._process(self._assembler.pop_ready(self._tick_timeout()))
 
+    def _accept_for_hand(self, kind: str, msg) -> bool:
+        """The hand part of the checks, once the message's tick (and so its scene's hand) is
+        known: a message of a new scene may arrive before the /sim/tick naming its hand."""
+        try:
+            self.checker.check_hand(kind, msg)
+        except INPUT_ERRORS as exc:
+            self._reject(kind, exc)
+            return False
+        return True
+
     def _on_tick(self, msg: SimTick) -> None:
         try:
             check_input(self.checker, "tick", msg)
@@ -526,11 +563,31 @@ class ContactDetectorNode(Node):
             return
         self._last_seen["tick"] = time.monotonic()
         self._counts["tick"] += 1
+        epoch = self._assembler.epoch
         self._assembler.add("tick", msg)
+        if epoch is not None and self._assembler.epoch != epoch:
+            self._start_epoch()
         for tick in self._assembler.pop_repeats():  # the simulator still waits on this tick
             if self._last_msg is not None and self._last_msg.tick == tick:
                 self._contacts_pub.publish(self._last_msg)
         self._process(self._assembler.pop_ready(self._tick_timeout()))
+
+    def _start_epoch(self) -> None:
+        """A new scene (docs/design.md "Epochs and ticks"): start from a fresh detector, as a
+        freshly launched node would (baselines, filters, open windows belong to the old
+        scene), for the hand the new scene has."""
+        hand = self._assembler.hand or self.hand.name
+        if hand != self.hand.name:  # the parameter's own validation rebuilds the detector
+            result = self.set_parameters([Parameter("hand", Parameter.Type.STRING, hand)])[0]
+            if result.successful:
+                self.get_logger().info(f"epoch {self._assembler.epoch}: hand {hand}")
+                self._last_msg = None
+                return
+            self.get_logger().error(f"epoch {self._assembler.epoch}: cannot follow hand "
+                                    f"{hand!r} ({result.reason}); keeping {self.hand.name}")
+        self.detector = HandContactDetector(self.hand, self.detector.get_params())
+        self._last_msg = None
+        self.last_state = None
 
     def _tick_timeout(self) -> float:
         return float(self._node_values["tick_timeout_s"])
@@ -557,7 +614,8 @@ class ContactDetectorNode(Node):
     def _process(self, batches: list[SensorBatch], extra_stale: tuple[str, ...] = ()) -> None:
         for batch in batches:
             try:
-                state, msg = detect_tick(self.detector, batch, extra_stale, self._frame)
+                state, msg = detect_tick(self.detector, batch, extra_stale, self._frame,
+                                         self._assembler.epoch_start_sec)
             except DETECTOR_ERRORS as exc:
                 self.failed_updates += 1
                 self.get_logger().warning(f"tick {batch.tick} skipped: {exc}",
@@ -568,7 +626,8 @@ class ContactDetectorNode(Node):
             self._last_msg = msg  # repeated if the simulator re-announces this tick
             self._contacts_pub.publish(msg)
             try:
-                angles = joint_angles_msg(self.flexure_angles, batch, self._frame)
+                angles = joint_angles_msg(self.flexure_angles, batch, self._frame,
+                                          self._assembler.epoch_start_sec)
             except (GraspNodesError, ValueError) as exc:
                 self.rejected["flexure"] += 1
                 self.get_logger().warning(f"flexure angles skipped: {exc}",

@@ -89,8 +89,10 @@ def verdict_fields(msg: ContactState, verdict) -> None:
     msg.verdict_t_first = float(verdict.t_first)
 
 
-def contact_state_from_msg(msg: ContactState, hand=None) -> HandContactState:
-    """ContactState -> HandContactState, so skills see over ROS what they see in-process."""
+def contact_state_from_msg(msg: ContactState, hand=None,
+                           epoch_start_sec: int = 0) -> HandContactState:
+    """ContactState -> HandContactState, so skills see over ROS what they see in-process
+    (`t` in epoch time: the stamp less its epoch's start, ros_conversions.from_time)."""
     from grasp_nodes.core.contact_truth_table import Verdict
     from grasp_nodes.ros_conversions import from_time
 
@@ -110,7 +112,8 @@ def contact_state_from_msg(msg: ContactState, hand=None) -> HandContactState:
     if msg.verdict_kind:
         verdict = Verdict(msg.verdict_kind, msg.verdict_link or None, tuple(msg.verdict_pads),
                           msg.verdict_rule, float(msg.verdict_t_first))
-    return HandContactState(tick=int(msg.tick), t=from_time(msg.header.stamp), links=links,
+    return HandContactState(tick=int(msg.tick), t=from_time(msg.header.stamp, epoch_start_sec),
+                            links=links,
                             error_state=errors.get(msg.error_state, "none"),
                             error_detail=msg.error_detail,
                             stale_inputs=tuple(msg.stale_inputs), verdict=verdict)

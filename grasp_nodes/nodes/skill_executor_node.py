@@ -2,17 +2,31 @@
 
 - One service per registered skill at `/skills/<name>` (grasp_interfaces/RunSkill). A request
   with no target and no object estimate means "use perception" (the latest overhead camera
-  image → segmentation → ellipse fit, §5.4.1, plus the configured perception error model).
-- `/skills/cancel` (std_srvs/Trigger) aborts the running skill safely.
+  image of the current scene → segmentation → ellipse fit, §5.4.1, plus the configured
+  perception error model).
+- `/skills/cancel` (std_srvs/Trigger) aborts the running skill safely and answers once the
+  executor is idle again: after the safe stop (SAFE_OPEN_S of ticks), or, if the ticks have
+  stopped, when the watchdog ends the skill.
+- `/skills/scene_change` (grasp_interfaces/SceneChange): the simulator asks before and tells
+  after a scene load or reset. BEGIN is refused ("busy: ...") while a skill runs unless the
+  request says abort_running; then the skill is aborted through the safe stop first. From BEGIN
+  to END no skill is accepted; after END skills start on ticks of the new epoch only.
 - `/skills/state` (grasp_interfaces/SkillFeedback): every tick while a skill runs, 1 Hz idle.
 - One skill at a time: a request while busy is refused with a reason (accepted = false).
 
 Every control tick (one `/sim/tick` plus its sensor messages, rebuilt with TickAssembler, and
-the contact detector's `/contacts` of the same tick) is answered with one ControlCommand on
-`/control/command` — a hold command when idle — so the simulator's lockstep never stalls on us.
-If `/contacts` does not arrive within `contacts_timeout_s` (wall) the tick is answered without
-it: a running skill is aborted ("contact_detector silent") and the arm stopped / hand opened,
-exactly as the in-process runner does on a stale sensor.
+the contact detector's `/contacts` of the same (epoch, tick)) is answered with one
+ControlCommand on `/control/command` — a hold command when idle — so the simulator's lockstep
+never stalls on us. If `/contacts` does not arrive within `contacts_timeout_s` (wall) the tick
+is answered without it: a running skill is aborted ("contact_detector silent") and the arm
+stopped / hand opened, exactly as the in-process runner does on a stale sensor.
+
+Epochs (docs/design.md "Epochs and ticks"): a tick of a newer epoch means the scene was
+replaced; ticks, contact states and images of older epochs are dropped, the hand follows
+SimTick.hand, and a skill still running on the old scene (a scene change nobody asked us
+about) ends "aborted" at once. Watchdog: a running skill that gets no tick for
+`tick_timeout_s` of wall time ends with outcome "stalled" (its sim-time limit cannot fire
+without ticks) and the executor is idle again.
 
 Service calls block until the skill ends, so the node needs a multi-threaded executor: the
 services run in a reentrant callback group, ticks in their own group. `node_main` spins this
@@ -26,13 +40,15 @@ import math
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 from grasp_interfaces.msg import ContactState, ControlCommand, SkillFeedback
-from grasp_interfaces.srv import RunSkill
+from grasp_interfaces.srv import RunSkill, SceneChange
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
@@ -43,31 +59,36 @@ from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
-from grasp_nodes.core.skills.base import open_hand_cmd
+from grasp_nodes.core.skills.safe_stop import SafeStop, safe_stop_cmd
 from grasp_nodes.launch.component import node_main, stop_requested
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-SAFE_OPEN_S = 0.5  # as grasp_nodes.core.skills.runner: stop + open for this long on abort
+MAX_PARAM_TEXT = 256  # characters of one RunSkill.param_values entry
+WAIT_POLL_S = 0.05  # service threads poll their condition this often (ticks run meanwhile)
 
 
 class _Run:
     """The running skill and its bookkeeping (owned by the tick callback)."""
 
-    def __init__(self, skill, request: SkillRequest) -> None:
+    def __init__(self, skill, request: SkillRequest, min_epoch: int) -> None:
         self.skill = skill
         self.request = request
+        self.min_epoch = min_epoch  # starts on a tick of this epoch or later
+        self.epoch: int | None = None  # the epoch it started in
         self.started = False
         self.forces = PlanarForceMonitor()
-        self.safe_ticks_left = 0
+        self.safe_stop: SafeStop | None = None
         self.done = threading.Event()
         self.result: SkillResult | None = None
         self.cancel_reason = ""
         self.started_wall = time.monotonic()
+        self.last_tick_wall = self.started_wall  # watchdog: wall time of its latest tick
+        self.last_t = 0.0  # sim time of its latest tick
 
 
 class SkillExecutorNode(Node):
-    """Grasping skills as services /skills/<name>; one at a time; safe abort."""
+    """Grasping skills as services /skills/<name>; one at a time; safe abort; watchdog."""
 
     NEEDS_MULTI_THREADED_EXECUTOR = True
 
@@ -77,18 +98,21 @@ class SkillExecutorNode(Node):
         self._hand_name = ""
         self._hand = None
         self._set_hand(self.get_parameter("hand").value)
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # _run, the scene gate, _min_epoch
         self._run: _Run | None = None
+        self._gate_since: float | None = None  # wall time a scene change began (None: open)
+        self._min_epoch = 0
         self._asm = rc.TickAssembler()
-        self._contacts: OrderedDict[int, ContactState] = OrderedDict()
-        self._waiting: OrderedDict[int, tuple[SensorBatch, float]] = OrderedDict()
+        self._scene_epoch: int | None = None  # the epoch whose start is fully handled
+        self._contacts: OrderedDict[tuple[int, int], ContactState] = OrderedDict()
+        self._waiting: OrderedDict[tuple[int, int], tuple[SensorBatch, float]] = OrderedDict()
         self._image: Image | None = None
         self._camera_info: CameraInfo | None = None
-        self._last_input_wall = time.monotonic()
+        self._last_arm_pose: np.ndarray | None = None  # of the current epoch
         self._held_tick: tuple[SensorBatch, ContactState | None] | None = None
         self._tick_lock = threading.RLock()
         self._last_cmd: ControlCommand | None = None
-        self._last_arm_pose: np.ndarray | None = None
+        self._last_batch_wall = -math.inf  # wall time the newest tick was assembled
         ticks = MutuallyExclusiveCallbackGroup()
         services = ReentrantCallbackGroup()
         self._cmd_pub = self.create_publisher(ControlCommand, rc.TOPICS["command"], QOS)
@@ -99,6 +123,8 @@ class SkillExecutorNode(Node):
                                 lambda req, resp, n=name: self._on_run(n, req, resp),
                                 callback_group=services)
         self.create_service(Trigger, "/skills/cancel", self._on_cancel, callback_group=services)
+        self.create_service(SceneChange, "/skills/scene_change", self._on_scene_change,
+                            callback_group=services)
         self.create_timer(0.02, self._on_watchdog, callback_group=ticks)
         self.create_timer(1.0, self._publish_idle_state, callback_group=ticks)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -112,12 +138,20 @@ class SkillExecutorNode(Node):
                 FloatingPointRange(from_value=lo, to_value=hi)])
 
         d = self.declare_parameter
-        d("hand", "ihy", ParameterDescriptor(description="hand the skills drive (as sim_bridge)"))
+        d("hand", "ihy", ParameterDescriptor(
+            description="hand the skills drive (as sim_bridge); follows SimTick.hand"))
         d("answer_when_idle", True, ParameterDescriptor(
             description="answer ticks with hold commands while no skill runs; false keeps a "
             "lockstep simulator at its current tick until a skill starts (trial scripts: "
             "the skill then sees exactly the ticks an in-process run sees)"))
         d("contacts_timeout_s", 2.0, rng("wall s to wait for /contacts of a tick", 0.05, 60.0))
+        d("tick_timeout_s", 5.0, rng(
+            "watchdog: a running skill that gets no control tick for this many wall s ends "
+            "'stalled' (its own time limit counts sim time, which stops with the ticks)",
+            0.1, 600.0))
+        d("scene_change_timeout_s", 60.0, rng(
+            "wall s after /skills/scene_change BEGIN without END at which skills are accepted "
+            "again (a simulator that died mid-change must not lock the executor)", 1.0, 3600.0))
         d("perception.centroid_sigma_m", 0.0, rng("perception error: centroid sigma", 0.0, 0.2))
         d("perception.axis_sigma_rad", 0.0, rng("perception error: axis sigma", 0.0, 1.6))
         d("perception.bias_x_m", 0.0, rng("perception error: centroid bias x", -0.2, 0.2))
@@ -128,9 +162,9 @@ class SkillExecutorNode(Node):
             "(the hand is not the object); 0 = off", 0.0, 1.0))
         d("perception.seed", 0, ParameterDescriptor(description="perception error seed"))
         d("perception.image_wait_s", 30.0, rng(
-            "wall s an empty request waits for the first overhead image (the camera runs at a "
-            "low sim-time rate and the one at load time may precede our subscription)",
-            0.0, 600.0))
+            "wall s an empty request waits for an overhead image of the current scene (the "
+            "camera runs at a low sim-time rate; the simulator renders one at every scene "
+            "start, which may precede our subscription)", 0.0, 600.0))
 
     def _subscribe_inputs(self, group) -> None:
         types = rc.message_types()
@@ -170,23 +204,55 @@ class SkillExecutorNode(Node):
     # ---- inputs and ticks -----------------------------------------------------------------
     def _on_input(self, kind: str, msg) -> None:
         try:
+            epoch = self._asm.epoch
             self._asm.add(kind, msg)
+            if self._asm.epoch != epoch:
+                self._start_epoch(epoch)
             for tick in self._asm.pop_repeats():
-                if self._last_cmd is not None and self._last_cmd.tick == tick:
-                    self._cmd_pub.publish(self._last_cmd)  # our answer was lost: repeat it
+                last = self._last_cmd
+                if last is not None and (last.epoch, last.tick) == (self._asm.epoch, tick):
+                    self._cmd_pub.publish(last)  # our answer was lost: repeat it
             for batch in self._asm.pop_complete():
-                self._waiting[batch.tick] = (batch, time.monotonic())
+                self._last_batch_wall = time.monotonic()
+                self._waiting[(batch.epoch, batch.tick)] = (batch, self._last_batch_wall)
                 if batch.arm_pose is not None:
                     self._last_arm_pose = batch.arm_pose
         except (ValueError, KeyError, IndexError, AttributeError) as exc:
             self.get_logger().warning(f"bad {kind} message skipped: {exc}",
                                       throttle_duration_sec=2.0)
             return
-        self._last_input_wall = time.monotonic()
         self._answer_ready_ticks()
 
+    def _start_epoch(self, old: int | None) -> None:
+        """A new scene (docs/design.md "Epochs and ticks"): forget the old scene's ticks, end
+        a skill that ran on it, follow the new scene's hand."""
+        epoch = self._asm.epoch
+        with self._tick_lock:
+            self._waiting.clear()  # older epochs only: no tick of this one is assembled yet
+            self._held_tick = None
+            self._last_arm_pose = None
+            for key in [k for k in self._contacts if k[0] < epoch]:
+                del self._contacts[key]
+            run = self._run
+            if run is not None and (run.started or run.min_epoch < epoch):
+                self._end_without_ticks(run, "aborted", f"the scene changed under the skill "
+                                        f"(epoch {old} -> {epoch}) without asking "
+                                        "/skills/scene_change; no safe stop on the new scene")
+        hand = self._asm.hand
+        if hand and hand != self._hand_name:
+            result = self.set_parameters([Parameter("hand", Parameter.Type.STRING, hand)])[0]
+            if result.successful:
+                self.get_logger().info(f"epoch {epoch}: hand {hand}")
+            else:
+                self.get_logger().error(f"epoch {epoch}: cannot follow hand {hand!r}: "
+                                        f"{result.reason}")
+        self._scene_epoch = epoch  # only now may a request be prepared for this scene
+
     def _on_contacts(self, msg: ContactState) -> None:
-        self._contacts[int(msg.tick)] = msg
+        key = (int(msg.epoch), int(msg.tick))
+        if self._asm.epoch is not None and key[0] < self._asm.epoch:
+            return  # of a scene that is gone
+        self._contacts[key] = msg
         while len(self._contacts) > 100:
             self._contacts.popitem(last=False)
         self._answer_ready_ticks()
@@ -200,16 +266,17 @@ class SkillExecutorNode(Node):
     def _answer_ready_ticks(self, timed_out: bool = False) -> None:
         timeout = self.get_parameter("contacts_timeout_s").value
         while self._waiting:
-            tick, (batch, since) = next(iter(self._waiting.items()))
-            msg = self._contacts.pop(tick, None)
+            key, (batch, since) = next(iter(self._waiting.items()))
+            msg = self._contacts.pop(key, None)
             if msg is None and not self._safe_stopping():
                 # nothing is at stake while idle: wait for the detector as long as it takes
-                started = self._run.started_wall if self._run is not None else None
+                run = self._run
+                started = run.started_wall if run is not None else None
                 waited_from = since if started is None else max(since, started)
                 if started is None or not (timed_out and time.monotonic() - waited_from
                                            > timeout):
                     return
-            del self._waiting[tick]
+            del self._waiting[key]
             self._answer(batch, msg)
 
     def _safe_stopping(self) -> bool:
@@ -221,79 +288,122 @@ class SkillExecutorNode(Node):
 
     def _on_watchdog(self) -> None:
         self._answer_ready_ticks(timed_out=True)
+        run = self._run
+        limit = float(self.get_parameter("tick_timeout_s").value)
+        if run is not None and self._tick_silence(run) > limit:
+            with self._tick_lock:
+                if self._run is run and self._tick_silence(run) > limit:
+                    self._stall(run, limit)
+
+    def _tick_silence(self, run: _Run) -> float:
+        """Wall s since a tick last reached `run` or was assembled (a tick waiting for its
+        /contacts is the contacts timeout's business, not a stalled simulator)."""
+        return time.monotonic() - max(run.last_tick_wall, self._last_batch_wall)
+
+    def _stall(self, run: _Run, limit: float) -> None:
+        """No tick for `limit` wall s: the skill ends "stalled" (the robot keeps its last
+        command: without ticks nothing more can be sent)."""
+        reason = f"no control tick for {limit:g} s of wall time (the simulator stalled)"
+        if run.skill.done:  # it was already stopping: its outcome stands
+            run.skill.result.reason += f"; safe stop cut short: {reason}"
+            self._end_without_ticks(run, run.skill.result.outcome, run.skill.result.reason)
+        else:
+            self._end_without_ticks(run, "stalled", reason)
+        self.get_logger().error(f"skill {run.skill.name}: {reason}")
+
+    def _end_without_ticks(self, run: _Run, outcome: str, reason: str) -> None:
+        """End a run from outside its ticks (watchdog, cancel before its first tick, a scene
+        change): the result says why; no command is sent."""
+        skill = run.skill
+        if not skill.done:
+            if run.started:
+                skill.finish(outcome, reason, run.last_t)
+            else:
+                skill.result = SkillResult(skill.name, False, outcome, reason)
+        self._finish(run, run.last_t)
 
     def _answer(self, batch: SensorBatch, contacts_msg: ContactState | None) -> None:
         with self._tick_lock:  # ticks and a service thread releasing a held tick
             self._answer_locked(batch, contacts_msg)
 
     def _answer_locked(self, batch: SensorBatch, contacts_msg: ContactState | None) -> None:
-        contacts = contact_state_from_msg(contacts_msg, self._hand) if contacts_msg else None
+        if batch.epoch != self._asm.epoch:
+            return  # a scene that is gone: the simulator no longer waits on it
+        e0 = self._asm.epoch_start_sec
+        contacts = (contact_state_from_msg(contacts_msg, self._hand, e0) if contacts_msg
+                    else None)
         run = self._run
-        if run is None:
+        if run is None or (not run.started and batch.epoch < run.min_epoch):
             if not self.get_parameter("answer_when_idle").value:
                 self._held_tick = (batch, contacts_msg)
                 return
             cmd = ControlCmd(batch.tick, ArmCmd("hold"), HandCmd("hold"))
         else:
             cmd = self._tick_skill(run, batch, contacts)
-        self._last_cmd = rc.command_msg(cmd, batch.t)
+        self._last_cmd = rc.command_msg(cmd, batch.t, batch.epoch, e0)
         self._cmd_pub.publish(self._last_cmd)
 
     def _tick_skill(self, run: _Run, batch: SensorBatch, contacts) -> ControlCmd:
         skill = run.skill
+        run.last_tick_wall, run.last_t = time.monotonic(), float(batch.t)
         run.forces.update(batch.wrench)
         if not run.started:
-            run.started = True
+            run.started, run.epoch = True, batch.epoch
             try:
                 skill.start(run.request, self._hand, batch.t)
             except GraspNodesError as exc:
                 skill.result = SkillResult(skill.name, False, "rejected", str(exc))
                 return self._end(run, batch)
         if not skill.done:
-            reason = run.cancel_reason
-            if contacts is None:
-                wait = self.get_parameter("contacts_timeout_s").value
-                reason = reason or (f"contact_detector silent: no /contacts for tick "
-                                    f"{batch.tick} within {wait} s")
-            elif contacts.error_state == "sensor_stale":
-                reason = reason or f"sensor stale: {contacts.error_detail}"
-            if reason:
-                skill.cancel(reason, batch.t)
-                run.safe_ticks_left = max(1, math.ceil(SAFE_OPEN_S / self._period(batch)))
-            else:
+            reason = self._abort_reason(run, batch, contacts)
+            if not reason:
                 try:
                     cmd = skill.tick(batch, contacts, batch.t)
                     self._publish_state(skill, batch.t, busy=True)
                     return cmd
                 except Exception as exc:  # a skill bug must still leave the robot safe
                     self.get_logger().error(f"skill {skill.name} raised: {exc!r}")
-                    skill.cancel(f"skill raised {type(exc).__name__}: {exc}", batch.t)
-                    run.safe_ticks_left = max(1, math.ceil(SAFE_OPEN_S / self._period(batch)))
-        if run.safe_ticks_left > 0:
-            run.safe_ticks_left -= 1
-            return ControlCmd(batch.tick, ArmCmd("stop"), open_hand_cmd(self._hand))
+                    reason = f"skill raised {type(exc).__name__}: {exc}"
+            skill.cancel(reason, batch.t)
+            run.safe_stop = SafeStop(self._hand, self._asm.period_s)
+        if run.safe_stop is not None and not run.safe_stop.done:
+            return run.safe_stop.next_cmd(batch.tick)
         return self._end(run, batch)
 
-    def _period(self, batch: SensorBatch) -> float:
-        return 0.01 if batch.piezo is None else batch.piezo.period * batch.piezo.n_samples
+    def _abort_reason(self, run: _Run, batch: SensorBatch, contacts) -> str:
+        """Why the running skill must abort on this tick ("" = it goes on)."""
+        if run.cancel_reason:
+            return run.cancel_reason
+        if contacts is None:
+            wait = self.get_parameter("contacts_timeout_s").value
+            return (f"contact_detector silent: no /contacts for tick {batch.tick} within "
+                    f"{wait} s")
+        if contacts.error_state == "sensor_stale":
+            return f"sensor stale: {contacts.error_detail}"
+        return ""
 
     def _end(self, run: _Run, batch: SensorBatch) -> ControlCmd:
+        """The run's last tick: finish it and answer the tick."""
+        self._finish(run, batch.t)
+        if run.result.outcome == "aborted":  # keep the safe command: arm stopped, hand open
+            return safe_stop_cmd(batch.tick, self._hand)
+        return ControlCmd(batch.tick, ArmCmd("hold"), HandCmd("hold"))
+
+    def _finish(self, run: _Run, t: float) -> None:
         result = run.skill.result
         result.max_planar_force_n = (run.forces.max_n if run.forces.n_samples
                                      else float("nan"))
         run.result = result
-        self._publish_state(run.skill, batch.t, busy=False)
+        self._publish_state(run.skill, t, busy=False)
         with self._lock:
-            self._run = None
+            if self._run is run:
+                self._run = None
         run.done.set()
-        if result.outcome == "aborted":  # keep the safe command: arm stopped, hand open
-            return ControlCmd(batch.tick, ArmCmd("stop"), open_hand_cmd(self._hand))
-        return ControlCmd(batch.tick, ArmCmd("hold"), HandCmd("hold"))
 
     def _publish_state(self, skill, t: float, busy: bool) -> None:
         msg = SkillFeedback(skill=skill.name, state=skill.state, busy=busy,
                             elapsed_s=float(t - skill.t_start))
-        msg.header.stamp = rc.to_time(t)
+        msg.header.stamp = rc.to_time(t, self._asm.epoch_start_sec)
         if skill.result is not None:
             msg.detail = f"{skill.result.outcome}: {skill.result.reason}"
         self._state_pub.publish(msg)
@@ -305,15 +415,16 @@ class SkillExecutorNode(Node):
     # ---- services -------------------------------------------------------------------------
     def _on_run(self, name: str, request: RunSkill.Request, response: RunSkill.Response):
         try:
+            self._check_gate()
+            self._wait_for_scene()
             skill, skill_request = self._prepare(name, request)
         except (GraspNodesError, ValueError) as exc:
             return self._refuse(response, name, str(exc))
         with self._lock:
-            if self._run is not None:
-                return self._refuse(response, name,
-                                    f"busy: {self._run.skill.name} is running (one skill at a "
-                                    "time; call /skills/cancel to stop it)")
-            run = self._run = _Run(skill, skill_request)
+            busy = self._busy_reason()
+            if busy:
+                return self._refuse(response, name, busy)
+            run = self._run = _Run(skill, skill_request, self._min_epoch)
         self.get_logger().info(f"skill {name} started")
         # under the tick lock: a tick callback that read `_run` as None just before we set it
         # has finished holding its tick by now (or sees the run), so no tick is left held
@@ -322,14 +433,57 @@ class SkillExecutorNode(Node):
             held, self._held_tick = self._held_tick, None
             if held is not None:  # the simulator waits on this tick: start the skill on it
                 self._answer_locked(*held)
-        while not run.done.wait(0.1):
-            if not self.context.ok() or stop_requested():  # no more ticks will run
-                return self._refuse(response, name, "skill_executor is shutting down")
+        if not self._wait(run.done.is_set):
+            return self._refuse(response, name, "skill_executor is shutting down")
         result = run.result
         self.get_logger().info(f"skill {name}: {result.outcome} ({result.reason})")
         response.accepted = True
         response.result = _result_msg(result)
         return response
+
+    def _busy_reason(self) -> str:
+        """Why no skill can start now ("" = it can); call with self._lock held."""
+        if self._run is not None:
+            return (f"busy: {self._run.skill.name} is running (one skill at a time; call "
+                    "/skills/cancel to stop it)")
+        if self._gate_since is not None:
+            return "busy: the scene is being changed (/sim/load_scene or /sim/reset)"
+        return ""
+
+    def _check_gate(self) -> None:
+        """SkillError while a scene change is under way (opening a gate left by a simulator
+        that never said END, after scene_change_timeout_s)."""
+        limit = float(self.get_parameter("scene_change_timeout_s").value)
+        with self._lock:
+            since = self._gate_since
+            if since is not None and time.monotonic() - since > limit:
+                self._gate_since = None
+                self.get_logger().warning(f"no END of the scene change within {limit:g} s: "
+                                          "accepting skills again")
+            busy = "" if self._run is not None else self._busy_reason()
+        if busy:
+            raise SkillError(busy)
+
+    def _wait_for_scene(self) -> None:
+        """Wait (tick_timeout_s at most) until the ticks of the scene the last change made
+        arrive: hand, image and arm pose must be that scene's, not the one before."""
+        limit = float(self.get_parameter("tick_timeout_s").value)
+        if not self._wait(self._scene_current, limit):
+            raise SkillError(f"no control tick of the current scene (epoch {self._min_epoch}) "
+                             f"within {limit:g} s: is the simulator running?")
+
+    def _scene_current(self) -> bool:
+        epoch = self._scene_epoch
+        return epoch is not None and epoch >= self._min_epoch
+
+    def _wait(self, done: Callable[[], bool], timeout_s: float = math.inf) -> bool:
+        """Poll `done` from a service thread until true, the timeout or shutdown."""
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline or not self.context.ok() or stop_requested():
+                return False
+            time.sleep(WAIT_POLL_S)  # a service thread: the ticks group runs meanwhile
+        return True
 
     def _prepare(self, name: str, request: RunSkill.Request):
         if name not in SKILLS:
@@ -341,7 +495,7 @@ class SkillExecutorNode(Node):
         if not skill.supports(self._hand_name):
             raise SkillError(f"skill {name!r} runs on {list(skill.hands)}, the hand here is "
                              f"{self._hand_name!r}")
-        timeout = float(request.timeout_s) if request.timeout_s > 0 else None
+        timeout = _timeout(request.timeout_s)
         if request.has_target:
             p, q = request.target.position, request.target.orientation
             yaw = planar_yaw(q.x, q.y, q.z, q.w, "target orientation")  # refuses a zero quaternion
@@ -365,13 +519,10 @@ class SkillExecutorNode(Node):
         from sim_bridge.sensors.camera import make_pixel_to_world
 
         wait_s = float(self.get_parameter("perception.image_wait_s").value)
-        deadline = time.monotonic() + wait_s
-        while (self._image is None or self._camera_info is None) and \
-                time.monotonic() < deadline and self.context.ok() and not stop_requested():
-            time.sleep(0.05)  # a service thread: the ticks group keeps receiving meanwhile
-        if self._image is None or self._camera_info is None:
-            raise SkillError("empty request (use perception) but no overhead camera image "
-                             f"has arrived on /camera/overhead/image_raw within {wait_s} s")
+        if not self._wait(self._view_current, wait_s):
+            raise SkillError("empty request (use perception) but no overhead camera image of "
+                             "the current scene (and arm pose) has arrived on "
+                             f"/camera/overhead/image_raw within {wait_s} s")
         image = rc.image_from_msg(self._image)
         intrinsics = rc.intrinsics_from_camera_info(self._camera_info)
         image = self._self_filter(image, intrinsics)
@@ -383,6 +534,14 @@ class SkillExecutorNode(Node):
             g("perception.bias_yaw_rad").value,
             rng=np.random.default_rng(int(g("perception.seed").value)))
         return model.apply(estimate)
+
+    def _view_current(self) -> bool:
+        """An image and camera info rendered in the current epoch, and its arm pose (the
+        self-filter's hand position): an image of the scene before a load/reset is stale."""
+        image, info, start = self._image, self._camera_info, self._asm.epoch_start_sec
+        return (image is not None and info is not None and self._last_arm_pose is not None
+                and rc.from_time(image.header.stamp) >= start
+                and rc.from_time(info.header.stamp) >= start)
 
     def _self_filter(self, image: np.ndarray, intrinsics: dict) -> np.ndarray:
         """Paint the robot's own hand out of the image (robot self-filtering): the camera sees
@@ -413,13 +572,73 @@ class SkillExecutorNode(Node):
         return response
 
     def _on_cancel(self, _request, response: Trigger.Response):
-        run = self._run
+        """Abort the running skill; answer once it has ended (the safe stop's ticks, or the
+        watchdog when the ticks are gone)."""
+        run = self._abort(self._run, "cancelled by /skills/cancel")
         if run is None:
             response.success, response.message = False, "no skill is running"
             return response
-        run.cancel_reason = "cancelled by /skills/cancel"
-        response.success, response.message = True, f"cancelling {run.skill.name}"
+        if not self._wait(run.done.is_set):
+            response.success, response.message = False, "skill_executor is shutting down"
+            return response
+        response.success = True
+        response.message = f"{run.skill.name} ended: {run.result.outcome} ({run.result.reason})"
         return response
+
+    def _abort(self, run: _Run | None, reason: str) -> _Run | None:
+        """Start aborting `run` (None: nothing runs): through the safe stop from its next
+        tick, or at once if it has not had a tick yet (nothing to stop)."""
+        if run is None:
+            return None
+        with self._tick_lock:
+            if run.done.is_set():
+                return run
+            if run.started:
+                run.cancel_reason = run.cancel_reason or reason
+            else:
+                self._end_without_ticks(run, "aborted", f"{reason} (before its first tick)")
+        return run
+
+    def _on_scene_change(self, request: SceneChange.Request, response: SceneChange.Response):
+        if request.phase == SceneChange.Request.BEGIN:
+            return self._begin_scene_change(bool(request.abort_running), response)
+        if request.phase == SceneChange.Request.END:
+            with self._lock:
+                self._gate_since = None
+                self._min_epoch = max(self._min_epoch, int(request.epoch))
+            response.success, response.message = True, f"skills start on epoch {self._min_epoch}"
+            return response
+        response.success, response.message = False, f"unknown phase {request.phase}"
+        return response
+
+    def _begin_scene_change(self, abort_running: bool, response: SceneChange.Response):
+        """Refuse while a skill runs, unless asked to abort it; then hold new skills off."""
+        with self._lock:
+            run = self._run
+            if run is not None and not abort_running:
+                response.success = False
+                response.message = (f"busy: {run.skill.name} is running (cancel it first, or "
+                                    "ask for abort_running)")
+                return response
+            self._gate_since = time.monotonic()
+        if run is not None:
+            self._abort(run, "aborted for a scene change (abort_running)")
+            if not self._wait(run.done.is_set):
+                response.success, response.message = False, "skill_executor is shutting down"
+                return response
+        response.success = True
+        response.message = "no skill running" if run is None else (
+            f"{run.skill.name} ended: {run.result.outcome} ({run.result.reason})")
+        return response
+
+
+def _timeout(value: float) -> float | None:
+    """RunSkill.timeout_s: 0 = the skill's default; negative, NaN or inf are refused."""
+    t = float(value)
+    if not math.isfinite(t) or t < 0.0:
+        raise SkillError(f"timeout_s must be a finite number >= 0 (0 = the skill's default), "
+                         f"got {value!r}")
+    return t if t > 0.0 else None
 
 
 def _parse_overrides(names, values) -> dict:
@@ -428,10 +647,13 @@ def _parse_overrides(names, values) -> dict:
 
     out = {}
     for key, text in zip(names, values, strict=True):
+        if len(text) > MAX_PARAM_TEXT:  # a number is short; kilobytes are not a parameter
+            raise SkillError(f"parameter {key!r}: value is {len(text)} characters long "
+                             f"(at most {MAX_PARAM_TEXT})")
         try:
             out[key] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise SkillError(f"parameter {key!r}: value {text!r} is not a YAML scalar "
+        except (yaml.YAMLError, RecursionError, ValueError) as exc:  # deep nesting, huge int
+            raise SkillError(f"parameter {key!r}: value {text[:40]!r} is not a YAML scalar "
                              f"({type(exc).__name__})") from None
     return out
 

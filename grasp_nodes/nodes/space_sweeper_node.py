@@ -8,6 +8,11 @@ ContactState of the same tick (a tick whose ContactState has not come within
 hand's own state only (`finger_state`, §4.3.2); a distal-link contact onset opens a contact set
 (Alg. 1 l.3).
 
+A new scene epoch (a /sim/load_scene or /sim/reset, docs/design.md "Epochs and ticks") starts
+the map over, as a freshly launched mapper would: the map, the pending ticks and contact
+states, the finger state. A scene whose hand (SimTick.hand) is not this node's `hand` is not
+mapped (warned once per epoch): the kinematics are this hand's.
+
 Outputs (at `publish_rate_hz`, also before any data: launch readiness waits for the snapshot):
 /map/snapshot (MapSnapshot, leaves), /map/markers (MarkerArray, one CUBE_LIST per state),
 /map/contacts (PoseArray, contact-location centroids).
@@ -108,7 +113,8 @@ class SpaceSweeperNode(Node):
                                     float(g("contact_extent_threshold").value))
         self.assembler = TickAssembler({"encoders", "arm_pose"})
         self.batches: dict[int, object] = {}
-        self.contacts: dict[int, ContactState] = {}
+        self.contacts: dict[int, ContactState] = {}  # of the current epoch, by tick
+        self._contacts_ahead: dict[int, dict[int, ContactState]] = {}  # newer epochs
         self.angles: list[tuple[float, object]] = []  # (t, JointSample) calibrated
         self.q = None
         self.updates = 0
@@ -132,18 +138,48 @@ class SpaceSweeperNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _sensor(self, kind: str, msg) -> None:
+        epoch = self.assembler.epoch
         self.assembler.add(kind, msg)
+        if self.assembler.epoch != epoch:
+            self._start_epoch()
         for batch in self.assembler.pop_complete():
-            self.batches[batch.tick] = batch
+            if self._maps_this_hand():
+                self.batches[batch.tick] = batch
         self._process()
 
+    def _start_epoch(self) -> None:
+        """A new scene: the mapper starts over as if freshly launched (module docstring)."""
+        epoch = self.assembler.epoch
+        self.batches.clear()
+        self.contacts = self._contacts_ahead.pop(epoch, {})
+        self._contacts_ahead = {e: c for e, c in self._contacts_ahead.items() if e > epoch}
+        self.angles.clear()
+        self.q = None
+        self.sweeper.reset()
+        if not self._maps_this_hand():
+            self.get_logger().warning(f"epoch {epoch}: the scene's hand is "
+                                      f"{self.assembler.hand!r}, this mapper maps "
+                                      f"{self.hand.name!r}: not mapping this scene")
+
+    def _maps_this_hand(self) -> bool:
+        return self.assembler.hand in ("", self.hand.name)
+
     def _on_angles(self, msg: JointState) -> None:
-        s = joint_sample_from_msg(msg)
+        s = joint_sample_from_msg(msg, self.assembler.epoch_start_sec)  # epoch time, as ticks
         self.angles.append((s.t, s))
         del self.angles[:-20]
 
     def _on_contacts(self, msg: ContactState) -> None:
-        self.contacts[int(msg.tick)] = msg
+        epoch, current = int(msg.epoch), self.assembler.epoch
+        if current is None or epoch == current:
+            self.contacts[int(msg.tick)] = msg
+        elif epoch > current:  # the detector saw the new scene's /sim/tick before we did
+            ahead = self._contacts_ahead.setdefault(epoch, {})
+            ahead[int(msg.tick)] = msg
+            while len(ahead) > 100:  # bounded: the epoch's /sim/tick is late, not missing
+                del ahead[min(ahead)]
+            while len(self._contacts_ahead) > 3:
+                del self._contacts_ahead[min(self._contacts_ahead)]
         self._process()
 
     def _process(self) -> None:

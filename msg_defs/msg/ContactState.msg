@@ -5,6 +5,7 @@ uint8 ERROR_SENSOR_STALE=2  # an input stream went silent; contact state is not 
 
 std_msgs/Header header
 uint64 tick                 # lockstep tick of the sensor data this state was computed from
+uint32 epoch                # SimTick.epoch of that tick ((epoch, tick) names it)
 LinkContact[] links
 uint8 error_state
 string error_detail

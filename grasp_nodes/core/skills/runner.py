@@ -12,16 +12,15 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from grasp_nodes.core.errors import CommandError, GraspNodesError, SkillError
 from grasp_nodes.core.force_metrics import PlanarForceMonitor
-from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, SensorBatch
-from grasp_nodes.core.skills.base import Skill, SkillRequest, SkillResult, open_hand_cmd
+from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
+from grasp_nodes.core.skills.base import Skill, SkillRequest, SkillResult
+from grasp_nodes.core.skills.safe_stop import SAFE_OPEN_S, SafeStop
 
 log = logging.getLogger(__name__)
 
-SAFE_OPEN_S = 0.5  # how long the runner keeps the arm stopped and the hand opening on abort
+__all__ = ["SAFE_OPEN_S", "RunnerCancel", "run_skill"]
 
 Perception = Callable[[], object]  # -> ObjectEstimate
 TickHook = Callable[[SensorBatch, object, ControlCmd], None]
@@ -107,12 +106,13 @@ def _abort_reason(contacts, cancel: RunnerCancel | None, elapsed: float, limit: 
 
 
 def _safe_stop(port, skill: Skill, run: RunState) -> None:
-    """Stop the arm where it is and open the hand, for SAFE_OPEN_S of port time."""
-    n = max(1, int(np.ceil(SAFE_OPEN_S / port.control_period)))
-    for _ in range(n):
+    """Stop the arm where it is and open the hand, for SAFE_OPEN_S of port time (SafeStop:
+    the skill_executor node stops a skill with the same ticks)."""
+    stop = SafeStop(port.hand, port.control_period)
+    while not stop.done:
         batch = port.read()
         run.forces.update(batch.wrench)
-        cmd = ControlCmd(tick=batch.tick, arm=ArmCmd("stop"), hand=open_hand_cmd(port.hand))
+        cmd = stop.next_cmd(batch.tick)
         try:
             port.send(cmd)
         except CommandError:
