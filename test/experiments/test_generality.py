@@ -101,17 +101,19 @@ def test_bad_specs_fail_before_anything_is_written(tmp_path, spec, error):
 # ----------------------------------------------------------------------------- fake trials
 
 
-def _run(out, skills=PAIRS[:2], n=3, seed=1, workers=2, start_method="forkserver"):
+def _run(out, skills=PAIRS[:2], n=3, seed=1, workers=2, start_method="forkserver", **kw):
     spec = gen.GeneralitySpec(tuple(skills), n, seed, trial_fn=FAKE)
     return gen.run_generality(spec, out, workers=workers, progress=False, plot=False,
-                              start_method=start_method)
+                              start_method=start_method, **kw)
 
 
 @pytest.mark.integration
 def test_the_same_command_gives_the_same_numbers(tmp_path):
+    """...on the local pool (spawn / forkserver, 1 or 2 workers) and on Dask."""
     a = _run(tmp_path / "a", workers=2, start_method="spawn")
     b = _run(tmp_path / "b", workers=1)
-    assert gen.comparable(a.results) == gen.comparable(b.results)
+    d = _run(tmp_path / "d", workers=2, executor="dask")
+    assert gen.comparable(a.results) == gen.comparable(b.results) == gen.comparable(d.results)
     s = a.results["summary"]
     # the fake's basins: reactive tolerates 120 mm, feed-forward 20 mm (fake_generality_trials)
     rf = s["comparisons"][0]["offset"]
