@@ -12,6 +12,7 @@ sim_bridge:
     physics_dt: 0.001        # 1 kHz; 1/240 s was measured unstable for grasps
     control_period: 0.01     # control tick
     lockstep_resend_s: 0.5
+    scene_change_timeout_s: 60.0   # wall s a load/reset waits for the skill executor (safe stop)
     camera_rate_hz: 2.0      # sim time; perception needs few frames
     camera_size: [160, 120]
     camera_height_m: 1.0

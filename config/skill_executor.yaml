@@ -6,6 +6,9 @@ skill_executor:
     hand: ihy                      # must match sim_bridge's hand
     answer_when_idle: true         # hold commands while idle (false: trial scripts, lockstep)
     contacts_timeout_s: 2.0        # wall s to wait for /contacts of a tick before aborting
+    tick_timeout_s: 5.0            # watchdog: no control tick for this long (wall s) -> the
+                                   # running skill ends 'stalled', the executor is idle
+    scene_change_timeout_s: 60.0   # wall s a /skills/scene_change BEGIN may go without END
     perception.centroid_sigma_m: 0.0   # perception error model (§6.2 variation budget)
     perception.axis_sigma_rad: 0.0
     perception.bias_x_m: 0.0

@@ -377,8 +377,10 @@ class SimBridgeNode(Node):
 
     def _answer(self, response, success: bool, message: str):
         response.success, response.message = success, message
-        log = self.get_logger().info if success else self.get_logger().warning
-        log(message)
+        if success:  # one severity per call site (rclpy refuses to change it between calls)
+            self.get_logger().info(message)
+        else:
+            self.get_logger().warning(message)
         return response
 
     def _on_judge(self, request: JudgeTrial.Request, response: JudgeTrial.Response):
