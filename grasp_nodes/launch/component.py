@@ -36,6 +36,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.launch.service_guard import answer_every_request
 
 SPIN_PERIOD_S = 0.1  # bounded wait per spin_once: shutdown is noticed within this time
 DRAIN_TIMEOUT_S = 3.0  # wait this long for running callbacks before destroying the nodes
@@ -166,6 +167,7 @@ def spin_nodes(factories: Sequence[Callable[[], Any]], args: list[str] | None = 
         nodes = [make() for make in factories]
         executor = make_executor_for(nodes)
         for node in nodes:
+            answer_every_request(node)  # a callback bug still answers the caller
             executor.add_node(node)
         spin_until_shutdown(executor)
     finally:

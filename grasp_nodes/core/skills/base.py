@@ -33,6 +33,11 @@ WORKSPACE_LO = np.array([-0.6, -0.6, 0.0, -math.pi])
 WORKSPACE_HI = np.array([0.6, 0.6, 0.6, math.pi])
 
 
+def _short(text: str, limit: int = 80) -> str:
+    """A value for an error message: a request may carry kilobytes of it."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 @dataclass(frozen=True)
 class Param:
     """A declared skill parameter: default and inclusive range."""
@@ -47,8 +52,9 @@ class Param:
             raise SkillError(f"parameter {name!r} must be a number, got {value!r}")
         try:
             v = float(value)
-        except (TypeError, ValueError) as exc:
-            raise SkillError(f"parameter {name!r} must be a number, got {value!r}") from exc
+        except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: int > 1e308
+            raise SkillError(f"parameter {name!r} must be a number, got "
+                             f"{_short(repr(value))}") from exc
         if not math.isfinite(v):
             raise SkillError(f"parameter {name!r} must be finite, got {value!r}")
         if not self.lo <= v <= self.hi:
