@@ -10,7 +10,8 @@
 #
 # "assumed" = not given in the thesis; the number was chosen within the ranges the brief gives
 # (the i-HY of Odhner et al. 2014: proximal ~60-70 mm, distal ~40-50 mm, palm ~100 mm) or so
-# that the mechanism shows the behaviour §6.3 describes. None was tuned to make a test pass.
+# that the mechanism shows the behaviour §6.3 describes. Numbers moved after a trial result was
+# seen are listed with that result in docs/parameters.md (open_splay among them).
 
 # Mounting and arm (sim_bridge.world.SimWorld.load_scene may override both):
 # overhead = palm down, fingers pointing at the table: §5.4.1 (Fig. 5.6b: "a Baxter robot to

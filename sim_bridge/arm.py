@@ -171,6 +171,7 @@ class Arm:
         self._integral = np.zeros(4)
         self._q = np.zeros(4)
         self._qd = np.zeros(4)
+        self._last_clamped: tuple | None = None
 
     # ------------------------------------------------------------------ binding
     def bind(
@@ -237,8 +238,12 @@ class Arm:
     def clamp_to_workspace(self, target: np.ndarray) -> np.ndarray:
         clamped = np.clip(target, self.p.workspace_lo, self.p.workspace_hi)
         if not np.array_equal(clamped, target):
-            log.warning("arm target %s beyond workspace, clamped to %s",
-                        np.round(target, 4).tolist(), np.round(clamped, 4).tolist())
+            # a controller re-sends its goal every tick: warn once per distinct target
+            key = tuple(np.round(target, 4).tolist())
+            if key != self._last_clamped:
+                log.warning("arm target %s beyond workspace, clamped to %s",
+                            list(key), np.round(clamped, 4).tolist())
+            self._last_clamped = key
         return clamped
 
     def command(self, cmd: ArmCmd) -> None:

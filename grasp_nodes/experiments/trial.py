@@ -10,8 +10,8 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
   palm-down on the Baxter-like arm (§5.4.1 Fig. 5.6b "overhead grasps", §6.3 Algorithms 2-4),
   is placed over the object's (x, y) (Alg. 2 step 2: "move arm over object (x, y) and align
   hand to object major axis"), yawed so the fingers close across the object's narrower
-  horizontal extent, its palm high enough that the open fingertips clear the object's top
-  (`IHY_CLEARANCE_M`). It starts 100 mm above that pre-grasp pose and the target =
+  horizontal extent, at the skill's pre-grasp height (`ihy_common.pregrasp_height`, the rule
+  perception targets use too). It starts 100 mm above that pre-grasp pose and the target =
   pre-grasp + (dx, dy, dyaw) (dx, dy in world x, y). After the skill the judge shakes the
   object for 3 s (§5.4.3). A side-mounted i-HY (hand_params mounting: side) is not used here.
 * ``mount`` overrides where the object stands: "fixed" = the F/T mount of §2.4 (the SDM
@@ -31,35 +31,15 @@ import numpy as np
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.errors import SkillError, SpecError
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
-from grasp_nodes.core.skills.ihy_common import PRESHAPE_NAMES
+from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
 FIRST_TOUCH_SEARCH_M = 0.25  # SDM zero position: start the touch search this far back
-# i-HY pre-grasp: open fingertips this far above the object's top. Assumed: larger than the
-# Baxter profile's worst believed-vs-true z error (offset 10 mm + backlash 8 mm, config/sim.yaml)
-# so the hand never lands on the object before the guarded move starts.
-IHY_CLEARANCE_M = 0.03
-# i-HY skills that find the height themselves with a guarded move to the supporting surface
-# (§6.3.1 Alg. 2 step 4, §6.3.2 Alg. 3 step 4) start from the pre-grasp pose above the object;
-# the others close where they are put: "the hand is positioned over an object and the fingers
-# are closed around the expected object position" (§5.4.3), at a height "set separately for
-# each object" (§5.4.1): open fingertips at the object's mid-height, but at least
-# IHY_TIP_TABLE_M above the table (closing, the tips dip by reach(vertical) - reach(open) =
-# 9 mm and the Baxter arm sits up to 10 + 4 mm low, config/sim.yaml; assumed).
-GUARDED_DESCENT_SKILLS = frozenset({"surface_grasp", "pinch_grasp"})
-IHY_TIP_TABLE_M = 0.025
-# Skills whose palm is placed a fixed height above the object's top instead:
-# * fingerwalk (§6.3.3) walks an object standing on its support towards the palm: palm
-#   IHY_CLEARANCE_M above the top, so the tips pinch its lower part and the palm is in reach;
-PALM_ABOVE_TOP_SKILLS = {"fingerwalk": IHY_CLEARANCE_M}
-# A closing skill in the power preshape (§5.4.2: "a cylindrical power grasp primitive", "the
-# fingers wrap around the body of the bottle") also puts the palm IHY_CLEARANCE_M above the
-# object's top, so the proximal links wrap its upper half and the tips reach below its middle;
-# tips at mid-height (the §5.4.3 fingertip grasp) leave a low object (the 90 mm lying bottle:
-# palm 46 mm above it) only to the fingertips. The tips still stay IHY_TIP_TABLE_M above the
-# table.
-POWER_PRESHAPE = PRESHAPE_NAMES.index("power")
+# i-HY pre-grasp heights: grasp_nodes.core.skills.ihy_common.pregrasp_height, the one rule the
+# skills also apply to perception targets (guarded descent from above the top for surface /
+# pinch, the palm above the top for fingerwalk and power grasps, the open tips at mid-height
+# for the other closes, every closing sweep clear of the table).
 MOUNTS = ("fixed", "free")
 ELONGATED_RATIO = 1.2  # horizontal extents differing this much define a major axis (assumed)
 
@@ -88,10 +68,9 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp",
     centered on the object": the open hand centred on the object and advanced along the palm
     normal until its first touch (`_sdm_first_touch`). Overhead i-HY: palm
     centre over the object's (x, y), yawed so the fingers (closing along palm x) close across
-    the narrower horizontal extent (Alg. 2 step 2), open fingertips `IHY_CLEARANCE_M` above
-    the object's top (guarded-descent skills), or for the other closing skills at the
-    object's mid-height, or with the palm that far above the top (fingerwalk, power
-    preshape: `params` are the skill's resolved parameters). The target is in world
+    the narrower horizontal extent in the object's own frame (Alg. 2 step 2), at the skill's
+    pre-grasp height (`ihy_common.pregrasp_height`; `params` are the skill's resolved
+    parameters). The target is in world
     coordinates: the arm's calibration offset and
     sag (Baxter profile, §5.4.1) are part of the variation the skill must absorb.
     """
@@ -103,18 +82,41 @@ def _zero_pose(world, hand: str, skill: str = "surface_grasp",
     if info.params.get("palm_normal") != "down":
         raise SkillError(f"the i-HY trial protocol is overhead; hand {hand!r} is mounted "
                          f"{info.params.get('mounting')!r}")
-    ext_x, ext_y = hi[0] - lo[0], hi[1] - lo[1]
-    yaw = math.pi / 2 if ext_x > ELONGATED_RATIO * ext_y else 0.0
-    reach = float(info.params["open_finger_reach_m"])
-    if skill in GUARDED_DESCENT_SKILLS:
-        z = hi[2] + reach + IHY_CLEARANCE_M
-    elif skill in PALM_ABOVE_TOP_SKILLS:
-        z = hi[2] + PALM_ABOVE_TOP_SKILLS[skill]
-    elif round((params or {}).get("preshape", -1.0)) == POWER_PRESHAPE:
-        z = max(hi[2] + IHY_CLEARANCE_M, IHY_TIP_TABLE_M + reach)
-    else:
-        z = max(centre[2], IHY_TIP_TABLE_M) + reach
+    cls, params = get_skill_class(skill), params or cls_defaults(skill)
+    yaw = wrap_axis_yaw(_across_minor_axis_yaw(world) + getattr(cls, "CLOSING_YAW", 0.0))
+    z = pregrasp_height(info, cls.height_mode(params), float(hi[2]),
+                        cls.approach_reach(info, params))
     return np.array([centre[0], centre[1], z, yaw])
+
+
+def cls_defaults(skill: str) -> dict:
+    """The skill's default parameters (resolved)."""
+    return get_skill_class(skill)({}).p
+
+
+def _across_minor_axis_yaw(world) -> float:
+    """Palm yaw at which the fingers (closing along palm x) close across the object's narrower
+    horizontal extent, measured in the object's own frame (its extents with its yaw undone),
+    so a box lying at any yaw is taken across its width, as the experimenter aligns the hand
+    with the object's major axis (Alg. 2 step 2). Nearly round footprints: yaw 0."""
+    import pybullet as p
+
+    kw = {"physicsClientId": world.client}
+    body = world.obj.body_id
+    pos, orn = p.getBasePositionAndOrientation(body, **kw)
+    roll, pitch, obj_yaw = p.getEulerFromQuaternion(orn)
+    p.resetBasePositionAndOrientation(body, pos, p.getQuaternionFromEuler([roll, pitch, 0.0]),
+                                      **kw)
+    lo, hi = p.getAABB(body, -1, **kw)
+    p.resetBasePositionAndOrientation(body, pos, orn, **kw)
+    ext_x, ext_y = hi[0] - lo[0], hi[1] - lo[1]
+    if ext_x > ELONGATED_RATIO * ext_y:
+        yaw = obj_yaw + math.pi / 2
+    elif ext_y > ELONGATED_RATIO * ext_x:
+        yaw = obj_yaw
+    else:
+        return 0.0
+    return wrap_axis_yaw(yaw)
 
 
 def _sdm_first_touch(world, palm_at_face: np.ndarray, tol_m: float = 2e-4) -> np.ndarray:

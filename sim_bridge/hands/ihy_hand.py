@@ -299,6 +299,12 @@ class IhyHand(SimHand):
             "palm_normal": self.palm_normal(),
             "palm_rpy_in_flange": self.palm_rpy_in_flange(),
             "open_finger_reach_m": self.open_finger_reach(),
+            # the free finger's shape (grasp_nodes.core.skills.ihy_common.free_fingertip):
+            # pin joints at palm x = +-finger_base_x_m on the palm surface, the straight finger
+            # tilted outward by open_splay_rad at the open stop
+            "finger_base_x_m": g["finger_x"], "open_splay_rad": g["open_splay"],
+            "finger_length_m": g["proximal_length"] + g["distal_length"],
+            "finger_thickness_m": g["finger_thickness"], "distal_length_m": g["distal_length"],
         }
         return HandInfo(
             name=self.name, fingers=FINGERS, links=tuple(links), actuators=self.actuator_names(),

@@ -14,10 +14,12 @@ default stays 0 until the i-HY trials have been re-run with it on (not yet done)
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import numpy as np
 
+from grasp_nodes.core.errors import SkillError
 from grasp_nodes.core.hand_port import ArmCmd, HandCmd, HandInfo
 from grasp_nodes.core.skills.base import Param, Skill, pose_plus
 from grasp_nodes.core.skills.guarded import GuardedMove
@@ -230,43 +232,119 @@ class ContactRelativeClose:
         return self.tightened
 
 
+def free_fingertip(hand: HandInfo, travel_m: float) -> tuple[float, float]:
+    """(inner edge |x|, depth below the palm) of a fingertip closed by `travel_m` of tendon
+    with nothing touching it, in the palm's closing plane (m).
+
+    Statics of the hand description (§6.3 "Hand Hardware"): the tendon, taut at the open stop,
+    spans the proximal pin (moment arm r_prox, return spring k_prox with its preload) and the
+    distal flexure (r_dist, k_dist) and stretches (k_tendon), so a free close takes
+    s = r_prox q_p + r_dist q_d + T / k_tendon with T r_prox = k_prox q_p + preload and
+    T r_dist = k_dist q_d: linear in q_p. The straight links then hang from the pin tilted
+    outward by the open splay less q_p (proximal) and less q_d more (distal). The depth is the
+    fingertip's lowest corner, the inner edge its palmar face at the tip. Simulated i-HY
+    (3-10 mm of travel): within 2 mm of the link boxes (gravity is neglected)."""
+    q = hand.params
+    r_p, r_d, k_p, k_d = (float(q[k]) for k in ("r_prox_m", "r_dist_m", "k_prox_nm_per_rad",
+                                                 "k_dist_nm_per_rad"))
+    pre, k_t = float(q["preload_prox_nm"]), float(q["k_tendon_n_per_m"])
+    # s = r_p qp + r_d (k_p qp + pre) r_d / (k_d r_p) + (k_p qp + pre) / (r_p k_t)
+    a = r_p + r_d * r_d * k_p / (k_d * r_p) + k_p / (r_p * k_t)
+    b = r_d * r_d * pre / (k_d * r_p) + pre / (r_p * k_t)
+    q_p = max(0.0, (float(travel_m) - b) / a)
+    q_d = (k_p * q_p + pre) * r_d / (r_p * k_d) if travel_m > b else 0.0
+    l_p = float(q["prox_length_m"])
+    l_d = float(q["finger_length_m"]) - l_p
+    splay = float(q["open_splay_rad"])
+    phi_p, phi_d = splay - q_p, splay - q_p - q_d  # from the palm normal, + = outward
+    half_t = 0.5 * float(q["finger_thickness_m"])
+    depth = l_p * math.cos(phi_p) + l_d * math.cos(phi_d) + half_t * abs(math.sin(phi_d))
+    inner = (float(q["finger_base_x_m"]) + l_p * math.sin(phi_p) + l_d * math.sin(phi_d)
+             - half_t * math.cos(phi_d))
+    return inner, depth
+
+
 # ---- targets from a perception estimate (§5.4.1: centroid + major axis of the blob) ------
 ELONGATED_RATIO = 1.2  # as grasp_nodes.experiments.trial: below this the axis is ambiguous
-CLEARANCE_M = 0.03  # open fingertips this far above the object's top (trial.IHY_CLEARANCE_M)
-TIP_TABLE_M = 0.025  # closing skills: open fingertips at least this high (trial.IHY_TIP_TABLE_M)
+CLEARANCE_M = 0.03  # open fingertips this far above the object's top. Assumed: larger than
+# the Baxter profile's worst believed-vs-true z error (offset 10 mm + backlash 8 mm,
+# config/sim.yaml), so the hand never lands on the object before the guarded move starts.
+TABLE_MARGIN_M = 0.015  # closing fingertips this far above the table at their deepest: the
+# Baxter profile's z calibration offset (10 mm) plus half its 8 mm backlash (config/sim.yaml)
 HEIGHT_PARAM = Param(0.10, 0.0, 0.5, "object height assumed when perception gives none: "
                      "§5.4.1 sets the z-height per object; the default clears objects up to "
                      "10 cm and the guarded descent finds the surface")
 OVERHEAD_PARAMS = {**IHY_PARAMS, "object_height_m": HEIGHT_PARAM}
+HEIGHT_MODES = ("descend", "palm_above", "power", "close")
 
 
-def overhead_target(estimate, hand: HandInfo, p: dict, mode: str) -> np.ndarray:
+def wrap_axis_yaw(yaw: float) -> float:
+    """An axis direction's yaw in [-pi/2, pi/2): yaw and yaw + pi are the same axis."""
+    return float((yaw + math.pi / 2) % math.pi - math.pi / 2)
+
+
+def closing_sweep_depth(hand: HandInfo, step_m: float = 5e-4) -> float:
+    """Deepest point below the palm that the free fingertips pass while closing from the open
+    stop until their inner edges reach the palm centre (free_fingertip)."""
+    depths, s = [], 0.0
+    while s <= float(hand.params.get("travel_max", 0.045)):
+        inner, depth = free_fingertip(hand, s)
+        depths.append(depth)
+        if inner <= 0.0:
+            break
+        s += step_m
+    return max(depths)
+
+
+def pregrasp_height(hand: HandInfo, mode: str, top_z: float, reach: float) -> float:
+    """Palm height of an overhead pre-grasp pose over an object on the table whose top is at
+    `top_z`, the fingers reaching `reach` below the palm (m). One rule for the trial protocol
+    and for perception targets.
+
+    "descend" (surface / pinch, §6.3.1-6.3.2): the tips CLEARANCE_M above the top, a guarded
+    move finds the table. "palm_above" (fingerwalk, §6.3.3): the palm CLEARANCE_M above the top.
+    "power" (§5.4.2 "the fingers wrap around the body"): the palm CLEARANCE_M above the top.
+    "close" (§5.4.3: "the fingers are closed around the expected object position"): the open
+    tips at the object's mid-height. The closing skills also keep the fingertips' whole
+    closing sweep (closing_sweep_depth, ~20 mm deeper than the open tips with the i-HY's
+    0.6 rad splay) TABLE_MARGIN_M above the table: a fingertip that meets the table stops a
+    contact-relative close on the table instead of on the object.
+    """
+    if mode not in HEIGHT_MODES:
+        raise SkillError(f"height mode {mode!r} not one of {HEIGHT_MODES}")
+    if mode == "descend":
+        return top_z + reach + CLEARANCE_M
+    if mode == "palm_above":
+        return top_z + CLEARANCE_M
+    table = closing_sweep_depth(hand) + TABLE_MARGIN_M
+    if mode == "power":
+        return max(top_z + CLEARANCE_M, table)
+    return max(top_z / 2.0 + reach, table)
+
+
+def overhead_target(estimate, hand: HandInfo, p: dict, mode: str,
+                    reach: float | None = None) -> np.ndarray:
     """Palm pose [x, y, z, yaw] over a perceived object for an overhead i-HY skill.
 
     The palm goes over the centroid; the fingers (closing along palm x) close across the
     minor axis (Alg. 2 step 2: "align hand to object major axis"), so yaw = major axis + 90°
-    unless the blob is nearly round. Height: estimate.height_m if perception measured it,
-    else the skill's `object_height_m`. `mode`: "descend" (surface/pinch: the tips start
-    CLEARANCE_M above the top, a guarded move finds the table), "close" (tips at mid-height)
-    or "palm_above" (fingerwalk: the palm CLEARANCE_M above the top).
+    unless the blob is nearly round. Height: pregrasp_height for `mode` with the object's top
+    at estimate.height_m if perception measured it, else at the skill's `object_height_m`.
+    `reach`: how far the fingers reach below the palm as the skill approaches (default: the
+    open hand's).
     """
     x, y = (float(v) for v in estimate.centroid_xy)
     major = float(estimate.major_axis_length_m)
     minor = float(estimate.minor_axis_length_m)
     elongated = np.isfinite(major) and np.isfinite(minor) and major > ELONGATED_RATIO * minor
     yaw = float(estimate.major_axis_yaw) + np.pi / 2 if elongated else 0.0
-    yaw = float((yaw + np.pi / 2) % np.pi - np.pi / 2)  # an axis: yaw and yaw + pi agree
+    yaw = wrap_axis_yaw(yaw)
     height = float(getattr(estimate, "height_m", float("nan")))
     if not np.isfinite(height):
         height = float(p["object_height_m"])
-    reach = float(hand.params.get("open_finger_reach_m", 0.1))
-    if mode == "descend":
-        z = height + reach + CLEARANCE_M
-    elif mode == "palm_above":
-        z = height + CLEARANCE_M
-    else:
-        z = max(height / 2.0, TIP_TABLE_M) + reach
-    return np.array([x, y, z, yaw])
+    if reach is None:
+        reach = float(hand.params.get("open_finger_reach_m", 0.1))
+    return np.array([x, y, pregrasp_height(hand, mode, height, reach), yaw])
 
 
 class OverheadIhySkill(Skill):
@@ -280,11 +358,30 @@ class OverheadIhySkill(Skill):
 
     hands: ClassVar[tuple[str, ...]] = ("ihy",)
     TARGET_MODE: ClassVar[str] = "close"  # overhead_target mode
+    # palm yaw relative to "palm x across the object's minor axis" at which the skill's
+    # fingers close across that axis (0: the fingers close along palm x)
+    CLOSING_YAW: ClassVar[float] = 0.0
     LIFTED: ClassVar[str] = "lifted"  # reason of the success at the end of the lift
 
     def target_from_estimate(self, estimate, hand: HandInfo) -> np.ndarray:
         """Overhead pre-grasp pose over the perceived object (overhead_target)."""
-        return overhead_target(estimate, hand, self.p, self.TARGET_MODE)
+        target = overhead_target(estimate, hand, self.p, self.height_mode(self.p),
+                                 self.approach_reach(hand, self.p))
+        target[3] = wrap_axis_yaw(target[3] + self.CLOSING_YAW)
+        return target
+
+    @classmethod
+    def height_mode(cls, p: dict) -> str:
+        """pregrasp_height mode: TARGET_MODE; a closing skill in the power preshape: "power"."""
+        if cls.TARGET_MODE == "close" and round(p.get("preshape", -1.0)) == \
+                PRESHAPE_NAMES.index("power"):
+            return "power"
+        return cls.TARGET_MODE
+
+    @classmethod
+    def approach_reach(cls, hand: HandInfo, p: dict) -> float:
+        """How far the fingers reach below the palm during the approach (m): the open hand."""
+        return float(hand.params.get("open_finger_reach_m", 0.1))
 
     def first_state(self) -> str:
         """Default: approach the target with the skill's `preshape` parameter."""
@@ -339,10 +436,26 @@ class DescendingIhySkill(OverheadIhySkill):
 
     TARGET_MODE: ClassVar[str] = "descend"
 
+    PRESHAPE_TRAVEL: ClassVar[dict[str, str]] = {}  # finger -> travel parameter at approach
+
+    @classmethod
+    def approach_reach(cls, hand: HandInfo, p: dict) -> float:
+        """The preshaped fingers' depth below the palm (free_fingertip); open fingers count
+        with zero travel."""
+        return max(free_fingertip(hand, p[cls.PRESHAPE_TRAVEL[f]] if f in cls.PRESHAPE_TRAVEL
+                                  else 0.0)[1] for f in hand.fingers)
+
+    def descent_floor(self) -> float:
+        """Lowest palm height the descent commands: where the preshaped fingertips would
+        stand on a table at z = 0, less the distal link the compliant tip can bend away.
+        Deeper, the fingers cannot go (the palm is never commanded there)."""
+        return self.approach_reach(self.hand, self.p) - float(self.hand.params["distal_length_m"])
+
     def _on_move_over(self, batch, contacts, t):
         arm = self.move.command(batch, contacts)
         if self.move.finished and self.elapsed(t) >= self.p["preshape_s"]:
             goal = pose_plus(np.asarray(batch.arm_pose), np.array([0, 0, -self.p["descend_m"]]))
+            goal[2] = max(goal[2], self.descent_floor())
             self.move = GuardedMove(goal, self.p["descend_speed_m_s"], touching_on(self.src))
             self.goto("descend", t)
         return arm, self.tr.cmd()

@@ -2,7 +2,8 @@
 
 For objects smaller than the finger width, which the surface grasp cannot take (§6.3.2).
 1-2 move over the object, aligned: the target is the palm pose whose centre is over the object
-(the trial's zero pose); the two fingers meet at palm x = +`pinch_x_m` (their bases), so the
+(the trial's zero pose), palm z across the object's minor axis (the pinched fingers close along
+palm z: CLOSING_YAW); the two fingers meet at palm x = +`pinch_x_m` (their bases), so the
 skill shifts the palm by -`pinch_x_m` along palm x to put the pinch point over the object;
 3 preshape to pinch (fourth motor, §6.3) with f0/f1 partly closed (proximal links vertical)
 and the thumb open; 4 guarded move towards the supporting surface until contact; 5 "rotate
@@ -53,6 +54,10 @@ class PinchGrasp(DescendingIhySkill):
         "pinch_yaw_rad": Param(0.0, -1.6, 1.6, "extra yaw into the pinch plane; assumed"),
         "tighten_m": tighten_param("tightening after contact (§5.4.3: 4 mm)"),
     }
+
+    CLOSING_YAW = math.pi / 2  # the pinched f0/f1 meet along palm z, not palm x
+    PRESHAPE_TRAVEL: ClassVar[dict[str, str]] = dict.fromkeys(PINCH_FINGERS,
+                                                               "preshape_travel_m")
 
     def first_state(self) -> str:
         goal = np.array(self.target, dtype=float)

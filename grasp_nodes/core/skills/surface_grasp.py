@@ -14,7 +14,8 @@ contact closed on nothing (outcome "missed").
 has a z dead band of several mm, §5.4.1, so a commanded STEP may not move it at all: no rise,
 no information) and only after the base angles have been seen increasing once (a closure
 RATE change needs a closure first; fingers still pressed on the table right after the
-guarded stop do not close during the first rise).
+guarded stop do not close during the first rise). The first reading is the one at the surface
+contact: a narrow object's edges may be reached while the first STEP is still being taken up.
 """
 
 from __future__ import annotations
@@ -46,9 +47,12 @@ class SurfaceGrasp(DescendingIhySkill):
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "preshape_travel_m": Param(
-            0.007, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): r_prox x open_splay "
-            "(10 mm x 0.6 rad, config/hand_ihy.yaml) = 6 mm brings the proximal links "
-            "vertical, +1 mm tilts the fingertip pads towards the table"),
+            0.004, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): 4 mm of tendon puts "
+            "the free fingertips' inner edges 52 mm from the palm centre (free_fingertip; "
+            "sim 52 mm), so they straddle the class's widest object (60 mm, "
+            "config/object_classes.yaml) with the Baxter arm's 9 mm horizontal error "
+            "(config/sim.yaml) and land on the table; was 7 mm (tips 20 mm out: they landed "
+            "on top of anything wider than ~3 cm, docs/parameters.md)"),
         **descent_params("time for the fingers to reach the preshape; assumed (RX-28 at its "
                          "torque limit needs ~0.3 s)"),
         "step_m": Param(0.002, 0.0002, 0.02, "STEP of Algorithm 2; assumed (a fraction of "
@@ -62,6 +66,9 @@ class SurfaceGrasp(DescendingIhySkill):
                            "of lift at 2 mm: more than a finger length)"),
     }
 
+    PRESHAPE_TRAVEL: ClassVar[dict[str, str]] = {
+        "f0": "preshape_travel_m", "f1": "preshape_travel_m", "f2": "preshape_travel_m"}
+
     def first_state(self) -> str:
         # the power preshape, 0 rad (not left unchanged) on a hand that names none
         self.begin_overhead(self.target,
@@ -72,7 +79,10 @@ class SurfaceGrasp(DescendingIhySkill):
     def on_surface(self, batch, t: float) -> None:
         self.extra["surface_z_m"] = float(batch.arm_pose[2])
         self.pose = np.asarray(batch.arm_pose, dtype=float)
-        self.angles, self.z_read, self.steps = None, float(batch.arm_pose[2]), 0
+        # the base angles are judged from the surface contact on: fingers that scrape onto
+        # the object's edges before the first lift step has risen have closed since then
+        self.angles = proximal_angles(batch) or None
+        self.z_read, self.steps = float(batch.arm_pose[2]), 0
         self.seen_closing = False
         self.goto("lift_step", t)
 
