@@ -49,7 +49,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
 from grasp_nodes import ros_conversions as rc
-from grasp_nodes.core.errors import GraspNodesError
+from grasp_nodes.core.errors import ConfigError, GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.launch.component import node_main, stop_requested
@@ -57,6 +57,21 @@ from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.spec_paths import confine_spec_paths, spec_roots
 
 SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+
+
+# the scene it starts with (load_scene changes scenes), the physics and the pacing it was built
+# with, the camera image size its subscribers expect
+STARTUP_ONLY = ("hand", "object", "mount", "object_pose", "seed", "arm", "arm_start", "pacing",
+                "physics_dt", "control_period", "camera_size")
+CAMERA_PX = (16, 1920)
+
+
+def check_camera_size(size: list) -> None:
+    """camera_size must be [width, height] within CAMERA_PX (ConfigError otherwise)."""
+    lo, hi = CAMERA_PX
+    if len(size) != 2 or not all(lo <= int(v) <= hi for v in size):
+        raise ConfigError(f"camera_size must be [width, height] with each in [{lo}, {hi}] px, "
+                          f"got {size}")
 
 
 def _float(desc: str, lo: float, hi: float) -> ParameterDescriptor:
@@ -151,6 +166,13 @@ class SimBridgeNode(Node):
             description="directories a scene's mesh:path= / compound:path= names a file in "
             "(relative to the working directory; catalog objects keep their own files)",
             read_only=True))
+        # read once at start: a change through the parameter services would do nothing, or
+        # harm (camera_size: a render of any size), so they are read-only
+        for name in STARTUP_ONLY:
+            desc = self.describe_parameter(name)
+            desc.read_only = True
+            self.set_descriptor(name, desc)
+        check_camera_size(list(self.get_parameter("camera_size").value))
 
     def _make_publishers(self) -> dict:
         types = rc.message_types()
