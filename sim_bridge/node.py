@@ -33,6 +33,7 @@ before the first advance), so a lockstep graph replays an in-process run tick fo
 
 from __future__ import annotations
 
+import copy
 import math
 import threading
 import time
@@ -169,8 +170,8 @@ class SimBridgeNode(Node):
         # read once at start: a change through the parameter services would do nothing, or
         # harm (camera_size: a render of any size), so they are read-only
         for name in STARTUP_ONLY:
-            desc = self.describe_parameter(name)
-            desc.read_only = True
+            desc = copy.copy(self.describe_parameter(name))  # not the node's own descriptor:
+            desc.read_only = True  # set_descriptor refuses once that one says read-only
             self.set_descriptor(name, desc)
         check_camera_size(list(self.get_parameter("camera_size").value))
 
