@@ -17,6 +17,11 @@ centre of the bounding box.
 
 `spawn_object(client, spec, "free" | "fixed", rng)` builds the body; "fixed" holds the object in
 a `FixedMount` (§2.4 square peg on a 6-axis F/T sensor, see `sim_bridge.fixed_mount`).
+Mesh collision: pybullet turns a mesh into its convex hull for a body with mass. The mounted
+object has mass (it stands on the sensor plate) but the peg holds it, so a non-convex mesh on
+the fixed mount collides as its triangle mesh (GEOM_FORCE_CONCAVE_TRIMESH: hollows and notches
+are real), with the filled solid's inertia (pybullet gives a triangle mesh none); a free mesh
+keeps the convex hull, the shape Bullet simulates reliably for a moving body.
 """
 
 from __future__ import annotations

@@ -1,10 +1,12 @@
 """`grasp map`: explore an unknown object with the compliant test finger and map it (§4.3).
 
 In-process: a SimWorld scene with the §4.3.4 two-link compliant finger ("test_finger") on the
-planar arm and the object on its fixed mount; the `exploration_stroke` skill runs through the
-skill runner and the `SpaceSweeper` is updated on every tick with the finger pose computed
-from the hand's own state (measured palm pose + joint encoder, `finger_state`) and the
-detector's contact onsets. Nothing the map sees comes from ground truth.
+planar arm and the object (any spec: primitive, compound, OBJ/STL mesh) on its fixed mount;
+the exploration is centred on the object's bounding box and sized by its xy radius, both from
+its true surface (`sim_bridge.object_geometry`) and the scene spec. The `exploration_stroke`
+skill runs through the skill runner and the `SpaceSweeper` is updated on every tick with the
+finger pose computed from the hand's own state (measured palm pose + joint encoder,
+`finger_state`) and the detector's contact onsets. Nothing the map sees comes from ground truth.
 
 Outputs in `out_dir`:
 - contacts.csv: `x,y,z,size`, one row per CONTACT node (centre, edge length; m) in the object
@@ -12,7 +14,8 @@ Outputs in `out_dir`:
   user put the object), never the simulated object pose.
 - map.npz: the whole tree (`map_io.load_map`).
 - metrics.json: node counts per state, memory, error against ground truth (`contact_error`
-  with the object's true SDF, computed only for this report) and run info.
+  with trimesh's signed distance to the object's true surface, computed only for this
+  report; "unavailable" with the reason when the surface is not closed) and run info.
 - map.png.
 """
 
@@ -22,6 +25,7 @@ import json
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,24 +44,30 @@ CONTACT_EXTENT_THRESHOLD_M = 0.040  # §4.3.4: contact sets thresholded at a spa
 MIN_FINGER_Z_M = 0.009  # finger centre above the table: half the 15 mm link + 1.5 mm
 
 
-def object_placement(spec) -> tuple[np.ndarray, float, float]:
-    """(centre xyz in world, yaw, bounding radius in xy) of a parsed ObjectSpec, from the spec."""
+@dataclass(frozen=True)
+class Placement:
+    """Where the object is, from the scene spec and its true surface (never the simulation)."""
+
+    origin: np.ndarray  # object frame origin in the world (where the spec put it)
+    yaw: float
+    target: np.ndarray  # world centre of the object's bounding box: the exploration target
+    radius: float  # farthest surface point from `target` in the xy plane
+    top: float  # world z of the highest surface point
+
+
+def object_placement(spec) -> Placement:
+    """Placement of a parsed ObjectSpec of any shape (primitive, compound, mesh): the extent
+    comes from the object's actual geometry (`sim_bridge.object_geometry.footprint`)."""
+    from sim_bridge.object_geometry import footprint
+
     x, y, z, yaw = spec.pose
-    low, _ = spec.z_extent()
-    cz = -low if z is None else float(z)
-    d = spec.dims_dict
-    if spec.shape == "box":
-        radius = 0.5 * math.hypot(d["x"], d["y"])
-    elif spec.shape in ("cylinder", "sphere"):
-        radius = d["r"]
-    elif spec.shape == "compound":
-        radius = max(math.hypot(*pt.pos[:2]) + 0.5 * math.hypot(
-            *(dict(pt.dims).get(k, 2 * dict(pt.dims).get("r", dict(pt.dims).get("r_out", 0)))
-              for k in ("x", "y"))) for pt in spec.parts)
-    else:
-        raise SpecError(f"grasp map: object shape {spec.shape!r} not supported (box, cylinder, "
-                        "sphere, catalog compounds)")
-    return np.array([x, y, cz]), float(yaw), float(radius)
+    fp = footprint(spec)
+    low, high = fp.bounds[:, 2]
+    origin = np.array([x, y, -low if z is None else float(z)])  # z None: resting on the table
+    c, s = math.cos(yaw), math.sin(yaw)
+    cx, cy, cz = fp.centre
+    target = origin + np.array([c * cx - s * cy, s * cx + c * cy, cz])
+    return Placement(origin, float(yaw), target, fp.radius_xy, float(origin[2] + high))
 
 
 def world_to_object(centre: np.ndarray, yaw: float) -> np.ndarray:
@@ -69,38 +79,18 @@ def world_to_object(centre: np.ndarray, yaw: float) -> np.ndarray:
     return T
 
 
-def _box_sdf(q: np.ndarray, half: np.ndarray) -> np.ndarray:
-    e = np.abs(q) - half
-    return np.linalg.norm(np.maximum(e, 0), axis=1) + np.minimum(e.max(axis=1), 0)
-
-
-def _part_sdf(shape: str, dims: dict, q: np.ndarray) -> np.ndarray:
-    if shape == "box":
-        return _box_sdf(q, 0.5 * np.array([dims["x"], dims["y"], dims["z"]]))
-    if shape == "sphere":
-        return np.linalg.norm(q, axis=1) - dims["r"]
-    if shape == "cylinder":
-        e = np.stack([np.linalg.norm(q[:, :2], axis=1) - dims["r"],
-                      np.abs(q[:, 2]) - 0.5 * dims["h"]], axis=1)
-        return np.linalg.norm(np.maximum(e, 0), axis=1) + np.minimum(e.max(axis=1), 0)
-    raise SpecError(f"no ground-truth SDF for part shape {shape!r}")
-
-
 def truth_sdf(spec, T_wo: np.ndarray, dims: int, z_world: float) -> Callable:
-    """Ground-truth signed distance in the map frame (metrics only, never fed to the map)."""
-    parts = spec.parts or ()
-    if parts and any(any(abs(a) > 1e-9 for a in pt.rpy) for pt in parts):
-        raise SpecError(f"no ground-truth SDF for rotated compound parts ({spec.name})")
+    """Ground-truth signed distance in the map frame (metrics only, never fed to the map):
+    trimesh's signed distance to the object's true surface (`object_geometry`)."""
+    from sim_bridge.object_geometry import SignedDistance
+
+    to_object = SignedDistance(spec)
 
     def sdf(p):
         p = np.atleast_2d(np.asarray(p, float))
         if dims == 2:
             p = np.column_stack([p, np.full(len(p), z_world)])
-        q = p @ T_wo[:3, :3].T + T_wo[:3, 3]
-        if not parts:
-            return _part_sdf(spec.shape, spec.dims_dict, q)
-        return np.min([_part_sdf(pt.shape, dict(pt.dims), q - np.asarray(pt.pos))
-                       for pt in parts], axis=0)
+        return to_object(p @ T_wo[:3, :3].T + T_wo[:3, 3])
 
     return sdf
 
@@ -122,11 +112,10 @@ def explore(object_spec: str, dims: int = 2, resolution: float = 0.001, seed: in
             and resolution > 0):
         raise MapError(f"--resolution must be a positive number of metres, got {resolution!r}")
     spec = parse_object_spec(object_spec)
-    centre, yaw, radius = object_placement(spec)
-    low, high = spec.z_extent()
-    top = centre[2] + (high - low) / 2
+    place = object_placement(spec)
+    centre, top = place.target, place.top
     z = max(centre[2], MIN_FINGER_Z_M)
-    extent = float(extent_m) if extent_m is not None else 1.25 * radius + 0.01
+    extent = float(extent_m) if extent_m is not None else 1.25 * place.radius + 0.01
     prm = dict(extent_m=extent, **(params or {}))
     if dims == 3:
         layers = int(prm.get("n_layers", 3))
@@ -173,7 +162,7 @@ def explore(object_spec: str, dims: int = 2, resolution: float = 0.001, seed: in
     wall_s = time.perf_counter() - t_wall
     closed = sweeper.finalize()
 
-    T_wo = world_to_object(centre, yaw)
+    T_wo = world_to_object(place.origin, place.yaw)
     T_csv = T_wo.copy()
     if dims == 2:  # 2D map lies in the plane of the finger: z = finger height
         T_csv[:3, 3] += T_wo[:3, 2] * z
@@ -190,8 +179,9 @@ def explore(object_spec: str, dims: int = 2, resolution: float = 0.001, seed: in
     sets = sweeper.contact_sets()
     metrics = {
         "object": object_spec, "dims": dims, "resolution_m": resolution, "seed": seed,
-        "hand": HAND, "finger_height_m": z, "object_centre_world": centre.tolist(),
-        "object_yaw": yaw, "volume_min": list(map(float, vmin)),
+        "hand": HAND, "finger_height_m": z, "object_centre_world": place.origin.tolist(),
+        "object_yaw": place.yaw, "exploration_centre_world": centre.tolist(),
+        "exploration_extent_m": extent, "volume_min": list(map(float, vmin)),
         "volume_max": list(map(float, vmax)),
         "counts": state_counts(sweeper), "memory_bytes": sweeper.memory_bytes(),
         "contact_rows": n_rows, "error": error,
