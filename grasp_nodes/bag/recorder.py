@@ -215,6 +215,18 @@ class WriterOptions:
             raise BagError("max_bag_size and max_bag_duration_s must be >= 0")
 
 
+def check_output_path(path: Path) -> None:
+    """A recorder writes only into a new (or empty) directory it names itself: never into an
+    existing bag or file, never through a symlink (which could lead anywhere)."""
+    text = str(path)
+    if not text.strip() or any(ord(c) < 32 for c in text):
+        raise BagError(f"output bag {text!r}: empty or contains a control character")
+    if path.is_symlink():
+        raise BagError(f"output bag {path} is a symlink; name a new directory")
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise BagError(f"output bag {path} already exists")
+
+
 class BagWriter:
     """Write serialized messages into a new rosbag2 MCAP bag directory."""
 
@@ -222,8 +234,7 @@ class BagWriter:
                  metadata: dict[str, str] | None = None):
         self.path = Path(path)
         self.options = options or WriterOptions()
-        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
-            raise BagError(f"output bag {self.path} already exists")
+        check_output_path(self.path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.run_metadata = dict(metadata) if metadata is not None else run_metadata()
         self.topics: dict[str, TopicInfo] = {}
