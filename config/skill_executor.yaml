@@ -8,7 +8,8 @@ skill_executor:
     contacts_timeout_s: 2.0        # wall s to wait for /contacts of a tick before aborting
     tick_timeout_s: 5.0            # watchdog: no control tick for this long (wall s) -> the
                                    # running skill ends 'stalled', the executor is idle
-    scene_change_timeout_s: 60.0   # wall s a /skills/scene_change BEGIN may go without END
+    scene_change_timeout_s: 60.0   # wall s a /skills/scene_change BEGIN may go without END,
+                                   # and a request waits for the current scene's first tick
     perception.centroid_sigma_m: 0.0   # perception error model (§6.2 variation budget)
     perception.axis_sigma_rad: 0.0
     perception.bias_x_m: 0.0

@@ -9,6 +9,8 @@ fixtures in a conftest's `pytest_plugins = ["launch_fixtures"]`.
 - `start_graph` (function): `start_graph(graph, composed=False, **kw) -> Running`; every graph
   started is stopped at teardown, also when the test fails or times out, and any process still
   alive after that is killed (and reported as a failure).
+- `start_module_graph` (module): the same for a graph the tests of one module share (stopped
+  after the module's last test).
 - `ros_probe` (function): an rclpy node on the session domain in its own context, with
   `wait_for_message` and `call` helpers that loop `spin_once(timeout_sec=...)` (the wheels'
   spin_until_future_complete defects, ros2-on-pip.md).
@@ -30,7 +32,8 @@ from grasp_nodes.launch.environment import apply_dds_env_here
 
 TEST_DIR = Path(__file__).resolve().parent
 
-__all__ = ["TEST_DIR", "RosProbe", "ros_domain", "ros_probe", "start_graph"]
+__all__ = ["TEST_DIR", "RosProbe", "ros_domain", "ros_probe", "start_graph",
+           "start_module_graph"]
 
 
 @pytest.fixture(scope="session")
@@ -59,8 +62,9 @@ def with_test_env(graph: GraphSpec, domain_id: int) -> GraphSpec:
     return dataclasses.replace(graph, domain_id=domain_id, env=env)
 
 
-@pytest.fixture
-def start_graph(ros_domain):
+def _graph_starter(ros_domain: int):
+    """(start, stop_all): graphs started with `start` are stopped by `stop_all`, which kills
+    and reports whatever is still alive after that."""
     started: list[Running] = []
 
     def start(graph: GraphSpec, **kwargs: Any) -> Running:
@@ -69,15 +73,31 @@ def start_graph(ros_domain):
         started.append(running)
         return running
 
+    def stop_all() -> None:
+        leftovers = []
+        for running in started:
+            running.stop()
+            for pid in running.all_pids():
+                if _alive(pid):
+                    leftovers.append(pid)
+                    psutil.Process(pid).kill()
+        assert not leftovers, f"processes left running after teardown: {leftovers}"
+
+    return start, stop_all
+
+
+@pytest.fixture
+def start_graph(ros_domain):
+    start, stop_all = _graph_starter(ros_domain)
     yield start
-    leftovers = []
-    for running in started:
-        running.stop()
-        for pid in running.all_pids():
-            if _alive(pid):
-                leftovers.append(pid)
-                psutil.Process(pid).kill()
-    assert not leftovers, f"processes left running after teardown: {leftovers}"
+    stop_all()
+
+
+@pytest.fixture(scope="module")
+def start_module_graph(ros_domain):
+    start, stop_all = _graph_starter(ros_domain)
+    yield start
+    stop_all()
 
 
 def _alive(pid: int) -> bool:

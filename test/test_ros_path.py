@@ -1,11 +1,14 @@
 """The ROS path against the in-process path, and the demo with a recorded bag.
 
-`run_trial` (pybullet + the skill runner in this process) and `run_trial_ros` (sim_bridge in
+`run_trial` (pybullet + the skill runner in this process) and the ROS path (sim_bridge in
 lockstep, contact_detector and skill_executor as processes, started and stopped by the launch
 API) run the same plan (`plan_trial`): the skill executor holds the simulator at tick 0 until
 the skill starts, so the skill must see the same ticks and end the same way, at the same time,
-through the same states. Protocols: SDM + PVC tube in the F/T mount (§2.4); i-HY overhead over
-the allen wrench lying on the table, shaken 3 s by the judge (§5.4.3, §6.3.1 surface grasp).
+through the same states. The ROS trials share ONE graph (`TrialSession`): each loads its
+scene through /sim/load_scene, which gives a fresh graph's result
+(test/launch/test_back_to_back_trials.py checks that against freshly launched graphs).
+Protocols: SDM + PVC tube in the F/T mount (§2.4); i-HY overhead over the allen wrench lying
+on the table, shaken 3 s by the judge (§5.4.3, §6.3.1 surface grasp).
 """
 
 from __future__ import annotations
@@ -18,14 +21,26 @@ from rosbags.highlevel import AnyReader
 
 from grasp_nodes.core.skills.base import get_skill_class
 from grasp_nodes.experiments.demo import run_demo
-from grasp_nodes.experiments.trial import run_trial
-from grasp_nodes.experiments.trial_ros import run_trial_ros
+from grasp_nodes.experiments.skill_client import SkillClient
+from grasp_nodes.experiments.trial import plan_trial, run_trial
+from grasp_nodes.experiments.trial_ros import TrialSession, trial_graph
+from grasp_nodes.launch import claim_domain_id
 
 ros_domain = launch_fixtures.ros_domain
+start_module_graph = launch_fixtures.start_module_graph
 
 pytestmark = pytest.mark.integration
 
 CONTROL_PERIOD_S = 0.01  # docs/design.md: 10 ms control tick, one /control/command per tick
+
+
+@pytest.fixture(scope="module")
+def session(start_module_graph, ros_domain):
+    """One trial graph for every trial of this module."""
+    running = start_module_graph(trial_graph(plan_trial("feed_forward_grasp", "pvc_tube")))
+    running.wait_ready(120.0)
+    with SkillClient(ros_domain, "ros_path_trials") as client:
+        yield TrialSession(client)
 
 
 def _trace(record: dict) -> list[tuple[float, str]]:
@@ -38,10 +53,10 @@ def _trace(record: dict) -> list[tuple[float, str]]:
 @pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
                                    "pinch_grasp", "contact_relative_close", "open_loop_close",
                                    "tactile_force_close", "fingerwalk"])
-def test_in_process_and_ros_trials_agree(ros_domain, skill):
+def test_in_process_and_ros_trials_agree(session, skill):
     obj = get_skill_class(skill).template_object
     local = run_trial(skill, obj, seed=0)
-    ros = run_trial_ros(skill, obj, seed=0, timeout_s=300.0)
+    ros = session.run(plan_trial(skill, obj, seed=0), timeout_s=300.0)
     print(f"{skill} on {obj}: in-process {local['outcome']} in {local['duration_s']:.3f} s, "
           f"rise {local['object_rise_m'] * 1000:.1f} mm, force {local['max_planar_force_n']}; "
           f"ros {ros['outcome']} in {ros['duration_s']:.3f} s, "
@@ -58,7 +73,18 @@ def test_in_process_and_ros_trials_agree(ros_domain, skill):
     assert local["success"], (local["outcome"], local["reason"])
 
 
-def test_demo_succeeds_and_its_bag_decodes(ros_domain, tmp_path):
+@pytest.fixture
+def own_domain(monkeypatch):
+    """A domain of its own: the demo launches the default graph beside the shared one."""
+    claim = claim_domain_id()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.id))
+    try:
+        yield claim.id
+    finally:
+        claim.release()
+
+
+def test_demo_succeeds_and_its_bag_decodes(own_domain, tmp_path):
     bag = tmp_path / "bag"
     out = run_demo(record=bag, timeout_s=300.0)
     result, judgement = out["result"], out["judgement"]

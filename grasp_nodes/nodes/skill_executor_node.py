@@ -151,7 +151,8 @@ class SkillExecutorNode(Node):
             0.1, 600.0))
         d("scene_change_timeout_s", 60.0, rng(
             "wall s after /skills/scene_change BEGIN without END at which skills are accepted "
-            "again (a simulator that died mid-change must not lock the executor)", 1.0, 3600.0))
+            "again (a simulator that died mid-change must not lock the executor); also how "
+            "long a request waits for the first tick of the current scene", 1.0, 3600.0))
         d("perception.centroid_sigma_m", 0.0, rng("perception error: centroid sigma", 0.0, 0.2))
         d("perception.axis_sigma_rad", 0.0, rng("perception error: axis sigma", 0.0, 1.6))
         d("perception.bias_x_m", 0.0, rng("perception error: centroid bias x", -0.2, 0.2))
@@ -465,9 +466,10 @@ class SkillExecutorNode(Node):
             raise SkillError(busy)
 
     def _wait_for_scene(self) -> None:
-        """Wait (tick_timeout_s at most) until the ticks of the scene the last change made
-        arrive: hand, image and arm pose must be that scene's, not the one before."""
-        limit = float(self.get_parameter("tick_timeout_s").value)
+        """Wait (scene_change_timeout_s at most) until the ticks of the scene the last change
+        made arrive (at start-up: the first tick): hand, image and arm pose must be that
+        scene's, not the one before."""
+        limit = float(self.get_parameter("scene_change_timeout_s").value)
         if not self._wait(self._scene_current, limit):
             raise SkillError(f"no control tick of the current scene (epoch {self._min_epoch}) "
                              f"within {limit:g} s: is the simulator running?")

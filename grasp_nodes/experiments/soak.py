@@ -1,0 +1,230 @@
+"""Soak: one default graph, scene changes and perception skills back to back (`grasp soak`).
+
+For `minutes` of wall time the graph (config/graph.yaml: sim_bridge, contact_detector,
+space_sweeper, skill_executor; lockstep, or real-time pacing) runs rounds of: a scene change
+(`/sim/reset`, or `/sim/load_scene` of the next scene of `SCENES`), an empty skill request
+(perception picks the target, §5.4.1) and the lab's judgement (3 s shake when the skill
+claims success). Every topic is recorded to `<out>/bag`.
+
+Reported (`<out>/soak.json`, printed): rounds, answered rate (every call answered within its
+bound), success rate (held through the shake), wall time per round, node RSS growth (psutil,
+from the end of the first round — imports and first-scene caches — to the end), and lost
+messages: for every recorded /sim/tick, the messages it announced against the distinct messages
+the recorder got in that tick's window (`lost_messages`, meaningful in real-time pacing; a
+lockstep simulator re-sends a waiting tick, so there a loss shows only as a slower tick).
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import json
+import statistics
+import struct
+import time
+from collections import defaultdict
+from pathlib import Path
+
+from grasp_nodes.core.errors import GraspNodesError
+from grasp_nodes.experiments.skill_client import SkillClient
+from grasp_nodes.launch import launch, load_graph
+
+DEFAULT_GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
+# (skill, object spec): i-HY skills that take an empty request (perception) on their templates
+SCENES = (("surface_grasp", "allen_wrench"), ("contact_relative_close", "tape_roll"))
+SKILL_TIMEOUT_S = 300.0  # wall bound of one skill call: past it the call counts unanswered
+_STAMP = struct.Struct("<iI")  # std_msgs/Header.stamp right after the 4-byte CDR header
+
+
+@dataclasses.dataclass
+class Round:
+    """One round: scene change, skill, judgement, and how each call went."""
+
+    index: int
+    change: str  # "reset" | "load"
+    skill: str
+    object: str
+    answered: bool = True
+    accepted: bool = False
+    outcome: str = ""
+    success: bool = False
+    reason: str = ""
+    wall_s: float = 0.0
+    skill_wall_s: float = 0.0
+
+
+def soak_graph(realtime: bool, graph: str | Path | None = None):
+    """The default graph, with real-time pacing if asked."""
+    spec = load_graph(graph or DEFAULT_GRAPH)
+    if not realtime:
+        return spec
+    nodes = tuple(dataclasses.replace(n, parameters={**n.parameters, "pacing": "realtime"})
+                  if n.name == "sim_bridge" else n for n in spec.nodes)
+    return dataclasses.replace(spec, nodes=nodes)
+
+
+def run_soak(minutes: float, out: str | Path, realtime: bool = False,
+             graph: str | Path | None = None, say=print) -> dict:
+    """Soak for `minutes`; writes <out>/soak.json and <out>/bag; returns the summary."""
+    from grasp_nodes.launch.recording import GraphRecorder
+
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise GraspNodesError(f"--out {out}: exists and is not empty (choose a new directory)")
+    out.mkdir(parents=True, exist_ok=True)
+    rounds: list[Round] = []
+    with launch(soak_graph(realtime, graph)) as running:
+        running.wait_ready(180.0)
+        recorder = GraphRecorder(out / "bag", running.domain_id,
+                                 {"command": "grasp soak", "pacing": _pacing(realtime)},
+                                 running.log.say)
+        try:
+            recorder.wait_recording()
+            rss = _soak_rounds(running, minutes, rounds, say)
+        finally:
+            recorder.stop()
+    summary = summarise(rounds, rss, minutes, realtime)
+    summary["messages"] = lost_messages(out / "bag")
+    (out / "soak.json").write_text(json.dumps(
+        {"summary": summary, "rounds": [dataclasses.asdict(r) for r in rounds]}, indent=2))
+    say(format_summary(summary))
+    return summary
+
+
+def _pacing(realtime: bool) -> str:
+    return "realtime" if realtime else "lockstep"
+
+
+def _soak_rounds(running, minutes: float, rounds: list[Round], say) -> dict:
+    """Rounds until `minutes` are up; returns RSS per node after round 1 and at the end."""
+    deadline = time.monotonic() + 60.0 * minutes
+    rss: dict[str, dict[str, int]] = {"start": {}, "end": {}}
+    with SkillClient(running.domain_id, "grasp_soak") as client:
+        while time.monotonic() < deadline or not rounds:
+            rounds.append(_round(client, len(rounds)))
+            r = rounds[-1]
+            say(f"[soak] round {r.index}: {r.change} {r.object}, {r.skill}: {r.outcome} "
+                f"({'held' if r.success else r.reason[:60]}) {r.wall_s:.1f} s")
+            if len(rounds) == 1:
+                rss["start"] = _rss(running)
+    rss["end"] = _rss(running)
+    return rss
+
+
+def _round(client: SkillClient, index: int) -> Round:
+    """Round 0 and every odd round load the next scene of SCENES; even rounds reset the one
+    loaded last."""
+    load = index == 0 or index % 2 == 1
+    skill, spec = SCENES[((index + 1) // 2) % len(SCENES)]
+    r = Round(index, "load" if load else "reset", skill, spec)
+    t0 = time.monotonic()
+    try:
+        if load:
+            client.load_scene("ihy", spec, "free")
+        else:
+            client.reset()
+        t1 = time.monotonic()
+        result = client.run(skill, timeout_s=SKILL_TIMEOUT_S)
+        r.skill_wall_s = time.monotonic() - t1
+        r.accepted, r.outcome, r.reason = True, result["outcome"], result["reason"]
+        verdict = client.judge(result["outcome"], shake=bool(result["success"]))
+        r.success = bool(result["success"]) and bool(verdict.get("success"))
+        if result["success"] and not r.success:
+            r.outcome, r.reason = verdict.get("outcome", ""), verdict.get("reason", "")
+    except GraspNodesError as exc:  # refused (answered) or no answer in time
+        r.reason = str(exc)
+        r.answered = "refused" in r.reason
+    r.wall_s = time.monotonic() - t0
+    return r
+
+
+def _rss(running) -> dict[str, int]:
+    import psutil
+
+    out = {}
+    for name, pid in running.pids().items():
+        try:
+            out[name] = psutil.Process(pid).memory_info().rss
+        except psutil.NoSuchProcess:
+            out[name] = 0
+    return out
+
+
+def summarise(rounds: list[Round], rss: dict, minutes: float, realtime: bool) -> dict:
+    walls = [r.wall_s for r in rounds]
+    growth = {name: (rss["end"].get(name, 0) - start) / start
+              for name, start in rss["start"].items() if start > 0}
+    return {
+        "minutes": minutes, "pacing": _pacing(realtime), "rounds": len(rounds),
+        "answered_rate": sum(r.answered for r in rounds) / max(len(rounds), 1),
+        "success_rate": sum(r.success for r in rounds) / max(len(rounds), 1),
+        "outcomes": dict(sorted(_count(r.outcome or "no answer" for r in rounds).items())),
+        "wall_per_round_s": {"median": statistics.median(walls) if walls else None,
+                             "max": max(walls, default=None)},
+        "rss_start_mb": {k: v / 2**20 for k, v in rss["start"].items()},
+        "rss_growth": growth, "rss_growth_max": max(growth.values(), default=None),
+    }
+
+
+def _count(items) -> dict[str, int]:
+    out: dict[str, int] = defaultdict(int)
+    for item in items:
+        out[item] += 1
+    return dict(out)
+
+
+def lost_messages(bag: str | Path) -> dict:
+    """Announced (SimTick counts) against recorded distinct messages per tick window.
+
+    Ticks are taken from the second recorded one to the one before the last (the recording's
+    edges cut ticks in half). A message is told apart from a lockstep re-send by its stamp."""
+    from rclpy.serialization import deserialize_message
+
+    from grasp_nodes.bag.reader import BagReader
+    from grasp_nodes.bag.typestore import message_class
+
+    ticks: dict[tuple[int, int], object] = {}
+    stamps: dict[str, set[int]] = defaultdict(set)
+    tick_cls = None
+    for m in BagReader(bag).messages():
+        if m.topic == "/sim/tick":
+            tick_cls = tick_cls or message_class(m.msgtype)
+            msg = deserialize_message(m.data, tick_cls)
+            ticks.setdefault((int(msg.epoch), int(msg.tick)), msg)
+        elif len(m.data) >= 12:
+            sec, nsec = _STAMP.unpack_from(m.data, 4)
+            stamps[m.topic].add(sec * 1_000_000_000 + nsec)
+    return _compare(list(ticks.values())[1:-1], {k: sorted(v) for k, v in stamps.items()})
+
+
+def _compare(ticks: list, stamps: dict[str, list[int]]) -> dict:
+    announced: dict[str, int] = defaultdict(int)
+    received: dict[str, int] = defaultdict(int)
+    for tm in ticks:
+        end = (int(tm.epoch_start.sec) * 1_000_000_000 + round(tm.sim_time_s * 1e9))
+        start = end - round(tm.period_s * 1e9)
+        for topic, n in zip(tm.topics, tm.message_counts, strict=False):
+            got = stamps.get(topic, [])
+            # the stamp of a batch is its first sample, inside the window like the rest
+            k = bisect.bisect_right(got, end + 1000) - bisect.bisect_right(got, start - 1000)
+            announced[topic] += int(n)
+            received[topic] += min(k, int(n))
+    lost = {t: announced[t] - received[t] for t in announced}
+    return {"ticks": len(ticks), "announced": dict(announced), "lost": lost,
+            "lost_total": sum(lost.values()), "announced_total": sum(announced.values())}
+
+
+def format_summary(s: dict) -> str:
+    msgs = s.get("messages", {})
+    lines = [
+        f"soak: {s['rounds']} rounds in {s['minutes']:g} min ({s['pacing']})",
+        f"  answered      : {100 * s['answered_rate']:.1f} %",
+        f"  success       : {100 * s['success_rate']:.1f} %  {s['outcomes']}",
+        f"  wall per round: median {s['wall_per_round_s']['median']:.1f} s, "
+        f"max {s['wall_per_round_s']['max']:.1f} s",
+        "  RSS growth    : " + ", ".join(f"{k} {100 * v:+.1f} %"
+                                         for k, v in sorted(s["rss_growth"].items())),
+        f"  messages      : {msgs.get('lost_total', 0)} lost of "
+        f"{msgs.get('announced_total', 0)} announced in {msgs.get('ticks', 0)} ticks",
+    ]
+    return "\n".join(lines)
