@@ -74,16 +74,21 @@ class SkillClient:
         return result_dict(response.result)
 
     def load_scene(self, hand: str, object_spec: str, mount: str = "free", seed: int = 0,
-                   arm: str = "", arm_start=(), abort_running: bool = False) -> str:
-        """/sim/load_scene (object at its spec's pose); GraspNodesError with the simulator's
-        reason if refused (busy, bad scene). Returns its message."""
+                   arm: str = "", arm_start=(), abort_running: bool = False,
+                   pose=(0.0, 0.0, 0.0)) -> str:
+        """/sim/load_scene, the object at `pose` [x, y, yaw] (all 0: its spec's pose);
+        GraspNodesError with the simulator's reason if refused (busy, bad scene). Returns
+        its message."""
         from grasp_interfaces.srv import LoadScene
 
         request = LoadScene.Request(abort_running=abort_running)
         request.scene.hand, request.scene.seed, request.scene.arm = hand, int(seed), arm
         request.scene.arm_start = [float(v) for v in arm_start]
         request.scene.object.spec, request.scene.object.mount = object_spec, mount
-        request.scene.object.pose.orientation.w = 1.0
+        x, y, yaw = (float(v) for v in pose)
+        request.scene.object.pose.position.x, request.scene.object.pose.position.y = x, y
+        request.scene.object.pose.orientation.z = math.sin(yaw / 2)
+        request.scene.object.pose.orientation.w = math.cos(yaw / 2)
         response = self._call(LoadScene, "/sim/load_scene", request, SCENE_TIMEOUT_S)
         if not response.success:
             raise GraspNodesError(f"/sim/load_scene refused: {response.message}")

@@ -2,9 +2,9 @@
 
 For `minutes` of wall time the graph (config/graph.yaml: sim_bridge, contact_detector,
 space_sweeper, skill_executor; lockstep, or real-time pacing) runs rounds of: a scene change
-(`/sim/reset`, or `/sim/load_scene` of the next scene of `SCENES`), an empty skill request
-(perception picks the target, §5.4.1) and the lab's judgement (3 s shake when the skill
-claims success). Every topic is recorded to `<out>/bag`.
+(`/sim/reset`, or `/sim/load_scene` of the next scene of `SCENES`: the wrench moved and
+turned), an empty skill request (perception picks the target, §5.4.1) and the lab's judgement
+(3 s shake when the skill claims success). Every topic is recorded to `<out>/bag`.
 
 Reported (`<out>/soak.json`, printed): rounds, answered rate (every call answered within its
 bound), success rate (held through the shake), wall time per round, node RSS growth (psutil,
@@ -30,8 +30,12 @@ from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.launch import launch, load_graph
 
 DEFAULT_GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
-# (skill, object spec): i-HY skills that take an empty request (perception) on their templates
-SCENES = (("surface_grasp", "allen_wrench"), ("contact_relative_close", "tape_roll"))
+# (skill, object spec, [x, y, yaw] of the object): the demo's surface grasp from perception
+# (§5.4.1, §6.3.1) with the wrench moved and turned between loads, so a stale image would
+# send the hand to where the wrench was
+SCENES = (("surface_grasp", "allen_wrench", (0.0, 0.0, 0.0)),
+          ("surface_grasp", "allen_wrench", (0.03, -0.02, 0.5)),
+          ("surface_grasp", "allen_wrench", (-0.02, 0.03, -0.4)))
 SKILL_TIMEOUT_S = 300.0  # wall bound of one skill call: past it the call counts unanswered
 _STAMP = struct.Struct("<iI")  # std_msgs/Header.stamp right after the 4-byte CDR header
 
@@ -115,12 +119,12 @@ def _round(client: SkillClient, index: int) -> Round:
     """Round 0 and every odd round load the next scene of SCENES; even rounds reset the one
     loaded last."""
     load = index == 0 or index % 2 == 1
-    skill, spec = SCENES[((index + 1) // 2) % len(SCENES)]
-    r = Round(index, "load" if load else "reset", skill, spec)
+    skill, spec, pose = SCENES[((index + 1) // 2) % len(SCENES)]
+    r = Round(index, "load" if load else "reset", skill, f"{spec} at {list(pose)}")
     t0 = time.monotonic()
     try:
         if load:
-            client.load_scene("ihy", spec, "free")
+            client.load_scene("ihy", spec, "free", pose=pose)
         else:
             client.reset()
         t1 = time.monotonic()
@@ -173,28 +177,34 @@ def _count(items) -> dict[str, int]:
     return dict(out)
 
 
+EDGE_NS = 2_000_000_000  # recorder receive time left out at the end (its queue at the stop)
+
+
 def lost_messages(bag: str | Path) -> dict:
     """Announced (SimTick counts) against recorded distinct messages per tick window.
 
-    Ticks are taken from the second recorded one to the one before the last (the recording's
-    edges cut ticks in half). A message is told apart from a lockstep re-send by its stamp."""
+    Left out: the first recorded tick (the recording began inside it) and the ticks the
+    recorder received in its last EDGE_NS (their messages may still have been queued when it
+    stopped). A message is told apart from a lockstep re-send by its stamp."""
     from rclpy.serialization import deserialize_message
 
     from grasp_nodes.bag.reader import BagReader
     from grasp_nodes.bag.typestore import message_class
 
-    ticks: dict[tuple[int, int], object] = {}
+    ticks: dict[tuple[int, int], tuple[int, object]] = {}
     stamps: dict[str, set[int]] = defaultdict(set)
-    tick_cls = None
+    tick_cls, last_ns = None, 0
     for m in BagReader(bag).messages():
+        last_ns = max(last_ns, m.log_time)
         if m.topic == "/sim/tick":
             tick_cls = tick_cls or message_class(m.msgtype)
             msg = deserialize_message(m.data, tick_cls)
-            ticks.setdefault((int(msg.epoch), int(msg.tick)), msg)
+            ticks.setdefault((int(msg.epoch), int(msg.tick)), (m.log_time, msg))
         elif len(m.data) >= 12:
             sec, nsec = _STAMP.unpack_from(m.data, 4)
             stamps[m.topic].add(sec * 1_000_000_000 + nsec)
-    return _compare(list(ticks.values())[1:-1], {k: sorted(v) for k, v in stamps.items()})
+    kept = [msg for t, msg in list(ticks.values())[1:] if t <= last_ns - EDGE_NS]
+    return _compare(kept, {k: sorted(v) for k, v in stamps.items()})
 
 
 def _compare(ticks: list, stamps: dict[str, list[int]]) -> dict:
@@ -205,8 +215,9 @@ def _compare(ticks: list, stamps: dict[str, list[int]]) -> dict:
         start = end - round(tm.period_s * 1e9)
         for topic, n in zip(tm.topics, tm.message_counts, strict=False):
             got = stamps.get(topic, [])
-            # the stamp of a batch is its first sample, inside the window like the rest
-            k = bisect.bisect_right(got, end + 1000) - bisect.bisect_right(got, start - 1000)
+            # (start, end] with TickAssembler's 1 us tolerance; a batch is stamped at its first
+            # sample, inside the window like the rest
+            k = bisect.bisect_right(got, end + 1000) - bisect.bisect_right(got, start + 1000)
             announced[topic] += int(n)
             received[topic] += min(k, int(n))
     lost = {t: announced[t] - received[t] for t in announced}
