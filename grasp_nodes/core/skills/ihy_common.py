@@ -302,10 +302,12 @@ def pregrasp_height(hand: HandInfo, mode: str, top_z: float, reach: float) -> fl
     and for perception targets.
 
     "descend" (surface / pinch, §6.3.1-6.3.2): the tips CLEARANCE_M above the top, a guarded
-    move finds the table. "palm_above" (fingerwalk, §6.3.3): the palm CLEARANCE_M above the top.
-    "power" (§5.4.2 "the fingers wrap around the body"): the palm CLEARANCE_M above the top.
-    "close" (§5.4.3: "the fingers are closed around the expected object position"): the open
-    tips at the object's mid-height. The closing skills also keep the fingertips' whole
+    move finds the table. "palm_above" (fingerwalk, §6.3.3): the palm CLEARANCE_M above the
+    top, so the walk starts with the palm in reach (objects shorter than the closing sweep
+    are outside its class: the tips would pinch at the table). "power" (§5.4.2 "the fingers
+    wrap around the body"): the palm CLEARANCE_M above the top. "close" (§5.4.3: "the
+    fingers are closed around the expected object position"): the open tips at the object's
+    mid-height. "power" and "close" also keep the fingertips' whole
     closing sweep (closing_sweep_depth, ~20 mm deeper than the open tips with the i-HY's
     0.6 rad splay) TABLE_MARGIN_M above the table: a fingertip that meets the table stops a
     contact-relative close on the table instead of on the object.
