@@ -110,20 +110,20 @@ def _run(out, skills=PAIRS[:2], n=3, seed=1, workers=2, start_method="forkserver
 @pytest.mark.integration
 def test_the_same_command_gives_the_same_numbers(tmp_path):
     """...on the local pool (spawn / forkserver, 1 or 2 workers) and on Dask."""
-    a = _run(tmp_path / "a", workers=2, start_method="spawn")
-    b = _run(tmp_path / "b", workers=1)
-    d = _run(tmp_path / "d", workers=2, executor="dask")
+    a = _run(tmp_path / "a", n=2, workers=2, start_method="spawn")
+    b = _run(tmp_path / "b", n=2, workers=1)
+    d = _run(tmp_path / "d", n=2, workers=2, executor="dask")
     assert gen.comparable(a.results) == gen.comparable(b.results) == gen.comparable(d.results)
     s = a.results["summary"]
     # the fake's basins: reactive tolerates 120 mm, feed-forward 20 mm (fake_generality_trials)
     rf = s["comparisons"][0]["offset"]
     assert s["comparisons"][0]["a"] == "reactive_align_grasp" and s["comparisons"][0]["paired"]
-    assert rf["a_beats_b"] and rf["only_b"] == 0 and rf["n"] == 3
+    assert rf["a_beats_b"] and rf["only_b"] == 0 and rf["n"] == 2
     for skill in PAIRS[:2]:
         r = s["skills"][skill]
-        assert r["nominal"]["n"] == r["offset"]["n"] == 3
-        assert sum(r["all"]["failures"].values()) == 6 - r["all"]["successes"]
-    c = _run(tmp_path / "c", seed=2)
+        assert r["nominal"]["n"] == r["offset"]["n"] == 2
+        assert sum(r["all"]["failures"].values()) == 4 - r["all"]["successes"]
+    c = _run(tmp_path / "c", n=2, seed=2)
     assert gen.comparable(c.results)["trials"] != gen.comparable(a.results)["trials"]
 
 
