@@ -30,10 +30,10 @@ from grasp_nodes.experiments.generality import (  # noqa: E402
 def _rate_entry(skill: str, cond: str, s: dict) -> dict:
     r = s[cond]
     ci = r["wilson95"]
+    where = "at the nominal pose" if cond == "nominal" else "at an offset inside its basin"
     fails = ", ".join(f"{k} {v}" for k, v in s["all"]["failures"].items()) or "none"
     return {"value": r["rate"], "unit": "success fraction", "baseline": None, "ratio": None,
-            "note": f"{skill} on {r['n']} objects of class {s['class']} at the {cond} "
-                    f"{'pose' if cond == 'nominal' else 'offset inside the basin'}; 95 % Wilson "
+            "note": f"{skill} on {r['n']} objects of class {s['class']} {where}; 95 % Wilson "
                     f"{'n/a' if ci is None else f'{ci[0]:.2f}-{ci[1]:.2f}'}; failures (both "
                     f"conditions): {fails}"}
 
