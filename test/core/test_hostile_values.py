@@ -1,5 +1,6 @@
-"""Values a fuzzer sends that once escaped the typed errors: integers beyond float range and
-kilobyte or deeply nested YAML in RunSkill.param_values are refused as SkillError."""
+"""Values a fuzzer sends that once escaped the typed errors or stalled a node: integers beyond
+float range and kilobyte or deeply nested YAML in RunSkill.param_values (refused as
+SkillError), map cells too fine to sweep (MapError)."""
 
 from __future__ import annotations
 
@@ -36,3 +37,17 @@ def test_nested_yaml_within_the_length_limit_is_refused_by_the_parameter_check()
     overrides = _parse_overrides(["lift_m"], ["[" * 100 + "]" * 100])
     with pytest.raises(SkillError, match="must be a number"):
         make_skill("surface_grasp", overrides)
+
+
+@pytest.mark.parametrize("dims, size", [(2, 1e-9), (2, 9e-6), (3, 1e-5), (3, 2e-4)])
+def test_map_cells_finer_than_the_floor_are_refused(dims, size):
+    """~/set_target_volume once accepted 1 nm cells: the next finger sweep never ended."""
+    from grasp_nodes.core.errors import MapError
+    from grasp_nodes.core.space_sweeper import SpaceSweeper
+
+    lo, hi = [-0.1] * dims, [0.1] * dims
+    sw = SpaceSweeper(dims, lo, hi, 0.002)
+    with pytest.raises(MapError, match="finer than"):
+        sw.set_volume(lo, hi, size)
+    assert sw.min_node_size == 0.002  # unchanged
+    sw.set_volume(lo, hi, {2: 1e-5, 3: 2.5e-4}[dims])  # the floor itself is allowed

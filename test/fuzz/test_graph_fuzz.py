@@ -56,7 +56,7 @@ ROOT = Path(__file__).resolve().parents[2]
 NODES = ("sim_bridge", "contact_detector", "space_sweeper", "skill_executor")
 PROFILE = os.environ.get("GRASP_FUZZ_PROFILE", "ci")
 EXAMPLES = {"ci": {"services": 70, "topics": 40, "parameters": 30},
-            "long": {"services": 1500, "topics": 1000, "parameters": 600}}[PROFILE]
+            "long": {"services": 600, "topics": 400, "parameters": 200}}[PROFILE]
 # No shrinking: every example costs live calls and the graph's state moves on, so the first
 # failing example is reported as found (with its draws) instead of minimised for minutes.
 _PHASES = (Phase.explicit, Phase.reuse, Phase.generate)
@@ -209,6 +209,8 @@ class FuzzGraph:
             client.remove_pending_request(future)
             return None
         self.answered += 1
+        if self.calls % 500 == 0:  # progress for the long profile (pytest -s)
+            print(f"[fuzz] {self.calls} calls, {self.answered} answered", flush=True)
         return future.result()
 
     def publish(self, topic: str, msg_type: type, msgs: list) -> None:

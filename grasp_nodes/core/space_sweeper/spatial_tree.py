@@ -26,6 +26,12 @@ CONTACT = 3
 STATE_NAMES = ("UNEXPLORED", "EMPTY", "POSSIBLE_CONTACT", "CONTACT")
 
 MAX_DEPTH = {2: 31, 3: 21}  # Morton codes must fit in 63 bits
+# Finest cells a map may ask for. A finger sweep refines the swept region's boundary down to
+# this size, so the leaves one update creates grow as size**-(dims-1): measured with a 110 mm
+# two-link finger (§4.3.4 scale), one update costs ~0.9 s at 10 µm in 2D and ~0.4 s at
+# 0.25 mm in 3D (a 10 ms control tick), and finer cells only add minutes per update and
+# memory without bound (§4.3.4 mapped at 1 mm: the tracker's resolution).
+MIN_NODE_SIZE_M = {2: 1e-5, 3: 2.5e-4}
 _RANGE_LEVELS = 3  # overlap search cuts the box into pieces up to 2**3 per axis finer than it
 
 # classify(centres [n, dims], half_sizes [n]) -> (inside [n] bool, touches [n] bool)
@@ -447,6 +453,9 @@ def validate_volume(dims, volume_min, volume_max, min_node_size):
         raise MapError("volume corners and min_node_size must be finite (no NaN/inf)")
     if size <= 0.0:
         raise MapError(f"min_node_size must be > 0, got {size}")
+    if size < MIN_NODE_SIZE_M[dims]:
+        raise MapError(f"min_node_size {size} m is finer than {MIN_NODE_SIZE_M[dims]} m, the "
+                       f"finest a {dims}D map takes (each update's cost grows without bound)")
     extent = vmax - vmin
     if np.any(extent <= 0.0):
         raise MapError(f"volume must have positive extent on every axis, got {extent}")
