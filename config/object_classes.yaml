@@ -78,11 +78,14 @@ classes:
     shapes: [box, cylinder, mesh, compound]
     compounds: [L, T, rod]
     width_m:
-      value: [0.022, 0.10]
+      value: [0.022, 0.086]
       source: >-
         min: the finger width 22 mm (config/hand_ihy.yaml geometry.finger_width; §6.3.2 'the
         Surface Grasp cannot grasp objects smaller than the width of the fingers'); max
-        assumed: the palm width (100 mm), across which the fingertips oppose
+        derived: the preshaped fingertips (surface_grasp.preshape_travel_m = 4 mm) have their
+        inner edges 52 mm from the palm centre (ihy_common.free_fingertip); less the Baxter
+        arm's 9 mm horizontal error (config/sim.yaml) they straddle objects up to 2 x 43 mm
+        wide and land on the table beside them (was 100 mm assumed: the palm width)
     length_m:
       value: [0.022, 0.15]
       source: "assumed: up to 1.5 palm widths (the §6.3.1 allen wrench is 114.5 mm long)"
@@ -129,9 +132,10 @@ classes:
     height_m:
       value: [0.02, 0.12]
       source: >-
-        min: about the 24 mm tape roll of §5.4.3 (the closes put the open tips 25 mm above
-        the table, trial.IHY_TIP_TABLE_M); max assumed: with the tips at mid-height the palm
-        stays >= 30 mm above the top
+        min: about the 24 mm tape roll of §5.4.3 (the closes keep their closing sweep 15 mm
+        above the table, ihy_common.pregrasp_height, so lower objects are met only by the
+        tips' lowest arc); max assumed: with the tips at mid-height the palm stays >= 30 mm
+        above the top
 
   fingerwalk:
     summary: "objects a three-finger grasp takes whose profile does not block the walking finger"

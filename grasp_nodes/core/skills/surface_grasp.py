@@ -49,10 +49,10 @@ class SurfaceGrasp(DescendingIhySkill):
         "preshape_travel_m": Param(
             0.004, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): 4 mm of tendon puts "
             "the free fingertips' inner edges 52 mm from the palm centre (free_fingertip; "
-            "sim 52 mm), so they straddle the class's widest object (60 mm, "
-            "config/object_classes.yaml) with the Baxter arm's 9 mm horizontal error "
-            "(config/sim.yaml) and land on the table; was 7 mm (tips 20 mm out: they landed "
-            "on top of anything wider than ~3 cm, docs/parameters.md)"),
+            "sim 52 mm): with the Baxter arm's 9 mm horizontal error (config/sim.yaml) "
+            "they straddle objects up to 86 mm wide (the class bound, "
+            "config/object_classes.yaml) and land on the table; was 7 mm (tips 20 mm out: "
+            "they landed on top of anything wider than ~3 cm, docs/parameters.md)"),
         **descent_params("time for the fingers to reach the preshape; assumed (RX-28 at its "
                          "torque limit needs ~0.3 s)"),
         "step_m": Param(0.002, 0.0002, 0.02, "STEP of Algorithm 2; assumed (a fraction of "
