@@ -43,6 +43,11 @@ def child_env(
     env["PYTHONUNBUFFERED"] = "1"  # lines reach the log prefixer as they are written
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
+    # glibc gives every thread that allocates its own malloc arena (up to 8 per core): a node
+    # on the MultiThreadedExecutor then grows by ~30 MB until each worker thread has one
+    # (sim_bridge 136 -> 164 MB over its first ~10 scene changes, flat at 125 MB with one
+    # arena). Two arenas keep the RSS flat; the GIL leaves nothing to gain from more.
+    env.setdefault("MALLOC_ARENA_MAX", "2")
     paths = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     if str(PROJECT_ROOT) not in paths:
         paths.append(str(PROJECT_ROOT))
