@@ -9,8 +9,11 @@ node has logged a traceback.
 
 Profiles (environment variable GRASP_FUZZ_PROFILE): `ci` (default: bounded examples, fixed
 seed, ~1-2 min in `make test`) and `long` (random seed, many more examples: `make bench`,
-bench/bench_fuzz.py). Skill services block while a skill runs, so every fuzzed RunSkill
-request carries at least one defect that the executor must refuse before starting a skill.
+bench/bench_fuzz.py). GRASP_FUZZ_LOG=FILE keeps the graph's output; GRASP_FUZZ_SKIP=a,b
+leaves services out (to explore past a finding that is not fixed yet).
+
+Skill services block while a skill runs, so every fuzzed RunSkill request carries at least one
+defect that the executor must refuse before starting a skill.
 """
 
 from __future__ import annotations
@@ -65,6 +68,8 @@ settings.register_profile("grasp-fuzz-ci", derandomize=True, deadline=None, data
 settings.register_profile("grasp-fuzz-long", derandomize=False, deadline=None, database=None,
                           phases=_PHASES, suppress_health_check=list(HealthCheck))
 FUZZ = settings.get_profile(f"grasp-fuzz-{PROFILE}")
+# services left out (comma-separated), to explore past a finding not fixed yet
+SKIPPED = {s for s in os.environ.get("GRASP_FUZZ_SKIP", "").split(",") if s}
 
 # Wall-time bounds for an answer: generous (a loaded 2-core machine); a missing answer, not a
 # slow one, is what they catch. A scene change may wait for the skill executor's safe stop
@@ -167,7 +172,7 @@ class FuzzGraph:
         node = self.probe.node
         for name in NODES:
             for srv, types in node.get_service_names_and_types_by_node(name, "/"):
-                if srv.rsplit("/", 1)[-1] in PARAMETER_SERVICES:
+                if srv.rsplit("/", 1)[-1] in PARAMETER_SERVICES or srv in SKIPPED:
                     continue
                 pkg, _, cls = types[0].split("/")
                 out[srv] = getattr(importlib.import_module(f"{pkg}.srv"), cls)
@@ -260,6 +265,8 @@ def graph(ros_domain, tmp_path_factory):
         if probe is not None:
             probe.close()
         running.stop()
+        if os.environ.get("GRASP_FUZZ_LOG"):  # the graph's whole output, also after a failure
+            Path(os.environ["GRASP_FUZZ_LOG"]).write_text(sink.text())
         leftovers = [pid for pid in running.all_pids() if psutil.pid_exists(pid)
                      and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]
         for pid in leftovers:
@@ -514,8 +521,6 @@ def test_after_the_fuzz_every_good_request_succeeds_and_nothing_escaped(graph):
     assert sorted(p.name for p in outside.iterdir()) == ["secret.obj", "victim.npz"]
     assert (outside / "victim.npz").read_bytes() == b"precious"
     logs = graph.sink.text()
-    if os.environ.get("GRASP_FUZZ_LOG"):  # keep the graph's output for a look afterwards
-        Path(os.environ["GRASP_FUZZ_LOG"]).write_text(logs)
     escaped = [line for line in logs.splitlines()
                if "Traceback" in line or "FATAL" in line or "never retrieved" in line]
     assert not escaped, "a node logged an unexpected exception:\n" + _context(logs, escaped[0])
