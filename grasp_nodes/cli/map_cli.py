@@ -70,7 +70,9 @@ def add_map_subcommands(subparsers) -> None:
         description="Space-sweeping map of an object (thesis §4.3) explored in simulation by "
         "the two-link compliant test finger; writes contacts.csv, map.npz, metrics.json and "
         "map.png to --out.")
-    p.add_argument("--object", required=True, help="object spec, e.g. box:x=0.06,y=0.04,z=0.15")
+    p.add_argument("--object", required=True,
+                   help="object spec: a primitive (box:x=0.06,y=0.04,z=0.15), a mesh "
+                   "(mesh:path=FILE.obj|FILE.stl,scale=..), a compound or a catalog name")
     p.add_argument("--dims", type=int, default=2, choices=(2, 3), help="2 (quadtree) or 3")
     p.add_argument("--resolution", default="0.001", help="minimum node size in m (§4.3.4: 1 mm)")
     p.add_argument("--seed", type=int, default=0)

@@ -51,6 +51,9 @@ def test_fingertip_pass_maps_the_inside_of_a_u_channel(tmp_path):
     assert np.all(depth <= 0.5 * sizes * math.sqrt(2) + 1e-9), depth.max()
     err = metrics["error"]
     assert err["max_depth_inside_m"] <= RES  # no CONTACT node inside by more than one node
+    # a compound: every contact node within two node sizes of its true surface (trimesh
+    # signed distance to the three boxes, `object_geometry`)
+    assert err["n_contact_nodes"] == len(centres) and err["max_m"] <= 2 * RES
 
     rows = _contacts_csv(tmp_path / "contacts.csv")  # object frame
     x, y = rows[:, 0], rows[:, 1]

@@ -182,3 +182,22 @@ def test_placement_and_truth_of_an_offset_mesh(tmp_path):
     face = place.target[:2] + 0.02 * n
     got = sdf(np.array([face + 0.003 * n, face - 0.003 * n]))
     assert np.allclose(got, [0.003, -0.003], atol=1e-12)
+
+
+def test_any_compound_from_a_file(tmp_path):
+    """A compound of the user's own (compound:path=FILE.yaml) with a part turned 30° about z
+    and one tilted: extent and signed distance follow the parts as placed."""
+    a = math.radians(30)
+    path = tmp_path / "bracket.yaml"
+    path.write_text(
+        "shape: compound\nmass: 0.2\nparts:\n"
+        f"  - {{shape: box, x: 0.06, y: 0.01, z: 0.04, pos: [0, 0, 0], rpy: [0, 0, {a}]}}\n"
+        "  - {shape: cylinder, r: 0.005, h: 0.03, pos: [0, 0, 0.03], rpy: [1.5707963, 0, 0]}\n")
+    spec = parse_object_spec(f"compound:path={path}")
+    corners = np.array([[sx * 0.03, sy * 0.005] for sx in (-1, 1) for sy in (-1, 1)])
+    turned = corners @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+    fp = footprint(spec)
+    assert fp.radius_xy == pytest.approx(np.linalg.norm(turned, axis=1).max(), abs=1e-9)
+    normal = np.array([-math.sin(a), math.cos(a), 0.0])  # the turned box's +y face
+    got = SignedDistance(spec)(np.array([0.007 * normal, 0.002 * normal]))
+    assert np.allclose(got, [0.002, -0.003], atol=1e-12)
