@@ -66,6 +66,7 @@ from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 MAX_PARAM_TEXT = 256  # characters of one RunSkill.param_values entry
 WAIT_POLL_S = 0.05  # service threads poll their condition this often (ticks run meanwhile)
+MAX_WAITING = 500  # assembled ticks held for their /contacts (bounded: a real-time simulator)
 
 
 class _Run:
@@ -265,12 +266,16 @@ class SkillExecutorNode(Node):
         self._camera_info = msg
 
     def _answer_ready_ticks(self, timed_out: bool = False) -> None:
-        timeout = self.get_parameter("contacts_timeout_s").value
+        """Answer the assembled ticks in order, each with its /contacts once they came."""
+        timeout = float(self.get_parameter("contacts_timeout_s").value)
+        while len(self._waiting) > MAX_WAITING:  # a real-time simulator does not wait for us
+            self._waiting.popitem(last=False)
         while self._waiting:
             key, (batch, since) = next(iter(self._waiting.items()))
             msg = self._contacts.pop(key, None)
-            if msg is None and not self._safe_stopping():
-                # nothing is at stake while idle: wait for the detector as long as it takes
+            if msg is None and not self._safe_stopping() and not self._contacts_skipped(key):
+                # idle: nothing is at stake, wait for the detector as long as it takes (it
+                # stays in the lockstep loop); running: contacts_timeout_s, then abort
                 run = self._run
                 started = run.started_wall if run is not None else None
                 waited_from = since if started is None else max(since, started)
@@ -279,6 +284,13 @@ class SkillExecutorNode(Node):
                     return
             del self._waiting[key]
             self._answer(batch, msg)
+
+    def _contacts_skipped(self, key: tuple[int, int]) -> bool:
+        """Idle, and the detector has answered a later tick: it skipped this one (it answers
+        in tick order), which therefore gets no /contacts, ever. Without this an idle
+        executor behind a real-time simulator waited on that tick for good."""
+        return self._run is None and any(k[0] == key[0] and k[1] > key[1]
+                                         for k in self._contacts)
 
     def _safe_stopping(self) -> bool:
         """The running skill has ended (stop + open, or its last tick): no decision depends on
