@@ -32,6 +32,7 @@ from grasp_interfaces.msg import (
 )
 from sensor_msgs.msg import JointState
 
+from grasp_nodes.core.errors import SensorError
 from grasp_nodes.core.hand_port import (
     ArmCmd,
     ControlCmd,
@@ -67,14 +68,21 @@ def message_types() -> dict[str, type]:
             "arm_velocity": TwistStamped, "wrench": WrenchBatch, "tick": SimTick}
 _ARM_MODES = {"hold": ArmCommand.MODE_HOLD, "position": ArmCommand.MODE_POSITION,
               "stop": ArmCommand.MODE_STOP}
+_TIME_SEC_LIMIT = 2**31
 _HAND_MODES = {"hold": HandCommand.MODE_HOLD, "position": HandCommand.MODE_POSITION,
                "tension": HandCommand.MODE_TENSION}
 
 
 def to_time(t: float, epoch_start_sec: int = 0) -> Time:
-    """ROS time of epoch time `t` (s) in an epoch starting at `epoch_start_sec`."""
+    """ROS time of epoch time `t` (s) in an epoch starting at `epoch_start_sec`; SensorError
+    if it is not one (a time derived from a hostile message: NaN, inf, 1e308 s)."""
+    if not math.isfinite(t) or abs(t) >= _TIME_SEC_LIMIT:
+        raise SensorError(f"time {t} s is not a ROS time (finite, |t| < 2^31 s)")
     sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
-    return Time(sec=int(sec) + int(epoch_start_sec), nanosec=int(nanosec))
+    sec = int(sec) + int(epoch_start_sec)
+    if not -_TIME_SEC_LIMIT <= sec < _TIME_SEC_LIMIT:  # builtin_interfaces/Time.sec is int32
+        raise SensorError(f"time {t} s + epoch start {epoch_start_sec} s is not a ROS time")
+    return Time(sec=sec, nanosec=int(nanosec))
 
 
 def from_time(stamp: Time, epoch_start_sec: int = 0) -> float:

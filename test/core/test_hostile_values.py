@@ -51,3 +51,16 @@ def test_map_cells_finer_than_the_floor_are_refused(dims, size):
         sw.set_volume(lo, hi, size)
     assert sw.min_node_size == 0.002  # unchanged
     sw.set_volume(lo, hi, {2: 1e-5, 3: 2.5e-4}[dims])  # the floor itself is allowed
+
+
+@pytest.mark.parametrize("t, start", [(float("inf"), 0), (float("nan"), 0), (1e308, 0),
+                                      (2.0**31, 0), (10.0, 2**31 - 5)])
+def test_times_that_are_no_ros_time_are_a_sensor_error(t, start):
+    """A SimTick with sim_time_s = 1e308 once made the contact detector's /contacts stamp
+    raise OverflowError inside its callback (found by the long fuzz)."""
+    from grasp_nodes.core.errors import SensorError
+    from grasp_nodes.ros_conversions import from_time, to_time
+
+    with pytest.raises(SensorError, match="not a ROS time"):
+        to_time(t, start)
+    assert from_time(to_time(-0.5)) == -0.5 and from_time(to_time(12.25, 7), 7) == 12.25
