@@ -68,6 +68,7 @@ class GraphClient:
         node.create_subscription(ControlCommand, "/control/command", self.commands.append, deep)
         node.create_subscription(Image, "/camera/overhead/image_raw", self.images.append, 10)
         self._clients: dict[str, object] = {}
+        self._states_before_run = 0
 
     def call_async(self, srv_type, name: str, request):
         if name not in self._clients:
@@ -97,15 +98,18 @@ class GraphClient:
         return self.call(ResetScene, "/sim/reset", ResetScene.Request(abort_running=abort_running))
 
     def run_async(self, skill: str, request: RunSkill.Request):
+        self._states_before_run = len(self.states)  # wait_busy looks at this run's states
         return self.call_async(RunSkill, f"/skills/{skill}", request)
 
     def cancel(self) -> Trigger.Response:
         return self.call(Trigger, "/skills/cancel", Trigger.Request())
 
     def wait_busy(self, skill: str, elapsed_s: float = 0.3) -> None:
+        """Until the run started last reports `skill` busy for `elapsed_s` of sim time."""
+        n = self._states_before_run
         assert self.probe.spin_until(
             lambda: any(s.busy and s.skill == skill and s.elapsed_s >= elapsed_s
-                        for s in self.states), 120.0), f"{skill} never reported busy"
+                        for s in self.states[n:]), 120.0), f"{skill} never reported busy"
 
     def wait_idle_state(self) -> None:
         """An idle /skills/state after everything so far (the executor's 1 Hz idle report)."""
