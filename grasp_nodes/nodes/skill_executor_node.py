@@ -65,6 +65,9 @@ from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 MAX_PARAM_TEXT = 256  # characters of one RunSkill.param_values entry
+# END may name an epoch this far past the newest tick seen: the simulator announces the new
+# epoch's first tick before END, and this node's tick handling may lag a change behind under load
+EPOCH_LEAD = 2
 WAIT_POLL_S = 0.05  # service threads poll their condition this often (ticks run meanwhile)
 MAX_WAITING = 500  # assembled ticks held for their /contacts (bounded: a real-time simulator)
 
@@ -617,6 +620,13 @@ class SkillExecutorNode(Node):
         if request.phase == SceneChange.Request.BEGIN:
             return self._begin_scene_change(bool(request.abort_running), response)
         if request.phase == SceneChange.Request.END:
+            seen = self._asm.epoch or 0
+            if int(request.epoch) > seen + EPOCH_LEAD:  # else every later skill would wait
+                response.success = False  # for ticks of an epoch that never comes
+                response.message = (f"epoch {request.epoch} is ahead of the simulator's ticks "
+                                    f"(epoch {seen}); skills still start on epoch "
+                                    f"{self._min_epoch}")
+                return response
             with self._lock:
                 self._gate_since = None
                 self._min_epoch = max(self._min_epoch, int(request.epoch))

@@ -146,6 +146,18 @@ def object_specs(catalog_names: list[str]) -> st.SearchStrategy[str]:
     files = st.tuples(st.sampled_from(["mesh", "compound"]), st.sampled_from(PATH_ODDITIES),
                       st.sampled_from(["", ",scale=0.04", ",scale=1e9", ",scale=-1",
                                        ",scale=nan"])).map(lambda t: f"{t[0]}:path={t[1]}{t[2]}")
+    sized = st.sampled_from(["0.03", "0.05", "0.1", "0.0005", "0.6", "1e9", "1e-9", "-0.03",
+                             "nan", "inf"])
+    extras = st.lists(st.tuples(st.sampled_from(["mass", "mu", "px", "py", "pz", "yaw"]),
+                                st.sampled_from(["0.2", "0.5", "0", "-1", "1e6", "1e-6", "2.5",
+                                                 "0.8", "nan"])),
+                      max_size=3, unique_by=lambda kv: kv[0])
+    complete = st.tuples(st.sampled_from([("sphere", ("r",)), ("cylinder", ("r", "h")),
+                                          ("box", ("x", "y", "z"))]),
+                         st.lists(sized, min_size=3, max_size=3), extras).map(
+        lambda t: f"{t[0][0]}:" + ",".join(
+            [f"{k}={v}" for k, v in zip(t[0][1], t[1], strict=False)]
+            + [f"{k}={v}" for k, v in t[2]]))
     return st.one_of(st.sampled_from(["none", "", *catalog_names, "sphere:r=1e9",
                                       "sphere:r=0.03,mass=1e6", "teapot"]),
-                     primitive, files, hostile_text(200))
+                     complete, complete, primitive, files, hostile_text(200))
