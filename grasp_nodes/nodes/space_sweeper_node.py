@@ -82,7 +82,7 @@ class SpaceSweeperNode(Node):
             description="target volume max corner, m"))
         d("min_node_size", 0.002, ParameterDescriptor(
             description="smallest node edge, m (§4.3.4: 1 mm)",
-            floating_point_range=_float_range(1e-5, 0.1)))
+            floating_point_range=_float_range(1e-4, 0.1)))  # 3D: >= 1 mm (MIN_NODE_SIZE_M)
         d("contact_extent_threshold", 0.040, ParameterDescriptor(
             description="span below which a contact set is a contact location, m (§4.3.4 40 mm)",
             floating_point_range=_float_range(1e-4, 1.0), read_only=True))

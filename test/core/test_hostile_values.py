@@ -39,7 +39,8 @@ def test_nested_yaml_within_the_length_limit_is_refused_by_the_parameter_check()
         make_skill("surface_grasp", overrides)
 
 
-@pytest.mark.parametrize("dims, size", [(2, 1e-9), (2, 9e-6), (3, 1e-5), (3, 2e-4)])
+@pytest.mark.parametrize("dims, size", [(2, 1e-9), (2, 1e-5), (2, 9e-5), (3, 1e-5),
+                                        (3, 9e-4)])
 def test_map_cells_finer_than_the_floor_are_refused(dims, size):
     """~/set_target_volume once accepted 1 nm cells: the next finger sweep never ended."""
     from grasp_nodes.core.errors import MapError
@@ -50,7 +51,7 @@ def test_map_cells_finer_than_the_floor_are_refused(dims, size):
     with pytest.raises(MapError, match="finer than"):
         sw.set_volume(lo, hi, size)
     assert sw.min_node_size == 0.002  # unchanged
-    sw.set_volume(lo, hi, {2: 1e-5, 3: 2.5e-4}[dims])  # the floor itself is allowed
+    sw.set_volume(lo, hi, {2: 1e-4, 3: 1e-3}[dims])  # the floor itself is allowed
 
 
 @pytest.mark.parametrize("t, start", [(float("inf"), 0), (float("nan"), 0), (1e308, 0),

@@ -27,11 +27,13 @@ STATE_NAMES = ("UNEXPLORED", "EMPTY", "POSSIBLE_CONTACT", "CONTACT")
 
 MAX_DEPTH = {2: 31, 3: 21}  # Morton codes must fit in 63 bits
 # Finest cells a map may ask for. A finger sweep refines the swept region's boundary down to
-# this size, so the leaves one update creates grow as size**-(dims-1): measured with a 110 mm
-# two-link finger (§4.3.4 scale), one update costs ~0.9 s at 10 µm in 2D and ~0.4 s at
-# 0.25 mm in 3D (a 10 ms control tick), and finer cells only add minutes per update and
-# memory without bound (§4.3.4 mapped at 1 mm: the tracker's resolution).
-MIN_NODE_SIZE_M = {2: 1e-5, 3: 2.5e-4}
+# this size, so the cost of one update grows as size**-(dims-1). Measured with a 110 mm
+# two-link finger (§4.3.4 scale), warm: 2D ~2 ms at 2 mm, ~7 ms at 1 mm, ~40 ms at 0.1 mm,
+# ~0.9 s at 10 µm; 3D ~50 ms at 1 mm, ~0.4 s at 0.25 mm. The floors keep one update near
+# 50 ms, so the mapper node still answers its services behind a full queue of lockstep ticks
+# (200 x 50 ms = 10 s; at 10 µm it took minutes and the fuzz saw ~/set_target_volume go
+# unanswered). §4.3.4 mapped at 1 mm, the tracker's resolution.
+MIN_NODE_SIZE_M = {2: 1e-4, 3: 1e-3}
 _RANGE_LEVELS = 3  # overlap search cuts the box into pieces up to 2**3 per axis finer than it
 
 # classify(centres [n, dims], half_sizes [n]) -> (inside [n] bool, touches [n] bool)
