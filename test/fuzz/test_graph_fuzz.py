@@ -75,6 +75,7 @@ SKIPPED = {s for s in os.environ.get("GRASP_FUZZ_SKIP", "").split(",") if s}
 # slow one, is what they catch. A scene change may wait for the skill executor's safe stop
 # (sim_bridge scene_change_timeout_s, 60 s) and rebuilds pybullet; a judge may shake for 3 s.
 DEFAULT_BOUND_S = 15.0
+STARTUP_S = 180.0  # for every node to answer at all after launch (first-use compilation)
 BOUNDS_S = {"/sim/load_scene": 90.0, "/sim/reset": 90.0, "/sim/judge": 60.0}
 EXPECTED_SERVICES = {"/sim/load_scene", "/sim/reset", "/sim/judge", "/skills/cancel",
                      "/skills/surface_grasp", "/contact_detector/set_threshold",
@@ -137,6 +138,7 @@ class FuzzGraph:
 
         probe.node.create_subscription(SimTick, "/sim/tick", self._on_tick, 10)
         assert probe.spin_until(self._discovered, 60.0), "the probe does not see every node"
+        self._wait_responsive(STARTUP_S)
         self.services = self._services()
         self.topics = self._topics()
         self.parameters = {n: self._parameter_names(n) for n in NODES}
@@ -149,6 +151,15 @@ class FuzzGraph:
 
     def _on_tick(self, msg) -> None:
         self.last_tick = int(msg.tick)
+
+    def _wait_responsive(self, timeout_s: float) -> None:
+        """Until every node answers a parameter read: a ready node may still be busy in its
+        first callbacks (the mapper compiles its numba kernels on the first tick)."""
+        deadline = time.monotonic() + timeout_s
+        for node in NODES:
+            while self.call(GetParameters, f"/{node}/get_parameters",
+                            GetParameters.Request(names=["use_sim_time"]), 10.0) is None:
+                assert time.monotonic() < deadline, f"{node} never answered\n{self.tail()}"
 
     def _discovered(self) -> bool:
         """Every node's services visible to the probe and unchanged for a second (DDS
