@@ -87,8 +87,14 @@ classes:
         arm's 9 mm horizontal error (config/sim.yaml) they straddle objects up to 2 x 43 mm
         wide and land on the table beside them (was 100 mm assumed: the palm width)
     length_m:
-      value: [0.022, 0.15]
-      source: "assumed: up to 1.5 palm widths (the §6.3.1 allen wrench is 114.5 mm long)"
+      value: [0.046, 0.15]
+      source: >-
+        min derived (session 3): the skill catches only when all three fingers touch, and f0 /
+        f1 sit 25 mm either side of the thumb, 22 mm wide (config/hand_ihy.yaml finger_z,
+        finger_width): an object must reach 14 mm to each side, plus the Baxter arm's 9 mm
+        error (config/sim.yaml): 2 x 23 mm (was 22 mm: a cylinder 30 mm across, 30 mm tall,
+        was missed at the nominal pose, 'f0, f1, f2 closed to the stop', a 40 mm one held);
+        max assumed: up to 1.5 palm widths (the §6.3.1 allen wrench is 114.5 mm long)
     height_m:
       value: [0.005, 0.11]
       source: >-
@@ -184,13 +190,18 @@ classes:
         objects stand upright in the mount (§2.4; 150 mm assumed in config/objects.yaml)
 
 # Offset basins the benchmark draws its offset trials from (m, m, rad; the trial's offset).
-# frame: object = dx along the object's length axis, dy along its width, rotated by the
-# object's yaw into the world (the i-HY offsets are world x, y; the basins were measured with
-# the object at yaw 0); hand = the trial's own offset frame (SDM: x across the palm, y along
-# the approach, §2.4). shape: box = uniform in the box; cross = on one axis at a time (a
-# basin measured along the axes only).
+# Rule basins (issue #18, thesis §6.2: the basin belongs to the mechanism AND the object) are
+# computed per object from the simulated hand and the object's footprint, less the arm's error,
+# by grasp_nodes.experiments.basin_rules (its docstring derives each rule); frame grasp = u
+# along the closing fingers, v across them. Offsets are drawn in the outer half of one
+# half-axis of the basin (basin_rules.EDGE_BAND), the rule fixed before any result was seen, so
+# paired skills are compared where their mechanisms' margins decide. A static basin (no rule):
+# frame object = dx along the object's length axis, dy along its width, rotated by the object's
+# yaw into the world; hand = the trial's own offset frame (SDM: x across the palm, y along the
+# approach, §2.4); shape box = uniform in the box, cross = on one axis at a time.
 basins:
   ch2_reactive:
+    rule: measured
     frame: hand
     shape: box
     x_m: [-0.14, 0.14]
@@ -199,42 +210,34 @@ basins:
     source: >-
       computed: docs/status.md `grasp reproduce ch2-cylinder / ch2-block` (session 2): the
       reactive grasp held over x +-140 mm (x >= 0 mirrored, §2.4), y -60...+70 mm on both
-      objects (the tube grid's edges); feed-forward inside it: x +-100 (tube) / +-60 (block)
-  ch5_tape_contact_relative:
-    frame: object
-    shape: cross
-    x_m: [-0.04, 0.02]
-    y_m: [-0.04, 0.04]
-    yaw_rad: [0.0, 0.0]
+      objects (the tube grid's edges); feed-forward inside it: x +-100 (tube) / +-60 (block).
+      Not bounded by the object's size: the §2.4 start is centred 100 mm in front and the
+      straight-line approach sweeps the hand across the object (reactive on the 48 mm tube at
+      x = +140 mm: first contact after 34 mm, held; session 3)
+  surface_straddle:
+    rule: surface_straddle
+    frame: grasp
     source: >-
-      computed: docs/status.md §5.4.3 tape cross (session 2, 20 mm steps): contact-relative
-      held at x -40...+20 mm (pushed away at +40) and y -40...+40 mm; measured along the
-      axes only (compliant open-loop failed at y +-40 there)
-  ch6_wrench:
-    frame: object
-    shape: box
-    x_m: [-0.04, 0.0]
-    y_m: [0.0, 0.0]
-    yaw_rad: [0.0, 0.0]
+      computed per object (basin_rules): the preshaped tips (free_fingertip at
+      surface_grasp.preshape_travel_m, 52 mm) land on the table beside the object,
+      |u| <= min(52 mm - a/2, a/2) - e (the opposing tips are sure to reach only the palm centre); every finger's strip across the palm meets the object (the skill
+      catches only when all three touch), |v| <= b/2 - 13 mm - e; e = 9 mm (Baxter offset +
+      backlash, config/sim.yaml)
+  open_hand_enclose:
+    rule: open_hand_enclose
+    frame: grasp
     source: >-
-      computed: docs/status.md `grasp reproduce ch6-wrench` (session 2): held along the
-      wrench's long axis x -40...0 mm; y and yaw not swept
-  assumed_tactile:
-    frame: object
-    shape: box
-    x_m: [-0.02, 0.02]
-    y_m: [-0.02, 0.02]
-    yaw_rad: [0.0, 0.0]
-    source: "assumed: no basin computed for tactile_force_close; one §5.4.3 grid step (20 mm)"
-  assumed_pinch:
-    frame: object
-    shape: box
-    x_m: [-0.01, 0.01]
-    y_m: [-0.01, 0.01]
-    yaw_rad: [0.0, 0.0]
+      computed per object (basin_rules): the open tips (free_fingertip at zero travel, 90.5 mm)
+      start outside the object, |u| <= min(90.5 mm - a/2, a/2) - e (the opposing tips are sure to reach only the palm centre); every finger's strip meets the
+      object, |v| <= b/2 - 13 mm - e; e = 9 mm
+  pinch_bracket:
+    rule: pinch_bracket
+    frame: grasp
     source: >-
-      assumed: no basin computed for pinch_grasp; half a finger width (the pinch tips meet
-      at the centre, §6.3.2)
+      computed per object (basin_rules): the two pinching tips (bases at palm z +-25 mm,
+      free_fingertip at pinch_grasp.preshape_travel_m) land on both sides of the object,
+      |u| <= min(r_pinch - a/2, a/2) - e; the pads (24 mm) stay on the object or over its centre,
+      |v| <= max(b, 24 mm)/2 - e; e = 9 mm
   assumed_fingerwalk:
     frame: object
     shape: box
@@ -244,11 +247,11 @@ basins:
     source: "assumed: no basin computed for fingerwalk (tried at the nominal pose only, docs/status.md)"
 
 skills:
-  surface_grasp: {class: surface, basin: ch6_wrench}
-  pinch_grasp: {class: pinch, basin: assumed_pinch}
-  contact_relative_close: {class: open_hand, basin: ch5_tape_contact_relative}
-  open_loop_close: {class: open_hand, basin: ch5_tape_contact_relative}
-  tactile_force_close: {class: open_hand, basin: assumed_tactile}
+  surface_grasp: {class: surface, basin: surface_straddle}
+  pinch_grasp: {class: pinch, basin: pinch_bracket}
+  contact_relative_close: {class: open_hand, basin: open_hand_enclose}
+  open_loop_close: {class: open_hand, basin: open_hand_enclose}
+  tactile_force_close: {class: open_hand, basin: open_hand_enclose}
   fingerwalk: {class: fingerwalk, basin: assumed_fingerwalk}
   reactive_align_grasp: {class: sdm_grasper, basin: ch2_reactive}
   feed_forward_grasp: {class: sdm_grasper, basin: ch2_reactive}

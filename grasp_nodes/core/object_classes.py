@@ -41,7 +41,12 @@ EQUAL_EXTENTS: dict[str, tuple[str, ...]] = {
 }
 EXTENTS = ("width", "length", "height")
 FRAMES = ("object", "hand")
+BASIN_FRAMES = (*FRAMES, "grasp")  # grasp: along / across the closing fingers (basin_rules)
 BASIN_SHAPES = ("box", "cross")
+# Basins computed per object from the mechanism (grasp_nodes.experiments.basin_rules); a
+# "measured" basin is a fixed grid from `grasp reproduce`, offsets drawn from its outer band.
+BASIN_RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "measured")
+COMPUTED_RULES = BASIN_RULES[:3]
 DEFAULT_MESH_SIDES = (3, 8)
 
 
@@ -198,7 +203,11 @@ def _across_extent(estimate: Any, hand_yaw: float = 0.0) -> float:
 
 @dataclass(frozen=True)
 class Basin:
-    """Where the benchmark's offset trials are drawn (trial offsets: m, m, rad)."""
+    """Where the benchmark's offset trials are drawn (trial offsets: m, m, rad).
+
+    Without a rule: uniform in the box / cross x, y, yaw. With a computed rule (frame
+    "grasp") the bounds come from the mechanism and each object (basin_rules); x, y, yaw are
+    unused (0). "measured": the x, y grid, offsets from its outer band (basin_rules)."""
 
     name: str
     frame: str  # "object": rotated by the object's yaw; "hand": the trial's own frame
@@ -207,6 +216,7 @@ class Basin:
     y: tuple[float, float]
     yaw: tuple[float, float]
     source: str
+    rule: str | None = None
 
 
 @dataclass(frozen=True)
@@ -362,6 +372,14 @@ def _class(name: str, d: dict, defaults: dict, payloads: dict,
 def _basin(name: str, d: dict) -> Basin:
     where = f"basins.{name}"
     d = _mapping(d, where)
+    rule = d.get("rule")
+    if rule is not None and rule not in BASIN_RULES:
+        raise ConfigError(f"{where}.rule: expected one of {BASIN_RULES}, got {rule!r}")
+    if rule in COMPUTED_RULES:
+        if d.get("frame") != "grasp":
+            raise ConfigError(f"{where}: a computed rule is in the 'grasp' frame")
+        return Basin(name, "grasp", "box", (0.0, 0.0), (0.0, 0.0), (0.0, 0.0),
+                     _source(d, where), rule)
     if d.get("frame") not in FRAMES or d.get("shape") not in BASIN_SHAPES:
         raise ConfigError(f"{where}: frame must be one of {FRAMES} and shape one of "
                           f"{BASIN_SHAPES}, got {d.get('frame')!r} / {d.get('shape')!r}")
@@ -369,7 +387,7 @@ def _basin(name: str, d: dict) -> Basin:
     for k, (lo, hi) in (("x_m", x), ("y_m", y), ("yaw_rad", yaw)):
         if not lo <= 0.0 <= hi:
             raise ConfigError(f"{where}.{k}: a basin contains the nominal offset 0")
-    return Basin(name, d["frame"], d["shape"], x, y, yaw, _source(d, where))
+    return Basin(name, d["frame"], d["shape"], x, y, yaw, _source(d, where), rule)
 
 
 def _perception(d: Any) -> PerceptionTolerance:
@@ -400,7 +418,7 @@ def parse_object_classes(doc: Any, path: str = "") -> ClassCatalog:
             raise ConfigError(f"skills.{skill}: unknown class {d.get('class')!r} or basin "
                               f"{d.get('basin')!r}")
         basin, cls = basins[d["basin"]], classes[d["class"]]
-        if basin.frame != cls.frame:
+        if basin.frame != cls.frame and not (basin.frame == "grasp" and cls.frame == "object"):
             raise ConfigError(f"skills.{skill}: basin frame {basin.frame!r} differs from the "
                               f"class frame {cls.frame!r}")
         skills[str(skill)] = SkillClass(str(skill), d["class"], d["basin"])

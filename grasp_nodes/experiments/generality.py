@@ -33,7 +33,7 @@ import numpy as np
 
 from grasp_nodes.core.errors import ConfigError, SkillError
 from grasp_nodes.core.object_classes import Basin, ClassCatalog, load_object_classes
-from grasp_nodes.experiments import sweep
+from grasp_nodes.experiments import basin_rules, sweep
 from grasp_nodes.experiments.object_sampler import (
     SampledObject,
     object_rng,
@@ -165,16 +165,29 @@ def make_tasks(spec: GeneralitySpec, catalog: ClassCatalog, cache_dir: Path) -> 
                                                cache_dir)
         for obj in samples[cls.name]:
             rng = object_rng(spec.seed, f"{cls.name}/{basin.name}", 2, obj.index)
-            offsets = {"nominal": [0.0, 0.0, 0.0],
-                       "offset": draw_offset(basin, rng, obj.yaw_rad)}
+            computed, offset = object_offset(basin, skill, cls.hand, obj, rng)
+            offsets = {"nominal": [0.0, 0.0, 0.0], "offset": offset}
             for cond in CONDITIONS:
+                if offsets[cond] is None:  # empty computed basin: no offset trial
+                    continue
                 tasks.append({"key": trial_key(skill, obj.index, cond), "skill": skill,
                               "hand": cls.hand, "class": cls.name, "basin": basin.name,
                               "object_index": obj.index, "condition": cond,
                               "offset": offsets[cond], "object": obj.spec,
                               "object_info": obj.to_dict(),
+                              "object_basin": computed,
                               "seed": trial_seed(spec.seed, cls.name, obj.index, cond)})
     return tasks
+
+
+def object_offset(basin: Basin, skill: str, hand: str, obj: SampledObject,
+                  rng: np.random.Generator) -> tuple[dict | None, list[float] | None]:
+    """The object's computed basin (basin_rules; None for a static one) and its offset (None:
+    the computed basin is empty)."""
+    if basin.rule is None:
+        return None, draw_offset(basin, rng, obj.yaw_rad)
+    ob = basin_rules.object_basin(basin, skill, hand, obj)
+    return ob.to_dict(), basin_rules.draw_edge_offset(ob, rng)
 
 
 def execute_task(trial_fn: str | None, task: dict) -> dict:
@@ -185,7 +198,7 @@ def execute_task(trial_fn: str | None, task: dict) -> dict:
                 offset=tuple(task["offset"]), seed=task["seed"])
     record = json.loads(json.dumps(result))  # must be JSON-serialisable; copies it too
     record.update({k: task[k] for k in ("key", "skill", "object_index", "condition", "class",
-                                        "basin", "object_info")})
+                                        "basin", "object_info", "object_basin")})
     record["offset"] = list(task["offset"])
     record["wall_s"] = time.perf_counter() - t0
     record["worker"] = os.getpid()
@@ -246,8 +259,29 @@ def worst_objects(trials: list[dict], k: int = N_WORST) -> list[dict]:
     return rows[:k]
 
 
+def object_basins(trials: list[dict]) -> list[dict]:
+    """Per object: its computed basin (mm) and the offset tried (None: empty basin)."""
+    offsets = {t["object_index"]: t["offset"] for t in trials if t["condition"] == "offset"}
+    rows = []
+    for t in sorted((t for t in trials if t["condition"] == "nominal"),
+                    key=lambda t: t["object_index"]):
+        ob = t.get("object_basin")
+        if not ob:
+            continue
+        rows.append({"object_index": t["object_index"],
+                     "object": t["object_info"]["description"], "rule": ob["rule"],
+                     "u_mm": [round(v * 1e3, 1) for v in ob["u"]],
+                     "v_mm": [round(v * 1e3, 1) for v in ob["v"]],
+                     "offset_mm": (None if t["object_index"] not in offsets else
+                                   [round(v * 1e3, 1) for v in offsets[t["object_index"]][:2]]),
+                     "derivation": ob["derivation"]})
+    return rows
+
+
 def skill_summary(trials: list[dict]) -> dict:
     out = {cond: rate([t for t in trials if t["condition"] == cond]) for cond in CONDITIONS}
+    out["object_basins"] = object_basins(trials)
+    out["empty_basin"] = sum(r["offset_mm"] is None for r in out["object_basins"])
     out["all"] = rate(trials)
     kinds: dict[str, list[dict]] = {}
     for t in trials:
@@ -292,7 +326,8 @@ def summarize(spec: GeneralitySpec, catalog: ClassCatalog, trials: list[dict]) -
                          "hand": cls.hand, "basin": basin.name,
                          "basin_m": {"frame": basin.frame, "shape": basin.shape,
                                      "x": list(basin.x), "y": list(basin.y),
-                                     "yaw": list(basin.yaw), "source": basin.source},
+                                     "yaw": list(basin.yaw), "source": basin.source,
+                                     "rule": basin.rule},
                          **skill_summary(by_skill.get(skill, []))}
     comparisons = [c for c in (compare(a, b, why, by_skill, catalog)
                                for a, b, why in COMPARISONS) if c is not None]
@@ -378,8 +413,27 @@ def summary_markdown(results: dict) -> str:
     lines += ["", "## Offset basins", ""]
     for skill, s in results["summary"]["skills"].items():
         b = s["basin_m"]
-        lines.append(f"- {skill}: {b['shape']} x {b['x']} m, y {b['y']} m, yaw {b['yaw']} rad "
-                     f"({b['frame']} frame): {b['source']}")
+        if b.get("rule") in (None, "measured"):
+            lines.append(f"- {skill}: {b['shape']} x {b['x']} m, y {b['y']} m, yaw {b['yaw']} "
+                         f"rad ({b['frame']} frame{', outer band' if b.get('rule') else ''}): "
+                         f"{b['source']}")
+        else:
+            lines.append(f"- {skill}: rule {b['rule']}, per object (u along the closing "
+                         f"fingers, v across; offsets in the outer band "
+                         f"{basin_rules.EDGE_BAND} of one half-axis): {b['source']}; "
+                         f"{s.get('empty_basin', 0)} object(s) with an empty basin (no offset "
+                         "trial)")
+    for skill, s in results["summary"]["skills"].items():
+        rows = s.get("object_basins") or []
+        if not rows:
+            continue
+        lines += ["", f"### {skill}: computed basins", "",
+                  "| # | object | u mm | v mm | offset tried (world x, y mm) |",
+                  "|---|---|---|---|---|"]
+        for r in rows:
+            off = "empty basin" if r["offset_mm"] is None else f"{r['offset_mm']}"
+            lines.append(f"| {r['object_index']} | {r['object']} | {r['u_mm']} | {r['v_mm']} "
+                         f"| {off} |")
     return "\n".join(lines) + "\n"
 
 

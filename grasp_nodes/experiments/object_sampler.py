@@ -54,6 +54,9 @@ class SampledObject:
     across_m: float  # extent along world x at this yaw (the SDM palm's x)
     spec: str
     description: str
+    # convex hull of the footprint in the object's frame (m, 0.1 mm): what the computed offset
+    # basins (experiments.basin_rules) measure the object's extent along the fingers with
+    footprint_m: tuple[tuple[float, float], ...] = ()
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -225,6 +228,15 @@ def _geometry(cls: ObjectClass, kind: str, e: dict[str, float],
     return _primitive(kind, e)
 
 
+def footprint_hull(outline: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The outline's convex hull (counter-clockwise), rounded to the spec's 0.1 mm."""
+    from scipy.spatial import ConvexHull
+
+    pts = np.asarray(outline, dtype=float)
+    hull = pts[ConvexHull(pts).vertices]
+    return tuple((round(float(x), LENGTH_DIGITS), round(float(y), LENGTH_DIGITS)) for x, y in hull)
+
+
 def _across(outline: np.ndarray, yaw: float) -> float:
     x = outline[:, 0] * math.cos(yaw) - outline[:, 1] * math.sin(yaw)
     return float(x.max() - x.min())
@@ -292,7 +304,8 @@ def sample_object(cls: ObjectClass, density: Range, seed: int, index: int,
         spec = f"{geo.head}:path={path.resolve()}"
     spec += f",mass={mass:g},mu={mu:g},yaw={yaw:g}"
     return SampledObject(index, cls.name, kind, e["length"], e["width"], e["height"], mass, mu,
-                         yaw, across, spec, _describe(kind, e, mass, mu, yaw))
+                         yaw, across, spec, _describe(kind, e, mass, mu, yaw),
+                         footprint_hull(geo.footprint))
 
 
 def sample_objects(cls: ObjectClass, density: Range, n: int, seed: int,
