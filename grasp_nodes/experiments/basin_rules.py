@@ -8,10 +8,13 @@ offsets are perception errors added on top of it). They are necessary conditions
 bounds), not a prediction that every offset inside succeeds: the benchmark's offset trials test
 exactly that.
 
-Every finger is sure to reach only as far as the palm centre (the closing sweep
-ihy_common.closing_sweep_depth follows the free tips until their inner edges reach it), so in
-every rule the opposing fingers reach the object only while it straddles the palm centre:
-|u| <= a/2 - e as well.
+In every rule the far finger must also reach the object's near face: |u| <= a/2 - reach - e,
+where reach (`far_reach`, negative past the palm centre) is the innermost point the free
+fingertip's inner edge attains while closing, as long as the tip is still below the object's
+top (surface grasp: within the skill's lift budget max_steps x step_m, the tips scraping the
+table; the closes: below the top at the pre-grasp palm height, ihy_common.pregrasp_height;
+pinch: below the top with the tips on the table). The near finger's start bound and this one
+together: |u| <= min(r_start - a/2, a/2 - reach) - e.
 
 Frame "grasp": u along the direction the fingers close (the palm x of the surface grasp and the
 closes, the pinched fingers' palm z for the pinch: across the object's minor axis when it is
@@ -19,17 +22,17 @@ elongated, world x when it is nearly round, as the trial protocol sets the palm 
 it (along the palm). a, b = the object's footprint extents along u, v (its convex hull).
 
 * surface_straddle (§6.3.1, Alg. 2): the preshaped fingertips must land on the table beside
-  the object, not on it: |u| <= r_pre - a/2 - e, r_pre = inner edge of the preshaped free
+  the object, not on it: r_start = r_pre = inner edge of the preshaped free
   fingertip (ihy_common.free_fingertip at surface_grasp.preshape_travel_m). The skill catches
   only when EVERY finger touches (surface_grasp._all_touching), so each finger's strip across
   the palm must meet the object's v extent: v in [max lo_f - b/2, min hi_f + b/2], shrunk by e.
 * open_hand_enclose (§5.4.3): the open fingertips must start outside the object:
-  |u| <= r_open - a/2 - e (r_open = free_fingertip at zero travel); v as above (the finger
+  r_start = r_open (free_fingertip at zero travel); v as above (the finger
   strips at the power preshape; the spherical preshape turns f0/f1 towards the palm centre, so
   this is the conservative side).
 * pinch_bracket (§6.3.2, Alg. 3): the two pinching fingertips (bases at palm z = +-z_f, the
-  centre of f0's strip) must land on both sides of the object: |u| <= r_pinch - a/2 - e with
-  r_pinch = free_fingertip with that base offset at pinch_grasp.preshape_travel_m; along the pads
+  centre of f0's strip) must land on both sides of the object: r_start = free_fingertip with
+  that base offset at pinch_grasp.preshape_travel_m; along the pads
   the pinch must stay on the object or keep its centre under the pads: |v| <= max(b, w)/2 - e
   (w = the pad width).
 * measured (SDM, §2.4): the reactive grid as measured by `grasp reproduce ch2-*`. The §2.4
@@ -122,6 +125,7 @@ class ObjectBasin:
     a_m: float  # object extent along u
     b_m: float  # object extent along v
     derivation: str  # the numbers that went in
+    nominal_inside: bool = True  # False: a margin is negative, the basin is empty outright
 
     @property
     def half_axes(self) -> list[tuple[str, float]]:
@@ -131,7 +135,7 @@ class ObjectBasin:
 
     @property
     def empty(self) -> bool:
-        return not self.half_axes
+        return not self.nominal_inside or not self.half_axes
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
@@ -152,51 +156,94 @@ def extents_along(footprint, yaw: float, axis_yaw: float) -> tuple[float, float]
     return float(u.max() - u.min()), float(v.max() - v.min())
 
 
-def _sym(m: float) -> tuple[float, float]:
-    m = max(0.0, m)
-    return (-m, m)
+def _sym(m: float) -> tuple[float, float] | None:
+    """(-m, m); None when the margin is negative (not even the nominal pose is inside)."""
+    return None if m < 0.0 else (-m, m)
 
 
-def _lateral(geo: HandGeometry, b: float) -> tuple[float, float]:
+def _lateral(geo: HandGeometry, b: float) -> tuple[float, float] | None:
     """v for which every finger's strip meets the object's v extent, less the arm error."""
     lo = max(s[0] for s in geo.strips.values()) - b / 2 + geo.arm_error_m
     hi = min(s[1] for s in geo.strips.values()) + b / 2 - geo.arm_error_m
-    return (min(lo, 0.0), max(hi, 0.0)) if lo <= 0.0 <= hi else (0.0, 0.0)
+    return (lo, hi) if lo <= 0.0 <= hi else None
 
 
 def _mm(x: float) -> str:
     return f"{x * 1e3:.1f}"
 
 
-def _surface(geo: HandGeometry, p: dict, a: float, b: float) -> tuple:
+REACH_STEP_M = 5e-4  # tendon travel step of the free-fingertip path scan
+
+
+def far_reach(info: HandInfo, s0: float, depth_lo: float) -> float:
+    """Innermost palm-x the free fingertip's inner edge attains while closing from travel s0,
+    as long as the tip stays at least `depth_lo` below the palm (below the object's top);
+    negative = past the palm centre (inf: never that deep). The tip may start above depth_lo
+    and dip below it while closing (the open splay); the scan ends where it rises above again
+    or the proximal joint reaches its closing stop (proximal_max)."""
+    from grasp_nodes.core.skills.ihy_common import free_finger_angles, free_fingertip
+
+    best, s = math.inf, float(s0)
+    q_max = float(info.params.get("proximal_max", math.inf))
+    while s <= float(info.params.get("travel_max", 0.045)):
+        if free_finger_angles(info, s)[0] > q_max:
+            break
+        inner, depth = free_fingertip(info, s)
+        if depth >= depth_lo:
+            best = min(best, inner)
+        elif best < math.inf:  # rose above it again after being below
+            break
+        s += REACH_STEP_M
+    return best
+
+
+def _closing_margin(geo: HandGeometry, start: float, reach: float, a: float) -> float:
+    """u margin: the near tip starts outside the object (start - a/2) and the far tip reaches
+    its near face (a/2 - reach), less the arm error."""
+    return min(start - a / 2, a / 2 - reach) - geo.arm_error_m
+
+
+def _surface(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
     from grasp_nodes.core.skills.ihy_common import free_fingertip
 
-    r = free_fingertip(geo.info, p["preshape_travel_m"])[0]
-    u, v = _sym(min(r - a / 2, a / 2) - geo.arm_error_m), _lateral(geo, b)
-    return u, v, (f"preshaped tips' inner edges {_mm(r)} mm, a {_mm(a)}, b {_mm(b)}, "
+    s0 = p["preshape_travel_m"]
+    start, depth = free_fingertip(geo.info, s0)
+    lift = p["max_steps"] * p["step_m"]  # the tips scrape the table while the palm rises
+    reach = far_reach(geo.info, s0, depth - lift)
+    u, v = _sym(_closing_margin(geo, start, reach, a)), _lateral(geo, b)
+    return u, v, (f"preshaped tips' inner edges {_mm(start)} mm, reach {_mm(reach)} mm within "
+                  f"{_mm(lift)} mm of lift, a {_mm(a)}, b {_mm(b)}, e {_mm(geo.arm_error_m)} mm")
+
+
+def _open_hand(geo: HandGeometry, p: dict, a: float, b: float, h: float, skill: str) -> tuple:
+    from grasp_nodes.core.skills.base import get_skill_class
+    from grasp_nodes.core.skills.ihy_common import free_fingertip, pregrasp_height
+
+    cls = get_skill_class(skill)
+    palm_z = pregrasp_height(geo.info, cls.height_mode(p), h, cls.approach_reach(geo.info, p))
+    start = free_fingertip(geo.info, 0.0)[0]
+    reach = far_reach(geo.info, 0.0, palm_z - h)
+    u, v = _sym(_closing_margin(geo, start, reach, a)), _lateral(geo, b)
+    return u, v, (f"open tips' inner edges {_mm(start)} mm, reach {_mm(reach)} mm below the "
+                  f"top (palm {_mm(palm_z)} mm up), a {_mm(a)}, b {_mm(b)}, "
                   f"e {_mm(geo.arm_error_m)} mm")
 
 
-def _open_hand(geo: HandGeometry, p: dict, a: float, b: float) -> tuple:
-    from grasp_nodes.core.skills.ihy_common import free_fingertip
-
-    r = free_fingertip(geo.info, 0.0)[0]
-    u, v = _sym(min(r - a / 2, a / 2) - geo.arm_error_m), _lateral(geo, b)
-    return u, v, (f"open tips' inner edges {_mm(r)} mm, a {_mm(a)}, b {_mm(b)}, "
-                  f"e {_mm(geo.arm_error_m)} mm")
-
-
-def _pinch(geo: HandGeometry, p: dict, a: float, b: float) -> tuple:
+def _pinch(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
     from grasp_nodes.core.skills.ihy_common import free_fingertip
     from grasp_nodes.core.skills.pinch_grasp import PINCH_FINGERS
 
     lo, hi = geo.strips[PINCH_FINGERS[0]]
     z_f, w = abs(lo + hi) / 2, hi - lo
     pinched = replace(geo.info, params={**geo.info.params, "finger_base_x_m": z_f})
-    r = free_fingertip(pinched, p["preshape_travel_m"])[0]
-    u, v = _sym(min(r - a / 2, a / 2) - geo.arm_error_m), _sym(max(b, w) / 2 - geo.arm_error_m)
-    return u, v, (f"pinch tips' inner edges {_mm(r)} mm (bases at {_mm(z_f)} mm), pads "
-                  f"{_mm(w)} mm, a {_mm(a)}, b {_mm(b)}, e {_mm(geo.arm_error_m)} mm")
+    s0 = p["preshape_travel_m"]
+    start, table = free_fingertip(pinched, s0)  # the descent stops with the tips on the table
+    reach = far_reach(pinched, s0, table - h)
+    u = _sym(_closing_margin(geo, start, reach, a))
+    v = _sym(max(b, w) / 2 - geo.arm_error_m)
+    return u, v, (f"pinch tips' inner edges {_mm(start)} mm (bases at {_mm(z_f)} mm), reach "
+                  f"{_mm(reach)} mm below the top, pads {_mm(w)} mm, a {_mm(a)}, b {_mm(b)}, "
+                  f"e {_mm(geo.arm_error_m)} mm")
 
 
 GRASP_RULES = {"surface_straddle": _surface, "open_hand_enclose": _open_hand,
@@ -214,14 +261,18 @@ def object_basin(basin, skill: str, hand: str, obj) -> ObjectBasin:
         raise ConfigError(f"basin {basin.name!r}: unknown rule {basin.rule!r} ({RULES})")
     axis = closing_axis_yaw(obj.length_m, obj.width_m, obj.yaw_rad)
     a, b = extents_along(obj.footprint_m, obj.yaw_rad, axis)
-    u, v, why = GRASP_RULES[basin.rule](hand_geometry(hand), cls_defaults(skill), a, b)
-    return ObjectBasin(basin.rule, "grasp", u, v, axis, a, b, why)
+    rule, geo, p = GRASP_RULES[basin.rule], hand_geometry(hand), cls_defaults(skill)
+    extra = (skill,) if basin.rule == "open_hand_enclose" else ()
+    u, v, why = rule(geo, p, a, b, obj.height_m, *extra)
+    inside = u is not None and v is not None
+    return ObjectBasin(basin.rule, "grasp", u or (0.0, 0.0), v or (0.0, 0.0), axis, a, b, why,
+                       inside)
 
 
 def draw_edge_offset(ob: ObjectBasin, rng: np.random.Generator) -> list[float] | None:
     """One offset (dx, dy, dyaw) in the outer band of the basin (module doc); None if empty."""
     axes = ob.half_axes
-    if not axes:
+    if ob.empty:
         return None
     axis, bound = axes[int(rng.integers(len(axes)))]
     m = math.copysign(float(rng.uniform(*EDGE_BAND)) * abs(bound), bound)

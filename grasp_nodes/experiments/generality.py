@@ -272,6 +272,8 @@ def object_basins(trials: list[dict]) -> list[dict]:
                      "object": t["object_info"]["description"], "rule": ob["rule"],
                      "u_mm": [round(v * 1e3, 1) for v in ob["u"]],
                      "v_mm": [round(v * 1e3, 1) for v in ob["v"]],
+                     "nominal_inside": ob.get("nominal_inside", True),
+                     "nominal_success": bool(t["success"]),
                      "offset_mm": (None if t["object_index"] not in offsets else
                                    [round(v * 1e3, 1) for v in offsets[t["object_index"]][:2]]),
                      "derivation": ob["derivation"]})
@@ -428,12 +430,13 @@ def summary_markdown(results: dict) -> str:
         if not rows:
             continue
         lines += ["", f"### {skill}: computed basins", "",
-                  "| # | object | u mm | v mm | offset tried (world x, y mm) |",
-                  "|---|---|---|---|---|"]
+                  "| # | object | u mm | v mm | offset tried (world x, y mm) | nominal |",
+                  "|---|---|---|---|---|---|"]
         for r in rows:
-            off = "empty basin" if r["offset_mm"] is None else f"{r['offset_mm']}"
+            off = f"{r['offset_mm']}" if r["offset_mm"] is not None else (
+                "empty basin" if r["nominal_inside"] else "empty: nominal outside the rule")
             lines.append(f"| {r['object_index']} | {r['object']} | {r['u_mm']} | {r['v_mm']} "
-                         f"| {off} |")
+                         f"| {off} | {'held' if r['nominal_success'] else 'failed'} |")
     return "\n".join(lines) + "\n"
 
 

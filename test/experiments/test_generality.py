@@ -70,15 +70,19 @@ def test_compared_skills_get_the_same_objects_offsets_and_seeds(tmp_path):
     spec = gen.GeneralitySpec(PAIRS, 4, seed=2, trial_fn=FAKE)
     tasks = gen.make_tasks(spec, load_object_classes(), tmp_path)
     by = {(t["skill"], t["object_index"], t["condition"]): t for t in tasks}
-    assert len(tasks) == 4 * 2 * len(PAIRS)
+    # an object whose computed basin is empty gets no offset trial (basin_rules)
+    assert 4 * len(PAIRS) < len(tasks) <= 4 * 2 * len(PAIRS)
     for a, b in (PAIRS[:2], PAIRS[2:]):
         for i in range(4):
             for cond in gen.CONDITIONS:
-                ta, tb = by[(a, i, cond)], by[(b, i, cond)]
-                assert (ta["object"], ta["offset"], ta["seed"]) == \
-                    (tb["object"], tb["offset"], tb["seed"])
+                ta, tb = by.get((a, i, cond)), by.get((b, i, cond))
+                assert (ta is None) == (tb is None) and (ta is not None or cond == "offset")
+                if ta is not None:
+                    assert (ta["object"], ta["offset"], ta["seed"]) == \
+                        (tb["object"], tb["offset"], tb["seed"])
             assert by[(a, i, "nominal")]["offset"] == [0.0, 0.0, 0.0]
-            assert by[(a, i, "offset")]["offset"] != [0.0, 0.0, 0.0]
+            if (a, i, "offset") in by:
+                assert by[(a, i, "offset")]["offset"] != [0.0, 0.0, 0.0]
     # contact-relative and tactile share the class (same objects) but not the basin
     t2 = gen.make_tasks(gen.GeneralitySpec(("tactile_force_close",), 4, seed=2),
                         load_object_classes(), tmp_path)

@@ -131,3 +131,26 @@ def test_compound_files_that_are_not_compounds_are_spec_errors(tmp_path, text, n
     with pytest.raises(SpecError) as err:
         parse_object_spec(spec)
     assert needle in str(err.value)
+
+
+def test_the_true_surface_of_every_shape_honours_the_class_bounds(catalog, drawn):
+    """Measured on the surface the simulator builds (trimesh, sim_bridge.object_geometry), not
+    on the sampler's own numbers: meshes and compounds (L, T, rod, ring, stack) included. A
+    134 x 96 mm mesh in a class whose width ends at 86 mm must not happen (issue #18)."""
+    from sim_bridge.object_geometry import footprint
+
+    for name, objs in drawn.items():
+        cls = catalog.classes[name]
+        for o in objs:
+            lo, hi = footprint(parse_object_spec(o.spec)).bounds
+            ext = hi - lo  # the object's own frame: length along x, width along y
+            width, length = sorted(ext[:2])
+            tol = 2e-4  # the 0.1 mm rounding of the spec plus faceting of round parts
+            for what, v in (("width", width), ("length", length), ("height", ext[2])):
+                r = cls.extent(what)
+                assert r.lo - tol <= v <= r.hi + tol, (name, o.description, what, v)
+            assert (length, width, ext[2]) == pytest.approx(
+                (o.length_m, o.width_m, o.height_m), abs=tol), (name, o.description)
+            hull = np.asarray(o.footprint_m)  # the hull the computed basins measure
+            assert hull.max(axis=0) - hull.min(axis=0) == pytest.approx(
+                [o.length_m, o.width_m], abs=tol), (name, o.description)

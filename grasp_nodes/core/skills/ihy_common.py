@@ -232,6 +232,22 @@ class ContactRelativeClose:
         return self.tightened
 
 
+def free_finger_angles(hand: HandInfo, travel_m: float) -> tuple[float, float]:
+    """(proximal, distal) joint angles from the open stop of a finger closed by `travel_m` of
+    tendon with nothing touching it (the statics of free_fingertip; not clipped at the
+    joints' stops)."""
+    q = hand.params
+    r_p, r_d, k_p, k_d = (float(q[k]) for k in ("r_prox_m", "r_dist_m", "k_prox_nm_per_rad",
+                                                 "k_dist_nm_per_rad"))
+    pre, k_t = float(q["preload_prox_nm"]), float(q["k_tendon_n_per_m"])
+    # s = r_p qp + r_d (k_p qp + pre) r_d / (k_d r_p) + (k_p qp + pre) / (r_p k_t)
+    a = r_p + r_d * r_d * k_p / (k_d * r_p) + k_p / (r_p * k_t)
+    b = r_d * r_d * pre / (k_d * r_p) + pre / (r_p * k_t)
+    q_p = max(0.0, (float(travel_m) - b) / a)
+    q_d = (k_p * q_p + pre) * r_d / (r_p * k_d) if travel_m > b else 0.0
+    return q_p, q_d
+
+
 def free_fingertip(hand: HandInfo, travel_m: float) -> tuple[float, float]:
     """(inner edge |x|, depth below the palm) of a fingertip closed by `travel_m` of tendon
     with nothing touching it, in the palm's closing plane (m).
@@ -245,14 +261,7 @@ def free_fingertip(hand: HandInfo, travel_m: float) -> tuple[float, float]:
     fingertip's lowest corner, the inner edge its palmar face at the tip. Simulated i-HY
     (3-10 mm of travel): within 2 mm of the link boxes (gravity is neglected)."""
     q = hand.params
-    r_p, r_d, k_p, k_d = (float(q[k]) for k in ("r_prox_m", "r_dist_m", "k_prox_nm_per_rad",
-                                                 "k_dist_nm_per_rad"))
-    pre, k_t = float(q["preload_prox_nm"]), float(q["k_tendon_n_per_m"])
-    # s = r_p qp + r_d (k_p qp + pre) r_d / (k_d r_p) + (k_p qp + pre) / (r_p k_t)
-    a = r_p + r_d * r_d * k_p / (k_d * r_p) + k_p / (r_p * k_t)
-    b = r_d * r_d * pre / (k_d * r_p) + pre / (r_p * k_t)
-    q_p = max(0.0, (float(travel_m) - b) / a)
-    q_d = (k_p * q_p + pre) * r_d / (r_p * k_d) if travel_m > b else 0.0
+    q_p, q_d = free_finger_angles(hand, travel_m)
     l_p = float(q["prox_length_m"])
     l_d = float(q["finger_length_m"]) - l_p
     splay = float(q["open_splay_rad"])
