@@ -43,7 +43,7 @@ contact_detector:
 # section above identical to contact_fusion.DEFAULT_PARAMS.
 /**/contact_detector:
   ros__parameters:
-    hand: ihy                      # sim_bridge.hands.base.create_hand name (+ "_stiff"); live
+    hand: ihy                      # a described hand, config/hands/ (+ "_stiff"); live
     tick_source: sim_tick          # sim_tick: assemble ticks from /sim/tick; timer: hardware
     timer_period_s: 0.01           # timer mode tick = design.md control period (10 ms)
     tick_timeout_s: 0.2            # wall s before an incomplete announced tick is processed

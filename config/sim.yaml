@@ -8,7 +8,7 @@ sim:
   control_period: 0.01     # s; control tick (design.md)
   gravity: -9.81           # m/s^2
   solver_iterations: 50    # pybullet numSolverIterations (assumed: enough for stable grasps)
-  arm: null                # arm profile below; null = the hand's own (hands.yaml / hand_ihy.yaml
+  arm: null                # arm profile below; null = the hand's own (config/hands/<hand>.yaml
                            # `arm`: SDM -> wam §2.4, i-HY -> baxter §5.4.1); a name overrides it
   arm_start: null          # palm pose [x, y, z, yaw] at load; null = the hand's own `arm_start`
                            # (SDM [0, -0.20, 0.075, 0]: §2.4 starts 100 mm before the zero

@@ -1,5 +1,5 @@
 # sim_bridge node parameters (sim_bridge/node.py). Physics/sensor figures: config/sim.yaml,
-# config/hands.yaml, config/hand_ihy.yaml, config/objects.yaml.
+# config/hands/<hand>.yaml, config/objects.yaml.
 sim_bridge:
   ros__parameters:
     hand: ihy                # sdm | ihy | test_finger (+ _stiff)

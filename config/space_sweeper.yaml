@@ -7,7 +7,7 @@ space_sweeper:
     volume_max: [0.1, 0.1, 0.15]
     min_node_size: 0.002           # m; §4.3.4 used 1 mm (the tracker resolution)
     contact_extent_threshold: 0.040  # m; §4.3.4: contact sets thresholded at a span of 40 mm
-    link_radius: 0.0075            # m; half the 15 mm test-finger link (config/hands.yaml)
+    link_radius: 0.0075            # m; half the 15 mm test-finger link (config/hands/test_finger.yaml)
     publish_rate_hz: 2.0           # /map/* rate (low: RViz/Foxglove)
     contact_wait_ticks: 5          # ticks a tick waits for its /contacts before mapped without
     frame_id: world

@@ -15,8 +15,8 @@ for trial judges and metrics only; skills and detectors never read it (design.md
 
 Which arm and start pose a scene gets (first given wins): ``load_scene(arm=..., arm_start=...)``,
 then SimConfig.arm / SimConfig.arm_start (config/sim.yaml, null = not set), then the hand's own
-default (`SimHand.default_arm`, `SimHand.default_arm_start()`: config/hands.yaml,
-config/hand_ihy.yaml; SDM -> wam §2.4, i-HY -> baxter §5.4.1), then "wam" / DEFAULT_ARM_START.
+default (`SimHand.default_arm`, `SimHand.default_arm_start()`: config/hands/<hand>.yaml;
+SDM -> wam §2.4, i-HY -> baxter §5.4.1), then "wam" / DEFAULT_ARM_START.
 The arm pose is the palm-centre pose [x, y, z, yaw]; with an overhead (palm-down) hand z is the
 height of the palm surface above the table (hands/base.py).
 """

@@ -326,7 +326,7 @@ def series(*k: float) -> float:
 
 
 def ihy_fingertip_stiffness(cfg: dict, stiff: bool = False) -> dict:
-    """k of Fig. 5.2 for the i-HY model (config/hand_ihy.yaml mapping). Approximation: with
+    """k of Fig. 5.2 for the i-HY model (config/hands/ihy.yaml mapping). Approximation: with
     the servo holding position, the proximal pin joint is held by the tendon (tendon stiffness in
     series with the servo's PD stiffness kp / r_spool^2, acting through r_prox) plus its return
     spring; the distal flexure bends with its own stiffness (the stiff variant locks it, §5.4.2)."""

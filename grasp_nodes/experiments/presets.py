@@ -24,6 +24,7 @@ import yaml
 
 from grasp_nodes.core import variation_budget as vb
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.hand_description import load_hand_description
 from grasp_nodes.experiments.grid import parse_grid
 from grasp_nodes.experiments.sweep import SweepSpec, load_results, run_sweep, write_atomic
 
@@ -175,7 +176,7 @@ def _object_length(name: str) -> float:
 
 
 def _ihy_cfg() -> dict:
-    return yaml.safe_load((CONFIG_DIR / "hand_ihy.yaml").read_text())
+    return load_hand_description("ihy").data
 
 
 def hand_mass_range(hand: str) -> dict:
@@ -184,15 +185,15 @@ def hand_mass_range(hand: str) -> dict:
     stiff = hand.endswith("_stiff")
     if base == "ihy":
         k = vb.ihy_fingertip_stiffness(_ihy_cfg(), stiff=stiff)
-        k_tip, src = k["k_tip_n_per_m"], ("config/hand_ihy.yaml: servo-held tendon on the pin "
+        k_tip, src = k["k_tip_n_per_m"], ("config/hands/ihy.yaml: servo-held tendon on the pin "
                                           "joint + distal flexure" + (" (locked)" if stiff else ""))
     elif base == "sdm":
-        c = yaml.safe_load((CONFIG_DIR / "hands.yaml").read_text())["sdm"]
+        c = load_hand_description("sdm").mechanics
         lp, ld = c["proximal_length_m"] + c["distal_length_m"], c["distal_length_m"]
         k_tip = vb.fingertip_stiffness(
             (c["proximal_k_nm_per_rad"], math.inf if stiff else c["distal_k_nm_per_rad"]),
             (lp, ld))
-        src = "config/hands.yaml sdm: joint springs at constant tendon tension"
+        src = "config/hands/sdm.yaml: joint springs at constant tendon tension"
     else:
         raise ConfigError(f"no stiffness model for hand {hand!r} (sdm, ihy, ihy_stiff)")
     return {"hand": hand, "k_tip_n_per_m": k_tip, "k_source": src,

@@ -52,13 +52,19 @@ How a hand lives in the simulation (all of this is binding for every hand module
   so with it on, their tips meet in front of the §2.4 PVC tube and the grasp never closes.
 * Arm and start pose: ``default_arm`` (profile name in config/sim.yaml ``arms``) and
   `default_arm_start()` say where the hand belongs (§2.4: SDM on the planar WAM; §5.4.1: i-HY
-  on the Baxter); a SimConfig or ``load_scene(arm=..., arm_start=...)`` overrides them. For
-  config-driven hands the keys ``arm`` and ``arm_start`` of their hands.yaml section set them.
+  on the Baxter); a SimConfig or ``load_scene(arm=..., arm_start=...)`` overrides them. The
+  keys ``arm`` and ``arm_start`` of the hand's description set them.
+* The description (`grasp_nodes.core.hand_description`, config/hands/<hand>.yaml) is the only
+  source of the hand's names and numbers: a hand builds its bodies from ``self.description``
+  and `info()` is ``self.description.info(stiff)`` - the same `HandInfo` the nodes load without
+  the simulator.
 
-Registering a hand: add ``name -> "module:Class"`` to `HAND_CLASSES` (the i-HY hand is
+Registering a hand: a description file config/hands/<hand>.yaml names its ``model``; add
+``model -> "module:Class"`` to `HAND_CLASSES` (the i-HY model is
 ``sim_bridge.hands.ihy_hand:IhyHand``). Constructor signature of every hand class:
-``Class(params: dict | None = None, stiff: bool = False, rng: np.random.Generator | None = None)``
-where ``params`` defaults to the hand's section of ``config/hands.yaml`` (see `load_hand_params`).
+``Class(params: dict | None = None, stiff: bool = False, rng: np.random.Generator | None = None,
+hand: str | None = None)`` where ``params`` are overrides merged into the description of
+``hand`` (default: the class's ``base_name``).
 """
 
 from __future__ import annotations
@@ -66,23 +72,28 @@ from __future__ import annotations
 import importlib
 import math
 from abc import ABC, abstractmethod
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
+from grasp_nodes.core.hand_description import (
+    STIFF_SUFFIX,
+    deep_merge,
+    load_hand_description,
+    split_hand_name,
+)
 from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+__all__ = ["HAND_CLASSES", "STIFF_SUFFIX", "SimHand", "create_hand", "quantize",
+           "split_hand_name"]
 
+# hand model (the description's ``model``) -> the class that simulates it
 HAND_CLASSES: dict[str, str] = {
     "sdm": "sim_bridge.hands.sdm_hand:SdmHand",
     "test_finger": "sim_bridge.hands.test_finger:TestFinger",
     "ihy": "sim_bridge.hands.ihy_hand:IhyHand",
 }
-
-STIFF_SUFFIX = "_stiff"
 
 # Indices into a pybullet getContactPoints tuple.
 _CP_LINK_A = 3
@@ -91,66 +102,24 @@ _CP_NORMAL_B = 7
 _CP_NORMAL_FORCE = 9
 
 
-def load_hand_params(name: str, path: Path | None = None) -> dict:
-    """The ``name`` section of config/hands.yaml ({} if the file or the section is missing)."""
-    import yaml
-
-    path = path or CONFIG_DIR / "hands.yaml"
-    if not path.exists():
-        return {}
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
-    section = data.get(name, {})
-    if not isinstance(section, dict):
-        raise ConfigError(f"{path}: section {name!r} must be a mapping")
-    return section
-
-
-def parse_start_pose(value, hand: str) -> tuple[float, float, float, float] | None:
-    """A configured start pose [x, y, z, yaw] (None if not configured); ConfigError if bad."""
-    if value is None:
-        return None
-    try:
-        pose = tuple(float(v) for v in value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"hand {hand}: arm_start must be [x, y, z, yaw], got {value!r}") from exc
-    if len(pose) != 4 or not all(math.isfinite(v) for v in pose):
-        raise ConfigError(f"hand {hand}: arm_start must be 4 finite numbers, got {value!r}")
-    return pose
-
-
-def split_hand_name(name: str) -> tuple[str, bool]:
-    """'sdm_stiff' -> ('sdm', True); 'ihy' -> ('ihy', False)."""
-    if not isinstance(name, str) or not name:
-        raise SpecError(f"hand name must be a non-empty string, got {name!r}")
-    if name.endswith(STIFF_SUFFIX):
-        return name[: -len(STIFF_SUFFIX)], True
-    return name, False
-
-
 def create_hand(
     name: str, params: dict | None = None, rng: np.random.Generator | None = None,
     overrides: dict | None = None,
 ) -> SimHand:
-    """Build a registered hand by name (suffix ``_stiff`` = stiff variant). SpecError if unknown.
+    """Build a described hand by name (suffix ``_stiff`` = stiff variant). SpecError if unknown.
 
-    ``params`` replaces the hand's config section; ``overrides`` is merged onto it (or onto
-    ``params``), e.g. ``{"mounting": "side"}`` or ``{"arm": "ideal"}``.
+    ``params`` and then ``overrides`` are merged into the hand's description (config/hands/),
+    e.g. ``{"mounting": "side"}`` or ``{"arm": "ideal"}``.
     """
     base, stiff = split_hand_name(name)
-    target = HAND_CLASSES.get(base)
-    if target is None:
-        raise SpecError(f"unknown hand {name!r}; known: {sorted(HAND_CLASSES)} (+ '_stiff')")
-    if overrides:
-        params = {**(params if params is not None else load_hand_params(base)), **overrides}
-    module_name, class_name = target.split(":")
+    merged = deep_merge(params or {}, overrides or {})
+    model = load_hand_description(base, merged).model
+    module_name, class_name = HAND_CLASSES[model].split(":")
     try:
         cls = getattr(importlib.import_module(module_name), class_name)
     except (ImportError, AttributeError) as exc:
-        raise SpecError(f"hand {name!r} is registered but not available: {exc}") from exc
-    return cls(params=params, stiff=stiff, rng=rng)
+        raise SpecError(f"hand {name!r} is described but not available: {exc}") from exc
+    return cls(params=merged, stiff=stiff, rng=rng, hand=base)
 
 
 def quantize(value: np.ndarray | float, step: float) -> np.ndarray:
@@ -176,18 +145,18 @@ class SimHand(ABC):
         params: dict | None = None,
         stiff: bool = False,
         rng: np.random.Generator | None = None,
+        hand: str | None = None,
     ) -> None:
-        self.params: dict[str, Any] = (
-            dict(params) if params is not None else load_hand_params(self.base_name)
-        )
-        # mounting keys belong to the scene, not to the hand mechanics: take them out here
-        arm = self.params.pop("arm", None)
-        if arm is not None:
-            if not isinstance(arm, str) or not arm:
-                raise ConfigError(f"hand {self.base_name}: arm must be a profile name, got {arm!r}")
-            self.default_arm = arm
-        self._arm_start = parse_start_pose(self.params.pop("arm_start", None), self.base_name)
+        if hand is not None:
+            self.base_name = hand
+        self.description = load_hand_description(self.base_name, params)
+        self.params: dict[str, Any] = self.description.data
+        # mounting keys belong to the scene, not to the hand mechanics
+        self.default_arm = self.description.default_arm or type(self).default_arm
+        self._arm_start = self.description.arm_start()
         self.stiff = bool(stiff)
+        self._info = self.description.info(self.stiff)
+        self.fingers = self.description.fingers
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.client: int = -1
         self.body: int = -1
@@ -201,9 +170,11 @@ class SimHand(ABC):
     def name(self) -> str:
         return self.base_name + (STIFF_SUFFIX if self.stiff else "")
 
-    @abstractmethod
     def info(self) -> HandInfo:
-        """Static description (links with pads/taxels, actuators, encoder joints, params)."""
+        """Static description (links with pads/taxels, actuators, encoder joints, params),
+        from the hand's description file: the same HandInfo `hand_description.hand_info`
+        gives the nodes."""
+        return self._info
 
     @abstractmethod
     def urdf_fragment(self, parent: str) -> str:
@@ -215,7 +186,7 @@ class SimHand(ABC):
 
     def palm_normal(self) -> str:
         """Where the palm normal points in the world: "horizontal" (side) or "down" (overhead)."""
-        return "horizontal"
+        return self._info.params["palm_normal"]
 
     def palm_rpy_in_flange(self) -> tuple[float, float, float]:
         """Fixed rotation (URDF rpy) from the flange frame to the palm frame."""
@@ -260,7 +231,6 @@ class SimHand(ABC):
         sensor_links = [lk.name for lk in self.info().links]
         self._sensor_link_ids = np.array([link_index[n] for n in sensor_links], dtype=int)
         self._link_slot = {int(li): k for k, li in enumerate(self._sensor_link_ids)}
-        self.info().params.setdefault("palm_normal", self.palm_normal())
         self.reset()
 
     def reset(self) -> None:  # noqa: B027 - optional hook
@@ -378,21 +348,3 @@ class SimHand(ABC):
             return {}
         q = self.joint_states(names)[0]
         return dict(zip(names, (float(v) for v in q), strict=True))
-
-
-NOTE_KEYS = ("source", "sources", "notes")  # prose in config sections, not parameters
-
-
-def merge_numeric_params(section: dict, defaults: dict, hand: str) -> dict:
-    """The hand's numeric parameters: `defaults` overridden by its config section.
-
-    ConfigError on a key the hand does not know (a typo must not silently keep a default).
-    """
-    merged = dict(defaults)
-    for key, value in section.items():
-        if key in NOTE_KEYS:
-            continue
-        if key not in defaults:
-            raise ConfigError(f"{hand} hand: unknown parameter {key!r}")
-        merged[key] = float(value)
-    return merged

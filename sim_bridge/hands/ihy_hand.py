@@ -14,9 +14,10 @@ and bends the flexure only once the proximal link is stopped by contact or by it
 rigid block (fixed joints, same geometry; §5.4.2, Fig. 5.7).
 
 Finger frame (every finger link): +y along the finger when open, the finger closes towards
-local -x (the palm centre), the flexion axes are local +z. All parameters: config/hand_ihy.yaml.
+local -x (the palm centre), the flexion axes are local +z. Names and numbers: config/hands/ihy.yaml
+(read through the hand's description, `grasp_nodes.core.hand_description`).
 
-Mounting (``mounting`` in config/hand_ihy.yaml): ``overhead`` (default; §5.4.1 Fig. 5.6b and
+Mounting (``mounting`` in config/hands/ihy.yaml): ``overhead`` (default; §5.4.1 Fig. 5.6b and
 §6.3 grasp from above, palm down) turns the palm frame by -pi/2 about the flange x axis, so the
 palm normal is world -z and the fingers point down at the table; at yaw = 0 f0/f1 sit at world
 +x (f0 at +y, f1 at -y), the thumb at -x, and the fingers close along world x. The arm pose is
@@ -28,125 +29,26 @@ Default arm: ``baxter`` (§5.4.1); ``arm_start`` per mounting.
 
 from __future__ import annotations
 
-import copy
 import math
-from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 
-from grasp_nodes.core.errors import CommandError, ConfigError
-from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample, LinkInfo
-from sim_bridge.hands.base import CONFIG_DIR, SimHand, parse_start_pose, quantize
-from sim_bridge.sensors.flexure_units import FlexureSensorBank, parse_flexure_sensor
+from grasp_nodes.core.errors import CommandError
+from grasp_nodes.core.hand_description import load_hand_description
+from grasp_nodes.core.hand_port import HandCmd, JointSample
+from sim_bridge.hands.base import SimHand, quantize
+from sim_bridge.sensors.flexure_units import FlexureSensorBank
 from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
-FINGERS = ("f0", "f1", "f2")
-THUMB = "f2"
-PRESHAPE_FINGERS = ("f0", "f1")  # the two fingers the fourth motor rotates (§6.3)
-PRESHAPE_SIGN = {"f0": -1.0, "f1": 1.0}  # f0 (at +z) and f1 (at -z) turn towards each other
+_DEFAULT = load_hand_description("ihy")  # the names of the default file (tests, tools)
+FINGERS = _DEFAULT.fingers
+THUMB = _DEFAULT.data["thumb"]
+PRESHAPE_FINGERS = tuple(_DEFAULT.data["preshape_fingers"])
 
 
-def default_params_path() -> Path:
-    return CONFIG_DIR / "hand_ihy.yaml"
-
-
-def _merge(base: dict, override: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in override.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def load_ihy_params(path: Path | None = None, overrides: dict | None = None) -> dict:
-    """config/hand_ihy.yaml (geometry, springs, tendon, servo, ...) merged with overrides."""
-    path = path or default_params_path()
-    try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"i-HY hand parameters {path}: {exc}") from exc
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of sections")
-    params = _merge(data, overrides or {})
-    params.setdefault("mounting", "overhead")
-    params.setdefault("arm", "baxter")
-    _validate_params(params)
-    return params
-
-
-_REQUIRED = {
-    "geometry": (
-        "palm_width", "palm_height", "palm_thickness", "palm_mass", "finger_x", "finger_z",
-        "finger_width", "finger_thickness", "proximal_length", "distal_length",
-        "flexure_length", "flexure_thickness", "proximal_mass", "distal_mass", "knuckle_mass",
-        "open_splay", "proximal_max", "distal_min", "distal_max", "twist_limit",
-    ),
-    "springs": (
-        "k_prox", "preload_prox", "c_prox", "k_dist", "preload_dist", "c_dist", "k_twist",
-        "c_twist",
-    ),
-    "tendon": ("r_prox", "r_dist", "k_tendon", "c_tendon"),
-    "servo": (
-        "r_spool", "stall_torque", "no_load_speed", "torque_limit", "kp", "kd", "rotor_inertia",
-        "resolution_deg", "rate_hz", "travel_min", "travel_max",
-    ),
-    "preshape": ("torque_limit", "max_speed", "min", "max"),
-    "sensors": (
-        "encoder_bits", "encoder_rate_hz", "taxels_proximal", "taxels_distal", "taxels_palm",
-    ),
-    "contact": ("finger_mu", "palm_mu"),
-}
-_MAY_BE_ZERO = {"preload_prox", "preload_dist", "c_prox", "c_dist", "c_twist", "c_tendon", "kd",
-                "travel_min", "min", "open_splay", "distal_min"}
-_MAY_BE_NEGATIVE = {"distal_min"}
-
-
-MOUNTINGS = ("overhead", "side")
-
-
-def _validate_mounting(params: dict) -> None:
-    mounting = params.get("mounting")
-    if mounting not in MOUNTINGS:
-        raise ConfigError(f"i-HY hand: mounting must be one of {MOUNTINGS}, got {mounting!r}")
-    if not isinstance(params.get("arm"), str) or not params["arm"]:
-        raise ConfigError(f"i-HY hand: arm must be an arm profile name, got {params.get('arm')!r}")
-    start = params.get("arm_start")
-    if start is not None and not isinstance(start, (dict, list, tuple)):
-        raise ConfigError(f"i-HY hand: arm_start must be a pose or a mapping, got {start!r}")
-
-
-def _validate_params(params: dict) -> None:
-    _validate_mounting(params)
-    for section, keys in _REQUIRED.items():
-        sec = params.get(section)
-        if not isinstance(sec, dict):
-            raise ConfigError(f"i-HY hand: section {section!r} missing or not a mapping")
-        for key in keys:
-            value = sec.get(key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"i-HY hand: {section}.{key} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"i-HY hand: {section}.{key} must be finite")
-            if value < 0 and key not in _MAY_BE_NEGATIVE:
-                raise ConfigError(f"i-HY hand: {section}.{key} must be >= 0, got {value}")
-            if value == 0 and key not in _MAY_BE_ZERO:
-                raise ConfigError(f"i-HY hand: {section}.{key} must be > 0")
-    g, s = params["geometry"], params["servo"]
-    if g["flexure_length"] >= g["distal_length"]:
-        raise ConfigError("i-HY hand: flexure_length must be shorter than distal_length")
-    if s["travel_max"] <= s["travel_min"]:
-        raise ConfigError("i-HY hand: servo.travel_max must exceed servo.travel_min")
-    if params["preshape"]["max"] <= params["preshape"]["min"]:
-        raise ConfigError("i-HY hand: preshape.max must exceed preshape.min")
-
-
-def taxel_positions(n: int, start: float, length: float) -> tuple[float, ...]:
-    """Centres of ``n`` equally spaced taxels covering [start, start + length] along a link."""
-    return tuple(start + (k + 0.5) * length / n for k in range(n))
+def preshape_signs(preshape_fingers: tuple[str, ...]) -> dict[str, float]:
+    """The first preshape finger (at +z) and the second (at -z) turn towards each other."""
+    return {preshape_fingers[0]: -1.0, preshape_fingers[1]: 1.0}
 
 
 class RX28Servo:
@@ -197,7 +99,7 @@ class IhyHand(SimHand):
     base_name = "ihy"
     servo_rate_hz = 20.0
     flexure_rate_hz = None
-    default_arm = "baxter"  # §5.4.1 (config/hand_ihy.yaml `arm` sets it per instance)
+    default_arm = "baxter"  # §5.4.1 (the description's `arm` sets it per instance)
     self_collision = True  # pinch: f0 and f1 meet in the centre (§6.3.2), they must not merge
 
     def __init__(
@@ -205,141 +107,50 @@ class IhyHand(SimHand):
         params: dict | None = None,
         stiff: bool = False,
         rng: np.random.Generator | None = None,
+        hand: str | None = None,
     ) -> None:
-        super().__init__(params={}, stiff=stiff, rng=rng)
-        self.params = load_ihy_params(overrides=params or {})
-        self.default_arm = self.params["arm"]
-        start = self.params.get("arm_start")
-        if isinstance(start, dict):
-            start = start.get(self.params["mounting"])
-        self._arm_start = parse_start_pose(start, self.base_name)
+        super().__init__(params=params, stiff=stiff, rng=rng, hand=hand)
         g, sv = self.params["geometry"], self.params["servo"]
+        self._thumb = self.params["thumb"]
+        self._preshape_fingers = tuple(self.params["preshape_fingers"])
+        self._preshape_sign = preshape_signs(self._preshape_fingers)
         self.servo_rate_hz = float(sv["rate_hz"])
-        self._servos = {f: RX28Servo(sv) for f in FINGERS}
+        self._servos = {f: RX28Servo(sv) for f in self.fingers}
         self._preshape_target = 0.0
         self._preshape_cmd = 0.0
-        self._tension = dict.fromkeys(FINGERS, 0.0)
+        self._tension = dict.fromkeys(self.fingers, 0.0)
         self._l_tip = g["distal_length"] - g["flexure_length"]
         # joint name lists in a fixed order for one getJointStates call per step
-        self._prox = [f"{f}_proximal" for f in FINGERS]
-        self._flex = [] if self.stiff else [f"{f}_distal_flex" for f in FINGERS]
-        self._twist = [] if self.stiff else [f"{f}_distal_twist" for f in FINGERS]
+        self._prox = [f"{f}_proximal" for f in self.fingers]
+        self._flex = [] if self.stiff else [f"{f}_distal_flex" for f in self.fingers]
+        self._twist = [] if self.stiff else [f"{f}_distal_twist" for f in self.fingers]
         self._setup_flexure_sensors()
-        self._info = self._build_info()
-        self._preshape_joints = [f"{f}_preshape" for f in PRESHAPE_FINGERS]
+        self._preshape_joints = [f"{f}_preshape" for f in self._preshape_fingers]
         self._spring_joints = self._prox + self._flex + self._twist
 
     # ----------------------------------------------------------------- description
     def actuator_names(self) -> tuple[str, ...]:
-        return tuple(f"{f}_tendon" for f in FINGERS)
-
-    def spherical_preshape(self) -> float:
-        """Preshape angle at which f0/f1 close towards the centroid of the three finger bases."""
-        g = self.params["geometry"]
-        x_c = g["finger_x"] / 3.0  # two bases at +x, one at -x
-        return math.atan2(g["finger_z"], g["finger_x"] - x_c)
+        return self.info().actuators
 
     def preshapes(self) -> dict[str, float]:
-        """Named preshapes (rad of the fourth motor), §6.3."""
-        return {
-            "power": 0.0,
-            "spherical": self.spherical_preshape(),
-            "pinch": float(self.params["preshape"]["max"]),
-        }
-
-    def _build_info(self) -> HandInfo:
-        g, sp, td = self.params["geometry"], self.params["springs"], self.params["tendon"]
-        sn, sv = self.params["sensors"], self.params["servo"]
-        half_flex = g["flexure_length"] / 2.0
-        links: list[LinkInfo] = []
-        for f in FINGERS:
-            n_p, n_d = int(sn["taxels_proximal"]), int(sn["taxels_distal"])
-            links.append(LinkInfo(
-                name=f"{f}_proximal", finger=f, index=0, length_m=g["proximal_length"] + half_flex,
-                taxels=tuple(f"{f}_proximal_{k}" for k in range(n_p)),
-                taxel_positions_m=taxel_positions(n_p, 0.0, g["proximal_length"]),
-            ))
-            links.append(LinkInfo(
-                name=f"{f}_distal", finger=f, index=1, length_m=half_flex + self._l_tip,
-                taxels=tuple(f"{f}_distal_{k}" for k in range(n_d)),
-                taxel_positions_m=taxel_positions(n_d, half_flex, self._l_tip),
-            ))
-        n_palm = int(sn["taxels_palm"])
-        links.append(LinkInfo(
-            name="palm", finger="", index=-1, length_m=g["palm_width"],
-            taxels=tuple(f"palm_{k}" for k in range(n_palm)),
-            taxel_positions_m=taxel_positions(n_palm, 0.0, g["palm_width"]),
-        ))
-        params: dict[str, Any] = {
-            # the numbers the contact detector needs for the distal deflection (§6.3):
-            # q_d = (s - r_prox * q_p - T / k_tendon) / r_dist, with T from the servo load
-            # key names as grasp_nodes.core.deflection_contact.IhyFingerModel reads them
-            "r_prox_m": td["r_prox"], "r_dist_m": td["r_dist"],
-            "k_prox_nm_per_rad": sp["k_prox"], "k_dist_nm_per_rad": sp["k_dist"],
-            # a preload against the open stop = a spring whose rest angle lies beyond the stop
-            "prox_rest_rad": -sp["preload_prox"] / sp["k_prox"],
-            "dist_rest_rad": -sp["preload_dist"] / sp["k_dist"],
-            "preload_prox_nm": sp["preload_prox"], "preload_dist_nm": sp["preload_dist"],
-            "k_tendon_n_per_m": td["k_tendon"], "r_spool_m": sv["r_spool"],
-            # the tendon is just taut at zero spool travel with the finger on its open stop
-            # (e = s - r_prox q_p - r_dist q_d above): its zero is q_p = 0, not the spring rest
-            "tendon_zero_prox_rad": 0.0, "prox_open_rad": 0.0,
-            "prox_length_m": g["proximal_length"] + half_flex,  # pin joint to flexure axis
-            "finger_actuator": {f: f"{f}_tendon" for f in FINGERS},
-            "finger_encoder": {f: f"{f}_proximal" for f in FINGERS},
-            "servo_resolution_rad": math.radians(sv["resolution_deg"]),
-            "servo_rate_hz": sv["rate_hz"], "servo_position_unit": "m",
-            "servo_effort_unit": "N*m (servo load)",
-            "encoder_bits": int(sn["encoder_bits"]), "encoder_rate_hz": sn["encoder_rate_hz"],
-            "travel_min": sv["travel_min"], "travel_max": sv["travel_max"],
-            "proximal_max": g["proximal_max"], "distal_max": g["distal_max"],
-            "preshapes": self.preshapes(),
-            "finger_frame": "+y along the open finger, closes towards -x, flexion axis +z",
-            "mounting": self.params["mounting"],
-            "palm_normal": self.palm_normal(),
-            "palm_rpy_in_flange": self.palm_rpy_in_flange(),
-            "open_finger_reach_m": self.open_finger_reach(),
-            # the free finger's shape (grasp_nodes.core.skills.ihy_common.free_fingertip):
-            # pin joints at palm x = +-finger_base_x_m on the palm surface, the straight finger
-            # tilted outward by open_splay_rad at the open stop
-            "finger_base_x_m": g["finger_x"], "open_splay_rad": g["open_splay"],
-            "finger_length_m": g["proximal_length"] + g["distal_length"],
-            "finger_thickness_m": g["finger_thickness"], "distal_length_m": g["distal_length"],
-        }
-        return HandInfo(
-            name=self.name, fingers=FINGERS, links=tuple(links), actuators=self.actuator_names(),
-            actuator_mode="position", encoder_joints=tuple(f"{f}_proximal" for f in FINGERS),
-            flexure_joints=self._flex_bank.joints if self._flex_bank else (),
-            flexure_sensor_type=self._flex_bank.sensor_type if self._flex_bank else "",
-            stiff=self.stiff, params=params,
-        )
-
-    def info(self) -> HandInfo:
-        return self._info
+        """Named preshapes (rad of the fourth motor), §6.3: power, spherical, pinch."""
+        return dict(self.info().params["preshapes"])
 
     def _setup_flexure_sensors(self) -> None:
         """§3.3 / Fig. 3.13: an optical-fibre sensor in every distal flexure (none when stiff)."""
-        joints = tuple(self._flex)
-        cfg = parse_flexure_sensor(self.params["sensors"].get("flexure"), self.base_name,
-                                   tuple(f"{f}_distal_flex" for f in FINGERS))
+        cfg = self.description.flexure
         self.flexure_config = cfg
         self._flex_bank: FlexureSensorBank | None = None
-        if cfg is None or not joints:
+        if cfg is None or not self.info().flexure_joints:
             self.flexure_rate_hz = None
             return
         self.flexure_rate_hz = cfg["rate_hz"]
         self._flex_bank = FlexureSensorBank(cfg["type"], cfg["unit_seeds"], cfg["rate_hz"],
                                             self.rng)
 
-    def palm_normal(self) -> str:
-        """"down" for the overhead mounting (§5.4.1, §6.3), "horizontal" for the side one."""
-        return "down" if self.params["mounting"] == "overhead" else "horizontal"
-
     def open_finger_reach(self) -> float:
-        """How far the open fingertips reach along the palm normal (m): with the overhead
-        mounting, the palm height above the table at which the open fingers touch it."""
-        g = self.params["geometry"]
-        return (g["proximal_length"] + g["distal_length"]) * math.cos(g["open_splay"])
+        """How far the open fingertips reach along the palm normal (m), from the description."""
+        return float(self.info().params["open_finger_reach_m"])
 
     def joint_names(self) -> list[str]:
         return self._preshape_joints + self._spring_joints
@@ -362,7 +173,7 @@ class IhyHand(SimHand):
                      [Shape("box", size=(w, t, h), xyz=(w / 2, -t / 2, 0.0),
                             rgba=(0.3, 0.3, 0.35, 1.0))]),
         ]
-        for f in FINGERS:
+        for f in self.fingers:
             parts.extend(self._finger_urdf(f))
         return "".join(parts)
 
@@ -382,19 +193,20 @@ class IhyHand(SimHand):
     def _finger_urdf(self, f: str) -> list[str]:
         g = self.params["geometry"]
         w = g["palm_width"]
-        x = g["finger_x"] if f != THUMB else -g["finger_x"]
-        z = {"f0": g["finger_z"], "f1": -g["finger_z"], THUMB: 0.0}[f]
+        thumb, (upper, lower) = self._thumb, self._preshape_fingers
+        x = g["finger_x"] if f != thumb else -g["finger_x"]
+        z = {upper: g["finger_z"], lower: -g["finger_z"], thumb: 0.0}[f]
         base = (x + w / 2, 0.0, z)  # in the palm link frame (origin at the palm's -x edge)
         # thumb frame turned by pi about the palm normal so that it, too, closes towards -x
-        rpy = (0.0, math.pi, 0.0) if f == THUMB else (0.0, 0.0, 0.0)
+        rpy = (0.0, math.pi, 0.0) if f == thumb else (0.0, 0.0, 0.0)
         fw, ft = g["finger_width"], g["finger_thickness"]
         lp, lf, ftk = g["proximal_length"], g["flexure_length"], g["flexure_thickness"]
         grey, pad = (0.75, 0.75, 0.7, 1.0), (0.2, 0.2, 0.2, 1.0)
         knuckle = Shape("box", size=(0.012, 0.006, fw), xyz=(0.0, -0.003, 0.0), rgba=grey)
         parts = []
-        if f in PRESHAPE_FINGERS:
+        if f in self._preshape_fingers:
             pmin, pmax = self.params["preshape"]["min"], self.params["preshape"]["max"]
-            lo, hi = sorted((PRESHAPE_SIGN[f] * pmin, PRESHAPE_SIGN[f] * pmax))
+            lo, hi = sorted((self._preshape_sign[f] * pmin, self._preshape_sign[f] * pmax))
             parts.append(joint_xml(f"{f}_preshape", "revolute", "palm", f"{f}_knuckle", xyz=base,
                                    rpy=rpy, axis=(0.0, 1.0, 0.0), lower=lo, upper=hi))
         else:
@@ -441,7 +253,7 @@ class IhyHand(SimHand):
             servo.reset(0.0)
         self._preshape_target = 0.0
         self._preshape_cmd = 0.0
-        self._tension = dict.fromkeys(FINGERS, 0.0)
+        self._tension = dict.fromkeys(self.fingers, 0.0)
 
     def validate_command(self, cmd: HandCmd) -> None:
         if cmd.mode == "tension":
@@ -487,7 +299,7 @@ class IhyHand(SimHand):
 
         sp, td = self.params["springs"], self.params["tendon"]
         q, qd = self.joint_states(self._spring_joints)
-        n = len(FINGERS)
+        n = len(self.fingers)
         qp, qpd = q[:n], qd[:n]
         if self.stiff:
             qf = qfd = np.zeros(n)
@@ -496,7 +308,7 @@ class IhyHand(SimHand):
             qt, qtd = q[2 * n:], qd[2 * n:]
         r_p, r_d, k_t, c_t = td["r_prox"], td["r_dist"], td["k_tendon"], td["c_tendon"]
         tension = np.zeros(n)
-        for i, f in enumerate(FINGERS):
+        for i, f in enumerate(self.fingers):
             servo = self._servos[f]
             stretch = servo.travel - r_p * qp[i] - r_d * qf[i]
             rate = servo.travel_rate - r_p * qpd[i] - r_d * qfd[i]
@@ -516,10 +328,11 @@ class IhyHand(SimHand):
         step = ps["max_speed"] * dt
         self._preshape_cmd += float(np.clip(self._preshape_target - self._preshape_cmd,
                                             -step, step))
-        for f in PRESHAPE_FINGERS:
+        for f in self._preshape_fingers:
             p.setJointMotorControl2(
                 self.body, self.joint_index[f"{f}_preshape"], p.POSITION_CONTROL,
-                targetPosition=PRESHAPE_SIGN[f] * self._preshape_cmd, force=ps["torque_limit"],
+                targetPosition=self._preshape_sign[f] * self._preshape_cmd,
+                force=ps["torque_limit"],
                 maxVelocity=ps["max_speed"], physicsClientId=self.client,
             )
 
@@ -528,8 +341,8 @@ class IhyHand(SimHand):
         """Servo encoders (0.3 deg, §6.3) as spool travel (m) and servo load (N*m) at 20 Hz."""
         sv = self.params["servo"]
         res = math.radians(sv["resolution_deg"])
-        angles = np.array([self._servos[f].angle for f in FINGERS])
-        load = np.array([self._servos[f].load for f in FINGERS])
+        angles = np.array([self._servos[f].angle for f in self.fingers])
+        load = np.array([self._servos[f].load for f in self.fingers])
         return JointSample(
             names=self.actuator_names(),
             t=float(t),

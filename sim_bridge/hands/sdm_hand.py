@@ -1,7 +1,7 @@
 """The SDM Hand (thesis Fig. 1.3, §2.2, §2.4; Dollar & Howe): four two-link compliant fingers
 driven by ONE tendon through a pulley differential.
 
-Mechanics (every number in config/hands.yaml ``sdm``):
+Mechanics (every number in config/hands/sdm.yaml, read through the hand's description):
 
 * Each finger: proximal link on a spring joint to the palm, distal link on a spring joint to
   the proximal link (the SDM Hand's flexure joints, modelled as revolute joints with linear
@@ -38,122 +38,51 @@ import math
 
 import numpy as np
 
-from grasp_nodes.core.errors import CommandError, ConfigError
-from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample, LinkInfo
-from sim_bridge.hands.base import SimHand, merge_numeric_params
+from grasp_nodes.core.errors import CommandError
+from grasp_nodes.core.hand_port import HandCmd, JointSample
+from sim_bridge.hands.base import SimHand
 from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
 log = logging.getLogger(__name__)
 
-FINGERS = ("f0", "f1", "f2", "f3")
 ACTUATOR = "tendon"
-
-DEFAULTS: dict[str, float] = {
-    "grasper_width_m": 0.10,
-    "finger_spacing_z_m": 0.05,
-    "palm_mass_kg": 0.30,
-    "proximal_length_m": 0.070,
-    "distal_length_m": 0.050,
-    "link_thickness_m": 0.012,
-    "link_height_m": 0.020,
-    "proximal_mass_kg": 0.025,
-    "distal_mass_kg": 0.015,
-    "proximal_rest_rad": math.radians(35.0),
-    "distal_rest_rad": math.radians(34.0),
-    "proximal_range_rad": 1.9,
-    "distal_range_rad": 1.6,
-    "proximal_backbend_rad": 1.0,
-    "distal_backbend_rad": 1.0,
-    "proximal_k_nm_per_rad": 0.04,
-    "distal_k_nm_per_rad": 0.20,
-    "proximal_damping_nms_per_rad": 0.004,
-    "distal_damping_nms_per_rad": 0.0022,
-    "proximal_pulley_r_m": 0.008,
-    "distal_pulley_r_m": 0.005,
-    "max_tension_n": 80.0,
-    "tension_tau_s": 0.02,
-    "series_k_n_per_m": 4000.0,
-    "spool_speed_m_s": 0.05,
-    "pad_friction": 1.0,
-    "palm_friction": 0.5,
-    "contact_stiffness_n_per_m": 20000.0,
-    "contact_damping_ns_per_m": 300.0,
-    "servo_rate_hz": 20.0,
-}
-
-
-def base_spacing(k: dict) -> float:
-    """Centre-to-centre spacing of the two sides' finger bases (m), derived from the grasper
-    width: §2.6 "the width of the grasper (100mm)" read as the inner aperture between the open
-    fingertips (the widest object that passes them; the thesis' reactive basin on the block is
-    "limited by the width of the grasper"). Each side's tip sits l1 sin(a) + l2 sin(a - b)
-    further out than its base (a = proximal splay, b = distal rest, inwards)."""
-    a, b = k["proximal_rest_rad"], k["distal_rest_rad"]
-    reach = k["proximal_length_m"] * math.sin(a) + k["distal_length_m"] * math.sin(a - b)
-    return k["grasper_width_m"] + k["link_thickness_m"] - 2.0 * reach
 
 
 class SdmHand(SimHand):
     base_name = "sdm"
 
-    def __init__(self, params=None, stiff=False, rng=None) -> None:
-        super().__init__(params, stiff, rng)
-        flexure_section = self.params.pop("flexure_sensor", None)  # sensors, not mechanics
-        self.k = merged = merge_numeric_params(self.params, DEFAULTS, "sdm")
-        merged["palm_width_m"] = base_spacing(merged)
-        if merged["palm_width_m"] <= merged["link_thickness_m"]:
-            raise ConfigError("sdm hand: grasper_width_m too small for the splayed fingers")
+    def __init__(self, params=None, stiff=False, rng=None, hand=None) -> None:
+        super().__init__(params, stiff, rng, hand)
+        self.k = merged = self.description.mechanics  # the numbers (+ derived palm_width_m)
         self.servo_rate_hz = merged["servo_rate_hz"]
-        self._prox = [f"{f}_proximal_joint" for f in FINGERS]
-        self._dist = [f"{f}_distal_joint" for f in FINGERS]
+        fingers = self.fingers
+        self._prox = [f"{f}_proximal_joint" for f in fingers]
+        self._dist = [f"{f}_distal_joint" for f in fingers]
         self._joints = self._prox + ([] if self.stiff else self._dist)
-        n = len(FINGERS)
+        n = len(fingers)
         self._k_vec = np.array([merged["proximal_k_nm_per_rad"]] * n
                                + ([] if stiff else [merged["distal_k_nm_per_rad"]] * n))
         self._c_vec = np.array([merged["proximal_damping_nms_per_rad"]] * n
                                + ([] if stiff else [merged["distal_damping_nms_per_rad"]] * n))
         self._r_vec = np.array([merged["proximal_pulley_r_m"]] * n
                                + ([] if stiff else [merged["distal_pulley_r_m"]] * n))
-        self._setup_flexure_sensors(flexure_section)
-        self._info = self._make_info()
+        self._setup_flexure_sensors()
         self.reset()
 
     # ----------------------------------------------------------------- description
-    def _make_info(self) -> HandInfo:
-        links = [LinkInfo("palm", "", -1, 0.0)]
-        for f in FINGERS:
-            links.append(LinkInfo(f"{f}_proximal", f, 0, self.k["proximal_length_m"],
-                                  piezo_pad=f"{f}_proximal"))
-            links.append(LinkInfo(f"{f}_distal", f, 1, self.k["distal_length_m"],
-                                  piezo_pad=f"{f}_distal"))
-        params = dict(self.k)
-        # which fingers share a side of the palm (f0, f1 stacked at -x; f2, f3 at +x): read by
-        # the §2.3 truth table (contact_truth_table.py) and the reactive skill's bound searches
-        params["finger_sides"] = {f: (-1 if i < 2 else 1) for i, f in enumerate(FINGERS)}
-        return HandInfo(
-            name=self.name, fingers=FINGERS, links=tuple(links), actuators=(ACTUATOR,),
-            actuator_mode="tension", stiff=self.stiff, params=params,
-            flexure_joints=self._flex_bank.joints if self._flex_bank else (),
-            flexure_sensor_type=self._flex_bank.sensor_type if self._flex_bank else "",
-        )
-
-    def _setup_flexure_sensors(self, section: object) -> None:
+    def _setup_flexure_sensors(self) -> None:
         """§3.2 phototransistor sensor on every compliant joint (the locked one has none)."""
-        from sim_bridge.sensors.flexure_units import FlexureSensorBank, parse_flexure_sensor
+        from sim_bridge.sensors.flexure_units import FlexureSensorBank
 
-        every = tuple(f"{f}_{seg}_joint" for seg in ("proximal", "distal") for f in FINGERS)
-        cfg = parse_flexure_sensor(section, self.base_name, every)
+        cfg = self.description.flexure
         self.flexure_config = cfg
         self._flex_bank = None
         self.flexure_rate_hz = None
         if cfg is None:
             return
-        seeds = {j: cfg["unit_seeds"][j] for j in self._joints}
+        seeds = {j: cfg["unit_seeds"][j] for j in self.info().flexure_joints}
         self.flexure_rate_hz = cfg["rate_hz"]
         self._flex_bank = FlexureSensorBank(cfg["type"], seeds, cfg["rate_hz"], self.rng)
-
-    def info(self) -> HandInfo:
-        return self._info
 
     def joint_names(self) -> list[str]:
         return list(self._joints)
@@ -167,8 +96,9 @@ class SdmHand(SimHand):
                      rgba=(0.2, 0.2, 0.2, 1.0))
         parts = [link_xml("palm", k["palm_mass_kg"], (palm,)),
                  joint_xml("palm_mount", "fixed", parent, "palm")]
-        for i, f in enumerate(FINGERS):
-            side = -1.0 if i < 2 else 1.0  # x side of the palm
+        sides = self.info().params["finger_sides"]
+        for i, f in enumerate(self.fingers):
+            side = float(sides[f])  # x side of the palm
             z = dz if i % 2 == 0 else -dz
             axis = (0.0, 0.0, side)  # closing = rotating the tip towards x = 0
             prox = Shape("box", size=(t, l1, h), xyz=(0, l1 / 2, 0), rgba=(0.85, 0.5, 0.2, 1))
@@ -199,7 +129,7 @@ class SdmHand(SimHand):
         # compliant urethane surfaces (§2.2 fingerpads): a spring-damper contact, not rigid
         soft = {"contactStiffness": self.k["contact_stiffness_n_per_m"],
                 "contactDamping": self.k["contact_damping_ns_per_m"]}
-        for f in FINGERS:
+        for f in self.fingers:
             for seg in ("proximal", "distal"):
                 p.changeDynamics(body_id, link_index[f"{f}_{seg}"],
                                  lateralFriction=self.k["pad_friction"], physicsClientId=client,
@@ -237,11 +167,11 @@ class SdmHand(SimHand):
     # ----------------------------------------------------------------- actuation
     def finger_tension(self) -> float:
         """Tension in each finger's tendon: the differential splits T equally (Fig. 1.3)."""
-        return self.tension / len(FINGERS)
+        return self.tension / len(self.fingers)
 
     def apply_actuation(self, dt: float) -> None:
         q, qd = self.joint_states(self._joints)
-        n = len(FINGERS)
+        n = len(self.fingers)
         excursion = self._r_vec[:n] * q[:n]
         if not self.stiff:
             excursion = excursion + self._r_vec[n:] * q[n:]

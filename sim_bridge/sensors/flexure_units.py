@@ -1,5 +1,6 @@
-"""Simulated flexure-sensor units (ch. 3) of a hand: config parsing, the per-joint sensor bank
-and the per-unit rig calibrations stored in config/flexure_calibration.yaml.
+"""Simulated flexure-sensor units (ch. 3) of a hand: the per-joint sensor bank and the per-unit
+rig calibrations stored in config/flexure_calibration.yaml (the sensor's config is part of the
+hand description: `grasp_nodes.core.hand_description.parse_flexure_sensor`).
 
 Each sensed joint is its own manufactured unit (its seed fixes the manufacturing variation,
 §3.2.2 / §3.3.3); its calibration is fitted on a simulated rig run of that same unit and stored
@@ -9,7 +10,6 @@ under ``flexure_calibration.units.<hand>.<joint>``. Reading those calibrations i
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,34 +26,6 @@ if TYPE_CHECKING:
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 FLEXURE_CALIBRATION_PATH = CONFIG_DIR / "flexure_calibration.yaml"
 CALIBRATION_SAMPLES = 2000  # per run, as `grasp calibrate-flexure --simulate 2000`
-
-
-def parse_flexure_sensor(section: object, hand: str, joints: tuple[str, ...]) -> dict | None:
-    """Validated flexure-sensor config {type, rate_hz, unit_seeds} of a hand (None: no sensor).
-
-    ``unit_seeds`` maps each sensed joint to the seed of its unit: the manufacturing variation
-    of a physical unit is fixed (its calibration is stored per unit), only the noise differs.
-    """
-    if section is None:
-        return None
-    if not isinstance(section, dict):
-        raise ConfigError(f"hand {hand}: flexure sensor section must be a mapping")
-    kind = section.get("type")
-    if kind not in ("fibre", "phototransistor"):
-        raise ConfigError(f"hand {hand}: flexure sensor type must be fibre|phototransistor, "
-                          f"got {kind!r}")
-    rate = section.get("rate_hz")
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (
-            math.isfinite(rate) and rate > 0):
-        raise ConfigError(f"hand {hand}: flexure rate_hz must be > 0, got {rate!r}")
-    seeds = section.get("unit_seeds")
-    if not isinstance(seeds, dict) or set(seeds) != set(joints):
-        raise ConfigError(f"hand {hand}: flexure unit_seeds must map exactly {list(joints)}, "
-                          f"got {seeds!r}")
-    for joint, seed in seeds.items():
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"hand {hand}: unit seed of {joint} must be an int >= 0")
-    return {"type": kind, "rate_hz": float(rate), "unit_seeds": {j: seeds[j] for j in joints}}
 
 
 def build_flexure_unit(sensor_type: str, unit_seed: int, rate_hz: float = 1000.0):

@@ -349,7 +349,7 @@ def test_truth_table_side_rules_come_from_the_sdm_geometry():
 
 
 # -- i-HY servo load (§6.3) ----------------------------------------------------------------
-# The simulated i-HY finger (sim_bridge/hands/ihy_hand.py, config/hand_ihy.yaml): preloaded
+# The simulated i-HY finger (sim_bridge/hands/ihy_hand.py, config/hands/ihy.yaml): preloaded
 # proximal spring on an open stop at q_p = 0, closing stop at 1.75 rad, extensible tendon,
 # servo position as spool travel (m) and servo load (N*m) in JointSample.effort.
 IHY_SIM = {"r_spool_m": 0.010, "r_prox_m": 0.010, "r_dist_m": 0.006, "k_prox_nm_per_rad": 0.05,

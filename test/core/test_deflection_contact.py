@@ -150,7 +150,7 @@ def test_bad_parameters_rejected():
         IhyFingerModel.from_params({**IHY, "k_dist_nm_per_rad": -1.0})
 
 
-# The simulated i-HY finger (sim_bridge/hands/ihy_hand.py, config/hand_ihy.yaml, §6.3): preloaded
+# The simulated i-HY finger (sim_bridge/hands/ihy_hand.py, config/hands/ihy.yaml, §6.3): preloaded
 # proximal spring on an open stop at q_p = 0, closing stop, extensible tendon zeroed at q_p = 0.
 SIM = {"r_spool_m": 0.010, "r_prox_m": 0.010, "r_dist_m": 0.006, "k_prox_nm_per_rad": 0.05,
        "k_dist_nm_per_rad": 0.60, "prox_rest_rad": -0.03 / 0.05, "dist_rest_rad": 0.0,

@@ -49,8 +49,8 @@ def test_every_grasp_skill_has_a_class_for_a_hand_it_runs_on():
 
 
 def test_numbers_taken_from_other_config_files_still_match_them():
-    ihy = yaml.safe_load((CONFIG / "hand_ihy.yaml").read_text())["geometry"]
-    sdm = yaml.safe_load((CONFIG / "hands.yaml").read_text())["sdm"]
+    ihy = yaml.safe_load((CONFIG / "hands" / "ihy.yaml").read_text())["geometry"]
+    sdm = yaml.safe_load((CONFIG / "hands" / "sdm.yaml").read_text())["mechanics"]
     catalog = oc.load_object_classes()
     assert catalog.classes["surface"].width.lo == ihy["finger_width"]  # §6.3.2
     assert catalog.classes["pinch"].width.hi == ihy["finger_width"]

@@ -34,7 +34,7 @@ def _angles(w: SimWorld, finger: str) -> tuple[float, float]:
 
 def test_tendon_pull_closes_proximal_first_then_distal(world):
     """A slow spool pull: the base joint closes until its link touches, then the distal bends."""
-    # 48 mm tube between the proximal links (30 mm base spacing, hands.yaml grasper_width_m)
+    # 48 mm tube between the proximal links (30 mm base spacing, hands/sdm.yaml grasper_width_m)
     world.load_scene("sdm", TUBE, "fixed", seed=1, arm_start=(0.0, -0.06, 0.075, 0.0))
     at_contact = None
     for k in range(150):

@@ -37,7 +37,7 @@ from grasp_nodes.core.errors import MapError
 from grasp_nodes.core.hand_port import HandInfo, SensorBatch
 from grasp_nodes.core.space_sweeper.finger_geometry import Box, FingerPose
 
-DEFAULT_LINK_RADIUS_M = 0.0075  # half of the test finger's 15 mm link (config/hands.yaml)
+DEFAULT_LINK_RADIUS_M = 0.0075  # half the test finger's 15 mm link (config/hands/test_finger.yaml)
 
 
 @dataclass(frozen=True)

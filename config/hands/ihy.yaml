@@ -1,4 +1,5 @@
-# Parameters of the simulated i-HY hand variant (sim_bridge.hands.ihy_hand.IhyHand).
+# The i-HY hand variant of thesis §6.3: hand description, read by
+# grasp_nodes.core.hand_description (model ihy) and built by sim_bridge.hands.ihy_hand.IhyHand.
 #
 # Thesis: Jentoft, "Sensing and Control for Robust Grasping with Simple Hardware", §6.3 "Hand
 # Hardware", §5.4.1-5.4.3, Figs. 5.6-5.9, 6.7. Hand design: Odhner et al., "A compliant,
@@ -12,6 +13,11 @@
 # (the i-HY of Odhner et al. 2014: proximal ~60-70 mm, distal ~40-50 mm, palm ~100 mm) or so
 # that the mechanism shows the behaviour §6.3 describes. Numbers moved after a trial result was
 # seen are listed with that result in docs/parameters.md (open_splay among them).
+
+model: ihy                 # rules: grasp_nodes.core.hand_description._IhyModel
+fingers: [f0, f1, f2]      # links <finger>_proximal/_distal with taxel strips, palm taxels (§6.3)
+thumb: f2                  # opposite the two others, at -x
+preshape_fingers: [f0, f1] # the fourth motor turns these two about the palm normal (§6.3)
 
 # Mounting and arm (sim_bridge.world.SimWorld.load_scene may override both):
 # overhead = palm down, fingers pointing at the table: §5.4.1 (Fig. 5.6b: "a Baxter robot to

@@ -1,21 +1,27 @@
-# Simulated hand parameters (sim_bridge.hands.*). Units: SI (m, kg, N, rad, s).
+# The SDM Hand (thesis Fig. 1.3, §2.2, §2.4; Dollar & Howe): hand description, read by
+# grasp_nodes.core.hand_description (model sdm) and built by sim_bridge.hands.sdm_hand.
+# Units: SI (m, kg, N, rad, s).
 # Sources: Jentoft thesis ("thesis"); A. M. Dollar and R. D. Howe, "Joint coupling design of
 # underactuated grippers", ASME IDETC 2006 and "The Highly Adaptive SDM Hand: Design and
 # Performance Evaluation", IJRR 29(5), 2010 ("D&H"). The D&H papers were not available offline
 # while this file was written: values marked "D&H (approx.)" are recalled from them and should
 # be checked against the papers; "assumed" = not from any source, picked as plausible.
 
-sdm:
-  sources: >-
-    Fig. 1.3 (four fingers, one tendon, pulley differential), §2.2 (piezofilm pad in every
-    link), §2.6 (grasper width 100 mm), D&H 2006/2010 (link length ratio, rest angles, soft base
-    joint so the finger closes about the base first).
-  arm: wam                        # §2.4: the SDM hand on the planar WAM (config/sim.yaml)
-  arm_start: [0.0, -0.20, 0.075, 0.0]  # palm pose at load; assumed (§2.4 approach along +y)
+model: sdm                        # rules: grasp_nodes.core.hand_description._SdmModel
+fingers: [f0, f1, f2, f3]         # links <finger>_proximal/_distal, each with a piezo pad (§2.2)
+finger_sides: {f0: -1, f1: -1, f2: 1, f3: 1}  # -x / +x side of the palm (two per side, stacked in z)
+actuators: [tendon]               # one motor tendon through the pulley differential (Fig. 1.3)
+sources: >-
+  Fig. 1.3 (four fingers, one tendon, pulley differential), §2.2 (piezofilm pad in every
+  link), §2.6 (grasper width 100 mm), D&H 2006/2010 (link length ratio, rest angles, soft base
+  joint so the finger closes about the base first).
+arm: wam                        # §2.4: the SDM hand on the planar WAM (config/sim.yaml)
+arm_start: [0.0, -0.20, 0.075, 0.0]  # palm pose at load; assumed (§2.4 approach along +y)
+mechanics:
   grasper_width_m: 0.10           # §2.6: "the width of the grasper (100mm)": read as the inner
                                   # aperture between the open fingertips (the widest object that
                                   # passes them). The finger base spacing is derived from it
-                                  # (sdm_hand.base_spacing: 30 mm centre to centre here).
+                                  # (hand_description._SdmModel.base_spacing: 30 mm centre to centre here).
                                   # Layout constraints from the thesis (the D&H dimensions were
                                   # not available offline): §2.3 "close spacing of the proximal
                                   # finger links", distal links "wider spacing left to right";
@@ -63,32 +69,15 @@ sdm:
                                       # is taken to be the same cast urethane (assumed)
   contact_damping_ns_per_m: 300.0     # assumed: ~critical for the ~5 kg arm on that spring
   servo_rate_hz: 20.0             # the tendon motor reports spool travel + tension at 20 Hz
-  flexure_sensor:                 # §3.2 phototransistor joint-angle sensor on every compliant
-    type: phototransistor         # joint (model sim_bridge.sensors.flexure_optics); fed
-    rate_hz: 100.0                # θx = joint angle from rest, θy = θz = 0 (revolute joints).
-    unit_seeds:                   # rate assumed (ch. 3 gives none). One unit per joint, built
-      f0_proximal_joint: 1        # from default_rng(seed) (= grasp calibrate-flexure --seed);
-      f1_proximal_joint: 2        # per-unit calibrations: config/flexure_calibration.yaml
-      f2_proximal_joint: 3        # `units.sdm`
-      f3_proximal_joint: 4
-      f0_distal_joint: 5
-      f1_distal_joint: 6
-      f2_distal_joint: 7
-      f3_distal_joint: 8
-
-test_finger:
-  sources: >-
-    §4.3.4, Fig. 4.4: two solid links joined by a compliant joint, angle across the joint read
-    by sensors (trackers, 0.5 deg angular precision; here a joint-angle encoder), contact when
-    the deflection passes 15 deg; moved by a (planar) arm. Dimensions and stiffness assumed.
-  arm: wam                        # §4.3.4: moved by a planar arm
-  base_length_m: 0.060            # assumed: link held by the arm
-  distal_length_m: 0.060          # assumed
-  link_width_m: 0.015             # assumed
-  link_mass_kg: 0.03              # assumed
-  joint_k_nm_per_rad: 0.05        # assumed: soft enough that a gentle touch deflects >15 deg
-  joint_damping_nms_per_rad: 0.0005  # assumed
-  joint_range_rad: 1.2            # assumed +-range of the compliant joint
-  # stiff variant: the compliant joint becomes a fixed (locked) joint, same geometry (§5.4)
-  encoder_resolution_rad: 0.008727   # 0.5 deg, §4.3.4 tracker angular precision
-  friction: 0.5                   # assumed
+flexure_sensor:                 # §3.2 phototransistor joint-angle sensor on every compliant
+  type: phototransistor         # joint (model sim_bridge.sensors.flexure_optics); fed
+  rate_hz: 100.0                # θx = joint angle from rest, θy = θz = 0 (revolute joints).
+  unit_seeds:                   # rate assumed (ch. 3 gives none). One unit per joint, built
+    f0_proximal_joint: 1        # from default_rng(seed) (= grasp calibrate-flexure --seed);
+    f1_proximal_joint: 2        # per-unit calibrations: config/flexure_calibration.yaml
+    f2_proximal_joint: 3        # `units.sdm`
+    f3_proximal_joint: 4
+    f0_distal_joint: 5
+    f1_distal_joint: 6
+    f2_distal_joint: 7
+    f3_distal_joint: 8
