@@ -5,13 +5,15 @@ positioning offsets (§2.4: 10 mm grid, §5.4.3: 20 mm, §5.4.2: 30° yaw steps)
 success and force (Figs. 2.6, 2.7, 5.8, 6.9). `run_sweep` does that with any trial function
 of `grasp_nodes.experiments.trial.run_trial`'s signature.
 
-Executors: "local" = N spawn-context processes at a time, one fresh process per trial (pybullet
-state is per process; no trial inherits another's; a crashed trial process fails that trial
-only); "dask" = a dask.distributed Client
-(a LocalCluster of single-threaded worker processes, or an existing scheduler); Dask reuses
-its worker processes, which is safe for run_trial (it opens and closes its own pybullet client).
-``start_method="forkserver"`` forks each fresh local trial process from a server that imported
-the simulator once (saves the per-trial import; still no state shared between trials).
+Executors: "local" = N long-lived worker processes (one per core), each importing the
+simulator once and running trial after trial on its reused pybullet world; every trial rebuilds
+its scene through `SimWorld.load_scene` (resetSimulation first), so no trial inherits another's
+state and results equal those of fresh processes (sim_bridge.world_pool); a crashed worker fails
+its trial only and is replaced. ``make_executor(..., reuse=False)`` keeps one fresh process per
+trial. "dask" = a dask.distributed Client (a LocalCluster of single-threaded worker processes,
+or an existing scheduler); Dask reuses its worker processes, which is safe for run_trial (there
+it opens and closes its own pybullet client). ``start_method`` says how the local processes
+start: "spawn", or "forkserver" (forked from a server that imported the simulator once).
 Each trial's seed comes from (base seed, grid index, repeat) only, so 1 worker, N workers and
 Dask run identical trials. Finished trials are appended (fsync) to DIR/trials.jsonl and skipped
 on a re-run of the same sweep; DIR/results.json, results.csv and basin.png are written only
@@ -45,13 +47,15 @@ from grasp_nodes.experiments.grid import Grid
 TrialFn = Callable[..., dict]
 DEFAULT_TRIAL_FN = "grasp_nodes.experiments.trial:run_trial"
 # what run_trial imports lazily: preloaded by the forkserver (a failed import there is skipped)
-DEFAULT_TRIAL_PRELOAD = ("pybullet", "sim_bridge.world", "sim_bridge.sim_port", "sim_bridge.judge")
+# (sim_bridge first: it imports pybullet with the build-time banner silenced)
+DEFAULT_TRIAL_PRELOAD = ("sim_bridge", "sim_bridge.world", "sim_bridge.world_pool",
+                         "sim_bridge.sim_port", "sim_bridge.judge", "grasp_nodes.experiments.trial")
 KNOWN_SKILLS = ("reactive_align_grasp", "feed_forward_grasp", "contact_relative_close",
                 "open_loop_close", "tactile_force_close", "surface_grasp", "pinch_grasp",
                 "fingerwalk")
 KNOWN_HANDS = ("sdm", "ihy", "ihy_stiff")
 EXECUTORS = ("local", "dask")
-START_METHODS = ("spawn", "forkserver")  # local executor: how each fresh trial process starts
+START_METHODS = ("spawn", "forkserver")  # local executor: how its worker processes start
 _THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 SUCCESS_CELL_FRACTION = 0.5  # a cell counts as inside the basin if >= half its seeds succeed
 TRIALS_FILE, RESULTS_FILE, CSV_FILE, PLOT_FILE, SPEC_FILE = (
@@ -256,18 +260,150 @@ def _child_main(conn, fn: Callable, args: tuple) -> None:
     try:
         conn.send(("ok", fn(*args)))
     except BaseException as exc:  # report anything, the parent decides
-        try:
-            conn.send(("err", exc))
-        except Exception:  # an unpicklable exception: send its text
-            conn.send(("err", RuntimeError(f"{type(exc).__name__}: {exc}")))
+        _send_error(conn, exc)
     finally:
         conn.close()
 
 
+def _send_error(conn, exc: BaseException) -> None:
+    try:
+        conn.send(("err", exc))
+    except Exception:  # an unpicklable exception: send its text
+        conn.send(("err", RuntimeError(f"{type(exc).__name__}: {exc}")))
+
+
+def _import_preload(preload: Iterable[str]) -> None:
+    """Import what every trial needs once, at worker start (a failed import is skipped: the
+    trial that needs it reports the error itself)."""
+    for name in preload:
+        try:
+            importlib.import_module(name)
+        except Exception:  # reported by the trial that needs the module
+            continue
+
+
+def _worker_main(conn, preload: tuple[str, ...]) -> None:
+    """Body of one long-lived trial worker: import once, then run (fn, args) tasks until None.
+
+    Trials reuse this process's connected pybullet worlds (sim_bridge.world_pool), each
+    rebuilding its scene through load_scene, so a trial here equals one in a fresh process.
+    """
+    _import_preload(preload)
+    try:
+        from sim_bridge import world_pool
+
+        world_pool.enable_reuse()
+    except ImportError:  # no simulator: the trial functions do not need one
+        world_pool = None
+    try:
+        while True:
+            try:
+                task = conn.recv()
+            except (EOFError, OSError):  # the parent is gone
+                break
+            if task is None:
+                break
+            fn, args = task
+            try:
+                conn.send(("ok", fn(*args)))
+            except BaseException as exc:  # report anything, the parent decides
+                _send_error(conn, exc)
+    finally:
+        if world_pool is not None:
+            world_pool.close_all()
+        conn.close()
+
+
+@dataclass
+class _Worker:
+    proc: Any
+    conn: Any
+    args: tuple | None = None  # the task it runs now (None = idle)
+
+
 class _LocalExecutor:
-    """Up to `workers` spawn-context processes at a time, one fresh process per trial (pybullet
-    state is per process). A trial whose process dies (e.g. a crash in native code) is reported
-    as that trial's error; the other trials go on."""
+    """Up to `workers` long-lived worker processes (one per core), each importing the
+    simulator once and running one trial after the other on its reused pybullet worlds
+    (`_worker_main`). A trial whose worker dies (e.g. a crash in native code) is reported as
+    that trial's error and a new worker takes the next trial; the other trials go on.
+    ``reuse=False``: the old behaviour, one fresh process per trial (`_FreshProcessExecutor`)."""
+
+    def __init__(self, workers: int, start_method: str = "spawn", preload: Iterable[str] = ()):
+        if start_method not in START_METHODS:
+            raise ConfigError(f"unknown start method {start_method!r}; "
+                              f"start methods: {', '.join(START_METHODS)}")
+        self.workers = workers
+        self._ctx = get_context(start_method)
+        self._preload = tuple(dict.fromkeys([__name__, *preload]))
+        if start_method == "forkserver":  # the server imports once; each worker forks from it
+            self._ctx.set_forkserver_preload(list(self._preload))
+        self._pool: list[_Worker] = []
+
+    def _spawn(self) -> _Worker:
+        parent, child = self._ctx.Pipe(duplex=True)
+        proc = self._ctx.Process(target=_worker_main, args=(child, self._preload), daemon=True)
+        with _single_threaded_children():
+            proc.start()
+        child.close()  # the worker holds the only other end: EOF here = the worker is gone
+        worker = _Worker(proc, parent)
+        self._pool.append(worker)
+        return worker
+
+    def _retire(self, worker: _Worker) -> None:
+        self._pool.remove(worker)
+        worker.conn.close()
+        worker.proc.join()
+
+    def _collect(self, worker: _Worker) -> tuple[tuple, Any, Exception | None]:
+        args, worker.args = worker.args, None
+        try:
+            status, payload = worker.conn.recv()
+        except (EOFError, OSError):
+            worker.proc.join()
+            status, payload = "err", SweepError(
+                f"trial worker died with exit code {worker.proc.exitcode} before reporting")
+            self._retire(worker)
+        return (args, payload, None) if status == "ok" else (args, None, payload)
+
+    def run(self, fn: Callable, args_list: list[tuple]) -> Iterable[tuple[tuple, Any, Exception]]:
+        pending = list(reversed(args_list))
+        while pending or any(w.args is not None for w in self._pool):
+            for worker in [w for w in self._pool if w.args is None]:
+                if not pending:
+                    break
+                self._assign(worker, fn, pending.pop())
+            while pending and len(self._pool) < self.workers:
+                self._assign(self._spawn(), fn, pending.pop())
+            busy = {w.conn: w for w in self._pool if w.args is not None}
+            for conn in wait(list(busy)):
+                yield self._collect(busy[conn])
+
+    def _assign(self, worker: _Worker, fn: Callable, args: tuple) -> None:
+        worker.args = args
+        try:
+            worker.conn.send((fn, args))
+        except (BrokenPipeError, EOFError, OSError):
+            pass  # the worker is gone: _collect reports it as this trial's error
+
+    def close(self, cancel: bool = False) -> None:
+        for worker in list(self._pool):
+            if worker.args is None:
+                try:
+                    worker.conn.send(None)  # done: the worker closes its worlds and exits
+                except (BrokenPipeError, OSError):
+                    pass
+                worker.proc.join(timeout=10.0)
+            if worker.proc.is_alive():  # busy (cancelled sweep) or not exiting
+                worker.proc.terminate()
+            worker.proc.join()
+            worker.conn.close()
+        self._pool.clear()
+
+
+class _FreshProcessExecutor:
+    """Up to `workers` processes at a time, one fresh process per trial (nothing is shared
+    between trials, not even the imports). A trial whose process dies is reported as that
+    trial's error; the other trials go on."""
 
     def __init__(self, workers: int, start_method: str = "spawn", preload: Iterable[str] = ()):
         if start_method not in START_METHODS:
@@ -368,7 +504,10 @@ class _DaskExecutor:
 
 
 def make_executor(executor: str, workers: int, scheduler: str | None = None, client=None,
-                  start_method: str = "spawn", preload: Iterable[str] = ()):
+                  start_method: str = "spawn", preload: Iterable[str] = (), reuse: bool = True):
+    """The trial executor. "local" with ``reuse`` (default): long-lived workers that import
+    the simulator once and reuse their pybullet worlds; ``reuse=False``: a fresh process per
+    trial. "dask": a dask.distributed Client (its workers open a fresh world per trial)."""
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}; executors: {', '.join(EXECUTORS)}")
     if not isinstance(workers, int) or workers < 1:
@@ -376,7 +515,8 @@ def make_executor(executor: str, workers: int, scheduler: str | None = None, cli
     if scheduler and executor != "dask":
         raise ConfigError("--scheduler needs --executor dask")
     if executor == "local":
-        return _LocalExecutor(workers, start_method, preload)
+        cls = _LocalExecutor if reuse else _FreshProcessExecutor
+        return cls(workers, start_method, preload)
     return _DaskExecutor(workers, scheduler, client)
 
 

@@ -181,7 +181,8 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
                shake: bool | None = None, mount: str | None = None) -> TrialPlan:
     """Validate the request and find the zero position on a probe scene (ground truth, as the
     experimenter did in §2.4); SkillError/SpecError before anything runs."""
-    from sim_bridge.world import SimConfig, SimWorld
+    from sim_bridge.world import SimConfig
+    from sim_bridge.world_pool import trial_world
 
     cls = get_skill_class(skill)
     hand = hand or cls.hands[0]
@@ -195,14 +196,11 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
     sdm = hand.startswith("sdm")
     arm = "wam" if sdm else "baxter"
     mount = mount or default_mount(hand)
-    probe = SimWorld(SimConfig.from_yaml(arm=arm))
-    try:
+    with trial_world(SimConfig.from_yaml(arm=arm)) as probe:  # a reused worker's world, or new
         probe.load_scene(hand, object_spec, mount, seed=seed)
         if probe.obj is None:
             raise SpecError("a trial needs an object (got 'none')")
         zero = _zero_pose(probe, hand, skill, resolved)
-    finally:
-        probe.close()
     start = _start_pose(zero, hand)
     target = zero + np.array([dx, dy, 0.0, dyaw])
     target[3] = (target[3] + math.pi) % (2 * math.pi) - math.pi  # yaw offsets wrap (ch5-bottle)
@@ -224,11 +222,14 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
     """Run one trial in-process and return a JSON-serialisable dict (protocol: module doc)."""
     from sim_bridge import judge as judge_mod
     from sim_bridge.sim_port import SimHandPort
-    from sim_bridge.world import SimConfig, SimWorld
+    from sim_bridge.world import SimConfig
+    from sim_bridge.world_pool import trial_world
 
     plan = plan_trial(skill, object_spec, hand, offset, seed, params, shake, mount)
-    world = SimWorld(SimConfig.from_yaml(arm=plan.arm))
-    try:
+    # A long-lived sweep worker hands out its connected world (sim_bridge.world_pool); the
+    # load_scene below rebuilds the scene from scratch, so the trial is the same as in a fresh
+    # process. Elsewhere this is a new world, closed at the end.
+    with trial_world(SimConfig.from_yaml(arm=plan.arm)) as world:
         world.load_scene(plan.hand, object_spec, plan.mount, seed=seed, arm_start=plan.start)
         port = SimHandPort(world)
         detector = HandContactDetector(port.hand)
@@ -241,8 +242,6 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
             judge_mod.shake(port, judge)
         verdict = judge.judge(result.outcome)
         return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken)
-    finally:
-        world.close()
 
 
 def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool) -> dict:

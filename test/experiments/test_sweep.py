@@ -64,7 +64,7 @@ def test_one_two_workers_and_dask_give_identical_trials(tmp_path, dask_client):
         assert {k: t[k] for k in expect} == json.loads(json.dumps(expect))
     assert len({t["seed"] for t in trials[0]}) == len(trials[0])  # repeats get their own seeds
     workers = {t["worker"] for t in load_results(tmp_path / "w2")["trials"]}
-    assert len(workers) == len(trials[0])  # a fresh process for every trial
+    assert len(workers) == 2  # two long-lived workers ran every trial (issue #17)
     for d in ("w1", "w2", "dask"):
         assert {p.name for p in (tmp_path / d).iterdir()} == {
             "sweep.json", "trials.jsonl", "results.json", "results.csv", "basin.png"}
