@@ -43,7 +43,7 @@ def _echo_class():
 
 
 def echo_main(args=None) -> int:
-    from grasp_nodes.launch.component import node_main
+    from grasp_nodes.nodes.runtime import node_main
 
     return node_main(_echo_class())(args)
 

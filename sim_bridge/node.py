@@ -53,7 +53,7 @@ from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
 from grasp_nodes.core.planar_orientation import planar_yaw
-from grasp_nodes.launch.component import node_main, stop_requested
+from grasp_nodes.nodes.runtime import node_main, stop_requested
 from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.spec_paths import confine_spec_paths, spec_roots
 

@@ -15,7 +15,7 @@ from grasp_interfaces.msg import SkillFeedback
 from grasp_interfaces.srv import SetThreshold
 from rclpy.node import Node
 
-from grasp_nodes.launch.component import node_main
+from grasp_nodes.nodes.runtime import node_main
 
 
 class Talker(Node):

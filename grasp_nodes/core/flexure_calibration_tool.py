@@ -14,12 +14,12 @@ or `generate_calibration_run` produces), one row per time-aligned sample:
 The YAML (``config/flexure_calibration.yaml``) holds one section per sensor type under
 ``flexure_calibration:``; writing one type keeps the other's section.
 
-CLI (hooked as ``grasp calibrate-flexure``): see `main`.
+CLI: ``grasp calibrate-flexure`` (`grasp_nodes.cli.calibrate_cli`, which also simulates a run
+with the simulator's sensor model: the tools layer may, core may not).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 from dataclasses import dataclass
@@ -398,48 +398,3 @@ def run_calibration(
     if verbose:
         print(result.table)
     return result
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``grasp calibrate-flexure``: fit from a recording (or a simulated run) and write YAML."""
-    ap = argparse.ArgumentParser(prog="grasp calibrate-flexure", description=__doc__.split("\n")[0])
-    ap.add_argument("--sensor", choices=SENSOR_TYPES, help="sensor type (else from recording)")
-    src = ap.add_mutually_exclusive_group(required=True)
-    src.add_argument("--recording", help=".npz or .csv calibration run")
-    src.add_argument("--simulate", type=int, metavar="N", help="simulate an N-sample run")
-    ap.add_argument("--evaluate", help="held-out run for the table (with --simulate: simulated)")
-    ap.add_argument("--seed", type=int, default=0, help="unit/noise seed for --simulate")
-    ap.add_argument("--out", help="YAML to write (e.g. config/flexure_calibration.yaml)")
-    ap.add_argument("--save-recording", help="with --simulate: also save the run (.npz/.csv)")
-    args = ap.parse_args(argv)
-    try:
-        evaluation: Recording | str | None = args.evaluate
-        if args.simulate is not None:
-            if args.sensor is None:
-                ap.error("--simulate needs --sensor")
-            from sim_bridge.sensors.flexure_optics import create_flexure_model  # tools layer
-
-            rng = np.random.default_rng(args.seed)
-            model = create_flexure_model(args.sensor, rng=rng)
-            recording: Recording | str = generate_calibration_run(model, args.simulate, rng)
-            if args.save_recording:
-                recording.save(args.save_recording)
-            if evaluation is None:
-                evaluation = generate_calibration_run(model, args.simulate, rng)
-            header = (
-                f"Produced by: grasp calibrate-flexure --sensor {args.sensor} --simulate "
-                f"{args.simulate} --seed {args.seed} (simulated unit of "
-                "sim_bridge.sensors.flexure_optics, thesis ch. 3 sweeps)"
-            )
-        else:
-            recording = args.recording
-            header = f"Produced by: grasp calibrate-flexure --recording {args.recording}"
-        run_calibration(recording, args.sensor, args.out, evaluation, header, verbose=True)
-    except ConfigError as exc:
-        print(f"calibrate-flexure: {exc}")
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

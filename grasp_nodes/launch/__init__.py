@@ -10,7 +10,7 @@ launch_ros equivalent for real ROS 2 installs).
 [GRAPH.yaml] [--composed]` does the same.
 """
 
-from grasp_nodes.launch.component import node_main, resolve_node_class, spin_nodes
+from grasp_nodes.launch.component import resolve_node_class
 from grasp_nodes.launch.environment import child_env, claim_domain_id, default_profile
 from grasp_nodes.launch.graph import GraphSpec, NodeSpec, graph_from_dict, load_graph
 from grasp_nodes.launch.process_launcher import Running, launch, run
@@ -28,8 +28,6 @@ __all__ = [
     "graph_from_dict",
     "launch",
     "load_graph",
-    "node_main",
     "resolve_node_class",
     "run",
-    "spin_nodes",
 ]

@@ -1,71 +1,20 @@
-"""Spinning nodes safely with these rclpy wheels, and resolving graph entry points.
+"""Resolving graph entry points, and running one in a process (the launcher's child side).
 
-The wheels' `EventsExecutor.spin()` (and `spin_until_future_complete` without a timeout) never
-run callbacks and ignore SIGTERM, so every loop here is `spin_once(timeout_sec=...)` while the
-context is ok (ros2-on-pip.md, "Two defects of these wheels").
-
-Node modules use `node_main` for their console script:
-
-    class ContactDetectorNode(Node):
-        def __init__(self, **kwargs):
-            super().__init__("contact_detector", **kwargs)
-    main = node_main(ContactDetectorNode)
-
-which makes `module:main` a standard console script *and* composable (`main.node_class`).
-
-Stopping (SIGINT/SIGTERM): rclpy's own signal handler shuts the context down at once, from the
-signal, while a callback may be half way (its next publish fails with "publisher's context is
-invalid"; KeyboardInterrupt lands inside whatever library runs). So rclpy is initialised
-without its handlers and ours only set `stop_requested()`. The spin loop ends between two
-callbacks, callbacks still running on worker threads finish (blocking services watch
-`stop_requested()` and answer), and only then are the nodes destroyed and the context shut
-down. A second signal while stopping ends the process at once (the launcher escalates
-SIGINT -> SIGTERM -> SIGKILL).
+How a node is spun and stopped (one executor factory, one spin period, `node_main`, the stop
+signals) is the nodes layer's: `grasp_nodes.nodes.runtime`. This module only turns a graph's
+``module:attr`` entry into something to run: a composable rclpy Node class (``module:Class``,
+``main.node_class`` of a `node_main` console script, or a module-level NODE_CLASS) or a plain
+console-script function.
 """
 
 from __future__ import annotations
 
 import importlib
-import logging
-import os
-import signal
 import sys
-import threading
-import time
-from collections.abc import Callable, Sequence
 from typing import Any
 
 from grasp_nodes.core.errors import ConfigError
-from grasp_nodes.launch.service_guard import answer_every_request
-
-SPIN_PERIOD_S = 0.1  # bounded wait per spin_once: shutdown is noticed within this time
-DRAIN_TIMEOUT_S = 3.0  # wait this long for running callbacks before destroying the nodes
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_STOP = threading.Event()
-_log = logging.getLogger("grasp_nodes.spin")
-
-
-def stop_requested() -> bool:
-    """True once this process got SIGINT/SIGTERM: long callbacks should return now."""
-    return _STOP.is_set()
-
-
-def _on_stop_signal(signum: int, _frame: Any) -> None:
-    if _STOP.is_set():  # asked twice: end now, without unwinding through a callback
-        for sig in STOP_SIGNALS:
-            signal.signal(sig, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
-        return
-    _STOP.set()
-
-
-def install_stop_signals() -> bool:
-    """Route SIGINT/SIGTERM to `stop_requested()` (main thread only; False elsewhere)."""
-    if threading.current_thread() is not threading.main_thread():
-        return False
-    for sig in STOP_SIGNALS:
-        signal.signal(sig, _on_stop_signal)
-    return True
+from grasp_nodes.nodes.runtime import is_node_class, spin_nodes
 
 
 def resolve_entry(entry: str) -> Any:
@@ -79,12 +28,6 @@ def resolve_entry(entry: str) -> Any:
         return getattr(module, attr)
     except AttributeError:
         raise ConfigError(f"entry {entry!r}: module {module_name!r} has no {attr!r}") from None
-
-
-def is_node_class(obj: Any) -> bool:
-    from rclpy.node import Node
-
-    return isinstance(obj, type) and issubclass(obj, Node)
 
 
 def resolve_node_class(entry: str) -> type:
@@ -101,115 +44,6 @@ def resolve_node_class(entry: str) -> type:
         f"entry {entry!r} is not composable: name an rclpy Node subclass ('module:Class'), or "
         "give the main function a node_class attribute (node_main) or the module a NODE_CLASS"
     )
-
-
-def spin_until_shutdown(executor: Any, context: Any = None) -> None:
-    """Spin in bounded steps until a stop signal, rclpy.shutdown or Ctrl-C.
-
-    A callback that raises is logged with its traceback and the node keeps serving: one bad
-    message or request must not take a node down (the executors re-raise callback errors
-    from spin_once)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        while rclpy.ok(context=context) and not _STOP.is_set():
-            try:
-                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
-            except (KeyboardInterrupt, ExternalShutdownException):
-                raise
-            except Exception:
-                _log.exception("a callback raised; the node keeps running")
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-
-
-def wait_idle(executor: Any, timeout_s: float) -> bool:
-    """Wait until no callback runs on an executor's worker threads (nobody spins, so none
-    starts). rclpy 7.1's Executor.shutdown does not wait for them; the MultiThreadedExecutor
-    keeps its running callbacks in `_futures` (other executors run callbacks in spin_once)."""
-    deadline = time.monotonic() + timeout_s
-    while any(not f.done() for f in list(getattr(executor, "_futures", ()))):
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
-
-
-def make_executor_for(nodes: Sequence[Any]) -> Any:
-    """One EventsExecutor (the cheap one), unless a node blocks in a callback by design.
-
-    A node class with NEEDS_MULTI_THREADED_EXECUTOR = True (the skill executor: its service
-    calls last as long as the skill) gets rclpy's MultiThreadedExecutor, since the wheels'
-    EventsExecutor neither runs callbacks concurrently nor supports coroutine services.
-    """
-    if any(getattr(type(n), "NEEDS_MULTI_THREADED_EXECUTOR", False) for n in nodes):
-        from rclpy.executors import MultiThreadedExecutor
-
-        return MultiThreadedExecutor(num_threads=4)
-    from rclpy.experimental import EventsExecutor
-
-    return EventsExecutor()
-
-
-def spin_nodes(factories: Sequence[Callable[[], Any]], args: list[str] | None = None) -> int:
-    """Init rclpy, build the nodes, spin them together on one executor, then stop in order:
-    callbacks end, the nodes are destroyed, the context shuts down."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    _STOP.clear()  # a new run (tests may spin nodes more than once in one process)
-    install_stop_signals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    nodes = []
-    executor = None
-    try:
-        nodes = [make() for make in factories]
-        executor = make_executor_for(nodes)
-        for node in nodes:
-            answer_every_request(node)  # a callback bug still answers the caller
-            executor.add_node(node)
-        spin_until_shutdown(executor)
-    finally:
-        _STOP.set()  # however the loop ended: blocking callbacks return now
-        if executor is not None:
-            if not wait_idle(executor, DRAIN_TIMEOUT_S):
-                _log.warning("callbacks still running after %.0f s; stopping anyway",
-                             DRAIN_TIMEOUT_S)
-            executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
-
-
-def node_main(node_class: type) -> Callable[[list[str] | None], int]:
-    """A console-script `main(args=None)` that spins one `node_class` until shutdown.
-
-    Arguments before `--ros-args` are the node's own: only `--help` (which prints the node's
-    docstring and its ROS usage) is accepted there.
-    """
-
-    def main(args: list[str] | None = None) -> int:
-        import argparse
-
-        from rclpy.utilities import remove_ros_args
-
-        from grasp_nodes.dds import localhost_dds_env
-
-        argv = list(sys.argv if args is None else args)
-        parser = argparse.ArgumentParser(
-            prog=node_class.__name__, description=(node_class.__doc__ or "").strip(),
-            epilog="ROS arguments follow --ros-args, e.g. --ros-args --params-file F.yaml "
-            "-r __ns:=/hand -p name:=value")
-        parser.parse_args(remove_ros_args(args=argv)[1:])
-        localhost_dds_env()
-        return spin_nodes([node_class], args=argv)
-
-    main.node_class = node_class  # type: ignore[attr-defined]
-    main.__doc__ = f"Run {node_class.__name__} until SIGINT/SIGTERM."
-    return main
 
 
 def run_entry(argv: list[str] | None = None) -> int:

@@ -21,7 +21,8 @@ from typing import Any
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
-from grasp_nodes.launch.component import resolve_node_class, spin_nodes
+from grasp_nodes.launch.component import resolve_node_class
+from grasp_nodes.nodes.runtime import spin_nodes
 
 
 def node_factories(items: list[dict[str, Any]]) -> list[Callable[[], Any]]:

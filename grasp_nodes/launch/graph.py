@@ -22,7 +22,7 @@ Entry convention: `module:Class` names a composable node class (an rclpy `Node` 
 `__init__(**kwargs)` forwards the keyword arguments to `Node.__init__`); `module:function` names
 a console-script style `main()` that reads `sys.argv` (ROS arguments included) and spins until
 shutdown. Composed mode needs a class: either `module:Class`, or a `main` carrying the class as
-`main.node_class` (see `grasp_nodes.launch.component.node_main`), or a module-level
+`main.node_class` (see `grasp_nodes.nodes.runtime.node_main`), or a module-level
 `NODE_CLASS`. An entry without a colon is an executable (a path or a name on PATH).
 """
 

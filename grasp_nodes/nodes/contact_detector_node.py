@@ -17,8 +17,9 @@ the node). "timer" (a real driver without /sim/tick) processes whatever arrived 
 
 Parameters: every detector parameter of contact_fusion.DEFAULT_PARAMS under its dotted name
 (config/contact_detector.yaml), changeable at run time and validated (a bad value is rejected
-with the reason, the old one kept); `hand` (create_hand name, switching rebuilds the detector
-and keeps the old one on error); node-level ones in the YAML's `/**/contact_detector` section.
+with the reason, the old one kept); `hand` (a described hand, config/hands/; switching rebuilds
+the detector and keeps the old one on error); node-level ones in the YAML's
+`/**/contact_detector` section.
 Services: `~/zero_tactile` (std_srvs/Trigger), `~/set_threshold` (grasp_interfaces/SetThreshold,
 sets the ROS parameter through the same validation).
 
@@ -62,9 +63,10 @@ from grasp_nodes.core.contact_fusion import (
     validate_param,
 )
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
+from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import HandInfo, SampleBatch, SensorBatch
-from grasp_nodes.launch.component import node_main
 from grasp_nodes.nodes.contact_msgs import contact_state_msg
+from grasp_nodes.nodes.runtime import node_main
 from grasp_nodes.ros_conversions import (
     TOPICS,
     TickAssembler,
@@ -117,10 +119,8 @@ def expected_inputs(hand: HandInfo) -> tuple[str, ...]:
 
 
 def resolve_hand(name: str) -> HandInfo:
-    """HandInfo of a registered hand (sim_bridge.hands.base.create_hand); SpecError if unknown."""
-    from sim_bridge.hands.base import create_hand
-
-    return create_hand(name).info()
+    """HandInfo of a described hand (config/hands/, no simulator); SpecError if unknown."""
+    return hand_info(name)
 
 
 class FlexureAngles:
@@ -330,7 +330,7 @@ def batch_from_messages(tick: int, t: float, items: dict[str, list]) -> SensorBa
 
 
 # ------------------------------------------------------------------------ per-tick processing
-# Shared by the node and offline reprocessing (grasp_nodes.bag.reprocess), so they cannot
+# Shared by the node and offline reprocessing (grasp_nodes.experiments.reprocess), so they cannot
 # diverge: the same input checks, the same detector update, the same messages.
 INPUT_ERRORS = (GraspNodesError, ValueError, TypeError, OverflowError)
 DETECTOR_ERRORS = (GraspNodesError, ValueError, IndexError, FloatingPointError)

@@ -8,18 +8,30 @@ player waits), so a paused player still answers.
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
 import threading
+import time
 from collections.abc import Sequence
 
+import rclpy
+from grasp_interfaces.srv import SetRate
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import BagError, UnknownTypeError
 from grasp_nodes.bag.player import Player, PlayOptions, selected_topics
 from grasp_nodes.bag.reader import BagMessage, BagReader
+from grasp_nodes.bag.recorder import TopicSelection
+from grasp_nodes.dds import localhost_dds_env
+from grasp_nodes.nodes.bag_node_args import add_selection_arguments, bag_node_main, remap
+from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
 PUBLISHER_DEPTH = 100
 MATCH_SETTLE_S = 0.3  # after every publisher sees a subscriber (wait_for_subscribers)
@@ -43,10 +55,6 @@ class PlayerNode(Node):
     def __init__(self, reader: BagReader, options: PlayOptions, executor,
                  node_name: str = "grasp_player"):
         super().__init__(node_name)
-        from grasp_interfaces.srv import SetRate
-        from rosgraph_msgs.msg import Clock
-        from std_srvs.srv import Trigger
-
         self._executor = executor
         self._classes: dict[str, type] = {}
         self._pubs: dict[str, object] = {}
@@ -75,8 +83,6 @@ class PlayerNode(Node):
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
         """Spin until every publisher has a matched subscriber (or timeout); True if all do."""
-        import time
-
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in self._pubs.values()):
@@ -87,7 +93,7 @@ class PlayerNode(Node):
                 while time.monotonic() < settle:
                     self._executor.spin_once(timeout_sec=0.02)
                 return True
-            self._executor.spin_once(timeout_sec=0.05)
+            self._executor.spin_once(timeout_sec=SPIN_PERIOD_S)
         return timeout_s <= 0
 
     # -- Player callbacks
@@ -99,8 +105,6 @@ class PlayerNode(Node):
         pub.publish(data)
 
     def _validate(self, msg: BagMessage) -> None:
-        from rclpy.serialization import deserialize_message
-
         cls = self._classes.get(msg.topic)
         if cls is not None:
             deserialize_message(msg.data, cls)
@@ -142,12 +146,6 @@ class PlayerNode(Node):
 def play(bag: str, options: PlayOptions, ros_args: Sequence[str] | None = None,
          stop: threading.Event | None = None) -> dict:
     """Play `bag` until its end (or forever with loop) or SIGINT/SIGTERM; returns stats."""
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.dds import localhost_dds_env
-
     reader = BagReader(bag, strict=not options.allow_damaged)
     topics = selected_topics(reader, options.selection)  # bag/filter errors before ROS setup
     unknown = {}
@@ -160,7 +158,7 @@ def play(bag: str, options: PlayOptions, ros_args: Sequence[str] | None = None,
         raise UnknownTypeError(f"nothing playable in {bag}: {'; '.join(unknown.values())}")
     localhost_dds_env()
     rclpy.init(args=list(ros_args or []), signal_handler_options=SignalHandlerOptions.NO)
-    executor = EventsExecutor()  # ~3x less CPU than SingleThreaded (ros2-on-pip.md)
+    executor = make_executor()
     node = None
     try:
         node = PlayerNode(reader, options, executor)
@@ -187,12 +185,43 @@ def play(bag: str, options: PlayOptions, ros_args: Sequence[str] | None = None,
     return stats
 
 
+def add_play_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="bag directory or .mcap file")
+    add_selection_arguments(p)
+    p.add_argument("-r", "--rate", type=float, default=1.0)
+    p.add_argument("-l", "--loop", action="store_true")
+    p.add_argument("-m", "--remap", type=remap, nargs="+", action="extend", default=[],
+                   metavar="OLD:=NEW")
+    p.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0, metavar="HZ",
+                   help="publish /clock at HZ (default 40 when given without a value)")
+    p.add_argument("--start-offset", type=float, default=0.0, help="s into the bag")
+    p.add_argument("-p", "--start-paused", action="store_true")
+    p.add_argument("-d", "--delay", type=float, default=0.0, help="s to wait before playing")
+    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                   help="before playing, wait up to S s until every topic has a subscriber")
+    p.add_argument("--no-validate", action="store_true",
+                   help="publish without checking each message deserializes")
+    p.add_argument("--allow-damaged", action="store_true",
+                   help="play what is readable from a truncated/corrupt bag")
+
+
+def run_play(args) -> int:
+    if args.rate <= 0:
+        raise BagError(f"--rate must be > 0, got {args.rate}")
+    options = PlayOptions(
+        rate=args.rate, loop=args.loop,
+        selection=TopicSelection(tuple(args.topics), args.regex, args.exclude_regex, True),
+        remap=dict(args.remap), clock_hz=args.clock, start_offset_s=args.start_offset,
+        start_paused=args.start_paused, delay_s=args.delay, validate=not args.no_validate,
+        allow_damaged=args.allow_damaged, wait_for_subscribers_s=args.wait_for_subscribers)
+    stats = play(args.bag, options, getattr(args, "ros_args", None))
+    return 1 if stats.get("skipped") else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point: `player_node BAG [play options] [--ros-args ...]`."""
-    from grasp_nodes.cli.bag_cli import add_play_arguments, node_main, run_play
-
-    return node_main("player_node", __doc__.splitlines()[0], add_play_arguments, run_play,
-                     argv)
+    return bag_node_main("player_node", __doc__.splitlines()[0], add_play_arguments, run_play,
+                         argv)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@ recorded per topic. Topics without a publisher yet are retried at the next disco
 
 from __future__ import annotations
 
+import argparse
+import json
 import signal
 import sys
 import threading
@@ -15,11 +17,14 @@ import time
 from collections.abc import Sequence
 from functools import partial
 
+import rclpy
+import yaml
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from grasp_nodes.bag import typestore
-from grasp_nodes.bag.errors import BagError, UnknownTypeError
+from grasp_nodes.bag.errors import BagError, TopicFilterError, UnknownTypeError
 from grasp_nodes.bag.recorder import (
     INT64_MAX,
     BagWriter,
@@ -28,6 +33,15 @@ from grasp_nodes.bag.recorder import (
     duration_dict,
     run_metadata,
 )
+from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.dds import localhost_dds_env
+from grasp_nodes.nodes.bag_node_args import (
+    add_selection_arguments,
+    bag_node_main,
+    key_value,
+    size,
+)
+from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
 SUBSCRIPTION_DEPTH = 1000  # deep reader queue: absorbs write stalls without loss
 STATS_METADATA_NAME = "grasp_record_stats"
@@ -140,12 +154,6 @@ def record(output: str, selection: TopicSelection, options: WriterOptions,
            metadata: dict[str, str] | None = None, duration_s: float = 0.0,
            ros_args: Sequence[str] | None = None, stop: threading.Event | None = None) -> dict:
     """Record until SIGINT/SIGTERM, `stop`, or `duration_s` (>0); returns the final stats."""
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.dds import localhost_dds_env
-
     writer = BagWriter(output, options, run_metadata(metadata))
     localhost_dds_env()
     rclpy.init(args=list(ros_args or []), signal_handler_options=SignalHandlerOptions.NO)
@@ -154,12 +162,12 @@ def record(output: str, selection: TopicSelection, options: WriterOptions,
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
     node = RecorderNode(writer, selection)
-    executor = EventsExecutor()  # ~3x less CPU than SingleThreaded (ros2-on-pip.md)
+    executor = make_executor([node])
     executor.add_node(node)
     deadline = time.monotonic() + duration_s if duration_s > 0 else None
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     finally:
         stats = node.stats()
         writer.add_metadata(STATS_METADATA_NAME, {
@@ -176,22 +184,61 @@ def record(output: str, selection: TopicSelection, options: WriterOptions,
     return {"topics": stats, "skipped": dict(node.skipped)}
 
 
-def split_argv(argv: Sequence[str]) -> tuple[list[str], list[str]]:
-    """(own args, args for rclpy.init) from argv = [prog, ...]. Not rclpy's remove_ros_args:
-    rcl strips legacy `a:=b` words outside --ros-args, which would eat --remap OLD:=NEW."""
-    argv = list(argv)
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        return argv[1:i], [argv[0], *argv[i:]]
-    return argv[1:], argv[:1]
+def add_record_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("topics_pos", nargs="*", metavar="TOPIC", help="topics (default: all)")
+    add_selection_arguments(p)
+    p.add_argument("-a", "--all", action="store_true", help="all topics (the default)")
+    p.add_argument("--include-hidden-topics", action="store_true")
+    p.add_argument("-o", "--output", default="", help="bag directory (default rosbag2_<date>)")
+    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
+                   help="MCAP chunk compression")
+    p.add_argument("-b", "--max-bag-size", type=size, default=0, help="split at this size")
+    p.add_argument("-d", "--max-bag-duration", type=float, default=0.0,
+                   help="split after this many seconds")
+    p.add_argument("--chunk-size", type=size, default=512 * 1024)
+    p.add_argument("--flush-period", type=float, default=0.5,
+                   help="s between chunk flushes (crash safety)")
+    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
+    p.add_argument("--meta", type=key_value, action="append", default=[], metavar="KEY=VALUE",
+                   help="run metadata (skill=, object=, offsets=, seed=, params=JSON)")
+    p.add_argument("--meta-file", default="", metavar="YAML",
+                   help="YAML/JSON mapping added to the run metadata (values stored as JSON)")
+
+
+def run_record(args) -> int:
+    topics = tuple(args.topics_pos) + tuple(args.topics)
+    if args.all and (topics or args.regex):
+        raise TopicFilterError("--all cannot be combined with topics or --regex")
+    selection = TopicSelection(topics, args.regex, args.exclude_regex,
+                               args.include_hidden_topics)
+    options = WriterOptions(compression=args.compression, chunk_size=args.chunk_size,
+                            flush_period_s=args.flush_period, max_bag_size=args.max_bag_size,
+                            max_bag_duration_s=args.max_bag_duration)
+    output = args.output or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+    meta = meta_file(args.meta_file) if args.meta_file else {}
+    meta.update(dict(args.meta))
+    result = record(output, selection, options, meta, args.duration,
+                    getattr(args, "ros_args", None))
+    lost = sum(s["received"] - s["written"] for s in result["topics"].values())
+    return 1 if lost else 0
+
+
+def meta_file(path: str) -> dict[str, str]:
+    """Top-level keys of a YAML/JSON mapping, values as JSON text (parameters, offsets...)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"--meta-file {path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"--meta-file {path}: expected a mapping, got {type(data).__name__}")
+    return {str(k): v if isinstance(v, str) else json.dumps(v) for k, v in data.items()}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point: `recorder_node [record options] [--ros-args ...]`."""
-    from grasp_nodes.cli.bag_cli import add_record_arguments, node_main, run_record
-
-    return node_main("recorder_node", __doc__.splitlines()[0], add_record_arguments,
-                     run_record, argv)
+    return bag_node_main("recorder_node", __doc__.splitlines()[0], add_record_arguments,
+                         run_record, argv)
 
 
 if __name__ == "__main__":

@@ -56,12 +56,15 @@ from std_srvs.srv import Trigger
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError, SkillError
 from grasp_nodes.core.force_metrics import PlanarForceMonitor
+from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
+from grasp_nodes.core.perception import PerceptionErrorModel, estimate_object
+from grasp_nodes.core.pinhole import make_pixel_to_world, world_to_pixel
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
 from grasp_nodes.core.skills.safe_stop import SafeStop, safe_stop_cmd
-from grasp_nodes.launch.component import node_main, stop_requested
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
+from grasp_nodes.nodes.runtime import node_main, stop_requested
 
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 MAX_PARAM_TEXT = 256  # characters of one RunSkill.param_values entry
@@ -185,9 +188,7 @@ class SkillExecutorNode(Node):
                                  self._on_camera_info, 2, callback_group=group)
 
     def _set_hand(self, name: str) -> None:
-        from sim_bridge.hands.base import create_hand
-
-        self._hand = create_hand(name).info()
+        self._hand = hand_info(name)
         self._hand_name = name
 
     def _on_set_parameters(self, params):
@@ -532,9 +533,6 @@ class SkillExecutorNode(Node):
         return skill, skill_request
 
     def _perceive(self):
-        from grasp_nodes.core.perception import PerceptionErrorModel, estimate_object
-        from sim_bridge.sensors.camera import make_pixel_to_world
-
         wait_s = float(self.get_parameter("perception.image_wait_s").value)
         if not self._wait(self._view_current, wait_s):
             raise SkillError("empty request (use perception) but no overhead camera image of "
@@ -564,8 +562,6 @@ class SkillExecutorNode(Node):
         """Paint the robot's own hand out of the image (robot self-filtering): the camera sees
         the hand too, and the thesis' segmentation (§5.4.1) would take it for the object. The
         hand's place comes from the arm's own measured pose, never from ground truth."""
-        from sim_bridge.sensors.camera import world_to_pixel
-
         radius = float(self.get_parameter("perception.self_filter_radius_m").value)
         pose = self._last_arm_pose
         if radius <= 0.0 or pose is None:

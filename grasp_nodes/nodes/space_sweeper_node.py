@@ -49,11 +49,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from grasp_nodes.core.confined_paths import ConfinedDir
 from grasp_nodes.core.errors import GraspNodesError, MapError
+from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import finger_pose_from_batch, kinematics_for
 from grasp_nodes.core.space_sweeper.map_io import is_map_file, load_map, save_map
 from grasp_nodes.core.space_sweeper.spatial_tree import STATE_NAMES
-from grasp_nodes.launch.component import node_main
+from grasp_nodes.nodes.runtime import node_main
 from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "space_sweeper.yaml"
@@ -104,9 +105,7 @@ class SpaceSweeperNode(Node):
         self.frame_id = str(g("frame_id").value)
         self.wait_ticks = int(g("contact_wait_ticks").value)
         self.maps = ConfinedDir.at(str(g("maps_dir").value), "maps_dir", create=True)
-        from sim_bridge.hands.base import create_hand
-
-        self.hand = create_hand(str(g("hand").value)).info()
+        self.hand = hand_info(str(g("hand").value))
         self.kin = kinematics_for(self.hand, float(g("link_radius").value))
         vmin, vmax = (list(g(n).value)[: self.dims] for n in ("volume_min", "volume_max"))
         self.sweeper = SpaceSweeper(self.dims, vmin, vmax, float(g("min_node_size").value),
@@ -303,7 +302,7 @@ def _point(v) -> Point:
 
 
 # ------------------------------------------------------------------ per-tick processing
-# Shared by the node and offline reprocessing (grasp_nodes.bag.reprocess): same pairing of a
+# Shared by the node and offline reprocessing (grasp_nodes.experiments.reprocess): same pairing of a
 # tick with its ContactState, same finger pose, same map update, same snapshot message.
 
 def ready_ticks(batches: dict, contacts: dict, wait_ticks: int) -> list[tuple[object, object]]:

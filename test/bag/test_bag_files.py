@@ -235,8 +235,8 @@ def test_unknown_type_in_bag_cli_error_and_info_still_works(tmp_path, capsys):
 
 
 def test_meta_file_becomes_run_metadata(tmp_path):
-    from grasp_nodes.cli.bag_cli import _meta_file
     from grasp_nodes.core.errors import ConfigError
+    from grasp_nodes.nodes.recorder_node import meta_file as _meta_file
 
     f = tmp_path / "p.yaml"
     f.write_text("skill: enveloping\noffsets_m: [0.01, -0.02]\nparams: {k: 3}\n")

@@ -111,7 +111,7 @@ def test_bad_message_is_reported_and_skipped(bag):
 
 
 def test_reprocess_feeds_processors_in_time_order(bag):
-    from grasp_nodes.bag.reprocess import bag_messages, reprocess
+    from grasp_nodes.experiments.reprocess import bag_messages, reprocess
 
     path, counts = bag
 
@@ -141,7 +141,7 @@ def test_reprocess_feeds_processors_in_time_order(bag):
 def test_bag_messages_rclpy_decoding(bag):
     from sensor_msgs.msg import JointState
 
-    from grasp_nodes.bag.reprocess import bag_messages
+    from grasp_nodes.experiments.reprocess import bag_messages
 
     path, _ = bag
     _topic, msg, t = next(bag_messages(path, TopicSelection(topics=("/hand/joint_states",))))

@@ -22,7 +22,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from grasp_nodes.bag.recorder import TopicSelection
-from grasp_nodes.bag.reprocess import bag_messages
+from grasp_nodes.experiments.reprocess import bag_messages
 
 pytestmark = pytest.mark.integration
 
@@ -244,3 +244,92 @@ def _reprocessed(env, bag: Path, tmp_path: Path) -> Path:
     out = tmp_path / "offline"
     reprocess(env, bag, out)
     return out
+
+
+# A node process whose interpreter cannot import pybullet (a finder refuses it, and so
+# sim_bridge, whose package imports it): a graph on a real hand needs no simulator installed
+# (issue #12 part 1). argv: module, then the node's ROS arguments.
+NO_SIMULATOR_NODE = """
+import importlib, sys
+
+class NoPybullet:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] == "pybullet":
+            raise ImportError(f"{name} is made unimportable by this test")
+        return None
+
+sys.meta_path.insert(0, NoPybullet())
+module = importlib.import_module(sys.argv[1])
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("pybullet", "sim_bridge"))
+print(sys.argv[1], "imported; simulator modules loaded:", loaded or "none", flush=True)
+sys.argv = sys.argv[1:]
+sys.exit(module.main())
+"""
+# what the three nodes subscribe to of a recorded SDM trial
+NODE_INPUTS = (*SENSORS, "/arm/velocity", "/mount/wrench")
+
+
+def wait_for_lines(proc: subprocess.Popen, texts: tuple[str, ...], timeout_s: float,
+                   alive: tuple[subprocess.Popen, ...] = ()) -> list[str]:
+    """Block until `proc` printed a line containing each of `texts` (like wait_for_line);
+    returns the lines so far, which a daemon thread keeps extending."""
+    lines: list[str] = []
+
+    def drain() -> None:
+        try:
+            for line in proc.stdout:
+                lines.append(line)
+        except (ValueError, OSError):  # the pipe was closed at teardown
+            pass
+
+    threading.Thread(target=drain, daemon=True).start()
+    deadline = time.monotonic() + timeout_s
+    while not all(any(t in ln for ln in lines) for t in texts):
+        for p in (proc, *alive):
+            if p.poll() is not None:
+                pytest.fail(f"{p.args[:3]} ended (rc {p.returncode}) while waiting for "
+                            f"{texts}: " + "".join(lines)[-3000:])
+        if time.monotonic() > deadline:
+            pytest.fail(f"no {texts} in the output of {proc.args[:4]}: "
+                        + "".join(lines)[-3000:])
+        time.sleep(0.2)
+    return lines
+
+
+def test_nodes_run_on_recorded_topics_without_pybullet(env, live_bag, tmp_path, procs):
+    cfg = ROOT / "config"
+    nodes = [procs.start(PY, "-c", NO_SIMULATOR_NODE, f"grasp_nodes.nodes.{module}",
+                         "--ros-args", "--params-file", str(cfg / f"{name}.yaml"),
+                         "-p", "hand:=sdm")
+             for module, name in (("contact_detector_node", "contact_detector"),
+                                  ("space_sweeper_node", "space_sweeper"),
+                                  ("skill_executor_node", "skill_executor"))]
+    logs = [wait_for_lines(p, ("simulator modules loaded: none",), 120.0) for p in nodes]
+    out = tmp_path / "answers"
+    topics = ("/contacts", "/control/command", "/map/snapshot")
+    rec = procs.start(*GRASP, "bag", "record", "-o", str(out), *topics)
+    wait_for_lines(rec, tuple(f"recording {t}" for t in topics), 90.0, alive=tuple(nodes))
+    # --delay: the player starts once each topic has *a* reader; let the other nodes' readers
+    # match too (DDS discovery on a loaded machine), or their first ticks are lost. Real
+    # time: played faster, a loaded machine makes the nodes drop ticks (seen at 2x and 4x).
+    play = subprocess.run([*GRASP, "bag", "play", str(live_bag), "--topics", *NODE_INPUTS,
+                           "--wait-for-subscribers", "30", "--delay", "2"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert play.returncode == 0, play.stdout[-2000:] + play.stderr[-2000:]
+    time.sleep(1.0)  # the last tick's answers
+    for p, log in zip(nodes, logs, strict=True):
+        assert p.poll() is None, f"{p.args[3]} ended during playback: " + "".join(log)[-3000:]
+        assert not any("a callback raised" in ln for ln in log), "".join(log)[-3000:]
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=20)
+    ticks = sorted(sensor_ticks(live_bag))
+    answered = sorted(contacts(out))
+    # from the first tick it saw, the detector answered every tick to the end of the trial
+    assert len(answered) > len(ticks) // 2, f"answered {answered[:5]}... of {len(ticks)}"
+    assert answered == [t for t in ticks if t >= answered[0]]
+    commands = {int(m.tick) for _, m, _ in bag_messages(out, TopicSelection(
+        ("/control/command",)))}
+    assert commands >= set(answered)  # the idle executor held the hand at each of those ticks
+    snapshots = [m for _, m, _ in bag_messages(out, TopicSelection(("/map/snapshot",)))]
+    assert snapshots, "the mapper published no snapshot"
+    assert snapshots[-1].count_per_state[1] > 0  # the recorded finger swept cells EMPTY

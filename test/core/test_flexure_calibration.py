@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
+from grasp_nodes.cli.calibrate_cli import calibrate_main as main
 from grasp_nodes.core.errors import ConfigError, SensorError
 from grasp_nodes.core.flexure_calibration import (
     THESIS_TABLES,
@@ -19,7 +20,6 @@ from grasp_nodes.core.flexure_calibration_tool import (
     generate_calibration_run,
     load_calibration_yaml,
     load_recording,
-    main,
     run_calibration,
 )
 from sim_bridge.sensors.flexure_optics import create_flexure_model

@@ -1,4 +1,4 @@
-"""A service callback bug is logged and answered as a failure (launch.service_guard), so a
+"""A service callback bug is logged and answered as a failure (nodes.service_guard), so a
 caller never waits on a request the node dropped."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from grasp_interfaces.srv import MapFile, RunSkill
 from rcl_interfaces.srv import SetParameters
 from std_srvs.srv import Trigger
 
-from grasp_nodes.launch.service_guard import _guarded, answer_every_request, failure_response
+from grasp_nodes.nodes.service_guard import _guarded, answer_every_request, failure_response
 
 ros_domain = launch_fixtures.ros_domain
 

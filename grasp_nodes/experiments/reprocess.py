@@ -32,6 +32,7 @@ from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import BagError
 from grasp_nodes.bag.reader import BagReader
 from grasp_nodes.bag.recorder import BagWriter, TopicSelection, WriterOptions, git_revision
+from grasp_nodes.core.hand_description import hand_info
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 OUT_TYPES = {"/contacts": "grasp_interfaces/msg/ContactState",
@@ -188,14 +189,13 @@ class SpaceSweeperProcessor:
         from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
         from grasp_nodes.nodes import space_sweeper_node as ss
         from grasp_nodes.ros_conversions import TickAssembler
-        from sim_bridge.hands.base import create_hand
 
         self._ss = ss
         p = {**_yaml_params(CONFIG / "space_sweeper.yaml", "space_sweeper"), **(params or {})}
         self.dims = int(p["dims"])
         self.frame_id = str(p["frame_id"])
         self.wait_ticks = int(p["contact_wait_ticks"])
-        self.kin = kinematics_for(create_hand(hand).info(), float(p["link_radius"]))
+        self.kin = kinematics_for(hand_info(hand), float(p["link_radius"]))
         vmin, vmax = (list(p[n])[: self.dims] for n in ("volume_min", "volume_max"))
         self.sweeper = SpaceSweeper(self.dims, vmin, vmax, float(p["min_node_size"]),
                                     float(p["contact_extent_threshold"]))

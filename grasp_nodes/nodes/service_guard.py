@@ -6,7 +6,7 @@ Nodes refuse bad input with typed errors (core/errors.py); anything else that es
 `answer_every_request(node)` wraps each service callback of a built node so that such a bug is
 logged with its traceback and answered as a failure: `success`/`accepted` false and the error in
 `message`/`reason` (whichever fields the response type has). Applied to every node spun by
-`component.spin_nodes`; services created later are not wrapped.
+`runtime.spin_nodes`; services created later are not wrapped.
 """
 
 from __future__ import annotations

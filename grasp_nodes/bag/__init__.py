@@ -1,0 +1,1 @@
+"""Bags: record, play, inspect, repair and reprocess the graph's topics (tools layer)."""
