@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Wrench
+from geometry_msgs.msg import PoseStamped, TwistStamped, Wrench
 from grasp_interfaces.msg import (
     ArmCommand,
     ControlCommand,
@@ -30,7 +30,7 @@ from grasp_interfaces.msg import (
     TaxelArray,
     WrenchBatch,
 )
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from grasp_nodes.core.errors import SensorError
 from grasp_nodes.core.hand_port import (
@@ -61,8 +61,6 @@ WRENCH_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 def message_types() -> dict[str, type]:
     """The message type of each sensor/tick topic in TOPICS (what the simulator publishes)."""
-    from geometry_msgs.msg import TwistStamped
-
     return {"piezo": PiezoArray, "taxels": TaxelArray, "flexure": FlexureSignals,
             "encoders": JointState, "servos": JointState, "arm_pose": PoseStamped,
             "arm_velocity": TwistStamped, "wrench": WrenchBatch, "tick": SimTick}
@@ -164,8 +162,6 @@ def wrench_msg(batch: SampleBatch, frame_id: str = "mount") -> WrenchBatch:
 
 def arm_velocity_msg(velocity: np.ndarray, t: float, frame_id: str = "world"):
     """Measured palm velocity [vx, vy, vz, wyaw] as a TwistStamped (world frame)."""
-    from geometry_msgs.msg import TwistStamped
-
     msg = TwistStamped()
     msg.header.stamp = to_time(t)
     msg.header.frame_id = frame_id
@@ -481,8 +477,6 @@ def _concat(batches: list[SampleBatch]) -> SampleBatch:
 # ---- overhead camera -----------------------------------------------------------------------
 
 def image_msg(rgb: np.ndarray, stamp: Time, frame_id: str = "overhead_camera"):
-    from sensor_msgs.msg import Image
-
     msg = Image()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
@@ -502,8 +496,6 @@ def image_from_msg(msg) -> np.ndarray:
 def camera_info_msg(intrinsics: dict, stamp: Time, frame_id: str = "overhead_camera"):
     """CameraInfo of a straight-down camera: K and P as usual, and (there is no TF in this
     graph) the camera's world position in D[5:8] after the five plumb_bob coefficients."""
-    from sensor_msgs.msg import CameraInfo
-
     msg = CameraInfo()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import pybullet as p
 
 from grasp_nodes.core.errors import CommandError, ConfigError
 from grasp_nodes.core.hand_port import ArmCmd
@@ -178,8 +179,6 @@ class Arm:
         self, client: int, body: int, joint_index: dict[str, int], carried_mass: float
     ) -> None:
         """Disable default motors and start holding the current pose."""
-        import pybullet as p
-
         self.client, self.body = client, body
         self._ids = [joint_index[n] for n in ARM_JOINTS]
         p.setJointMotorControlArray(body, self._ids, p.VELOCITY_CONTROL, forces=[0.0] * 4,
@@ -200,8 +199,6 @@ class Arm:
 
     def set_joint_pose(self, pose: np.ndarray) -> None:
         """Teleport the joints to a TRUE pose (scene set-up only, before any stepping)."""
-        import pybullet as p
-
         for jid, q in zip(self._ids, pose, strict=True):
             p.resetJointState(self.body, jid, float(q), 0.0, physicsClientId=self.client)
         self._read()
@@ -212,8 +209,6 @@ class Arm:
 
     # ------------------------------------------------------------------ state
     def _read(self) -> None:
-        import pybullet as p
-
         states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
         for k, s in enumerate(states):
             self._q[k] = s[0]
@@ -301,8 +296,6 @@ class Arm:
 
     def control(self, dt: float) -> None:
         """One PID update (read joints, advance the reference, apply joint forces)."""
-        import pybullet as p
-
         self._read()
         if self.mode == "position":
             self._advance_reference(dt)

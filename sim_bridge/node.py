@@ -34,6 +34,7 @@ before the first advance), so a lockstep graph replays an in-process run tick fo
 from __future__ import annotations
 
 import copy
+import json
 import math
 import threading
 import time
@@ -55,7 +56,10 @@ from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.nodes.runtime import node_main, stop_requested
 from grasp_nodes.nodes.scene_change import SceneChangeClient
+from sim_bridge.judge import TrialJudge, shake
+from sim_bridge.sim_port import SimHandPort
 from sim_bridge.spec_paths import confine_spec_paths, spec_roots
+from sim_bridge.world import SimConfig, SimWorld
 
 SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -89,7 +93,6 @@ class SimBridgeNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sim_bridge", **kwargs)
         self._declare_parameters()
-        from sim_bridge.world import SimConfig, SimWorld
 
         overrides = {"physics_dt": self.get_parameter("physics_dt").value,
                      "control_period": self.get_parameter("control_period").value}
@@ -203,9 +206,6 @@ class SimBridgeNode(Node):
 
     def _begin_epoch(self) -> None:
         """Publish the scene's tick 0 (with a fresh image) and forget the old scene's state."""
-        from sim_bridge.judge import TrialJudge
-        from sim_bridge.sim_port import SimHandPort
-
         self._judge = TrialJudge(self.world) if self.world.obj is not None else None
         self._latest_cmd = None
         self._waiting_tick = None
@@ -407,11 +407,6 @@ class SimBridgeNode(Node):
         return response
 
     def _on_judge(self, request: JudgeTrial.Request, response: JudgeTrial.Response):
-        import json
-
-        from sim_bridge.judge import shake
-        from sim_bridge.sim_port import SimHandPort
-
         with self._world_lock:
             if self._judge is None:
                 response.success, response.outcome = False, "missed"

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from grasp_nodes.core.confined_paths import ConfinedDir, first_inside
 from grasp_nodes.core.errors import PathError, SpecError
+from sim_bridge.objects import _split_keys
 
 FILE_KEYS = {"mesh": (".obj", ".stl"), "compound": (".yaml", ".yml")}  # shape -> suffixes
 MAX_FILE_BYTES = 64 * 1024 * 1024  # a request-named mesh is read whole: bound the memory
@@ -23,8 +24,6 @@ MAX_SPEC_CHARS = 4096
 def confine_spec_paths(spec: str, roots: Sequence[ConfinedDir]) -> str:
     """`spec` with its file name (if its shape reads a file) replaced by the resolved path
     inside `roots`; SpecError if the name is malformed, outside, missing or too big."""
-    from sim_bridge.objects import _split_keys  # the spec grammar's own key splitter
-
     if not isinstance(spec, str):
         raise SpecError(f"object spec must be a string, got {type(spec).__name__}")
     if len(spec) > MAX_SPEC_CHARS:

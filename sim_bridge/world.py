@@ -6,9 +6,11 @@ sensor at its own rate inside the tick (design.md): piezo and mount F/T at 1 kHz
 encoders at 200 Hz (14 bit, §6.3), taxels at 100 Hz, servo encoders at 20 Hz (§6.3; the hand
 quantises, 0.3° for the i-HY servos), flexure sensors at the hand's rate.
 
-Per physics step the world does: arm PID, hand actuation, stepSimulation, ONE
-getContactPoints(bodyA=arm+hand), per-link normal forces (piezo), mount update/F/T. Everything
-else happens only at the sensor's own rate.
+Per physics step the world does: arm PID, hand actuation, stepSimulation, mount update and its
+true F/T wrench (noise and quantisation for the whole tick at once), and where a sensor samples
+that step ONE getContactPoints(bodyA=arm+hand) shared by every contact sensor (piezo per-link
+normal forces at 1 kHz, taxel spreads at 100 Hz) and by the ground truth of the tick's last
+step. Everything else happens only at the sensor's own rate.
 
 Ground truth (object pose, lifted/held, true contact forces) lives in `world.ground_truth`,
 for trial judges and metrics only; skills and detectors never read it (design.md).
@@ -30,12 +32,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import pybullet as p
+import yaml
 
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_port import ControlCmd, JointSample, SampleBatch, SensorBatch
+from sim_bridge import objects
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_urdf_parts, validate_arm_cmd
 from sim_bridge.hands.base import SimHand, create_hand
 from sim_bridge.object_bounds import check_object_bounds
+from sim_bridge.sensors.camera import render_overhead
 from sim_bridge.urdf_builder import robot_xml, write_temp_urdf
 
 log = logging.getLogger(__name__)
@@ -67,8 +73,6 @@ class SimConfig:
 
     @classmethod
     def from_yaml(cls, path: str | os.PathLike | None = None, **overrides) -> SimConfig:
-        import yaml
-
         path = Path(path) if path else CONFIG_DIR / "sim.yaml"
         data: dict = {}
         if path.exists():
@@ -184,8 +188,6 @@ class SimWorld:
     """A pybullet DIRECT client holding one scene; deterministic for a given seed."""
 
     def __init__(self, config: SimConfig | None = None, gui: bool = False) -> None:
-        import pybullet as p
-
         self.config = config or SimConfig.from_yaml()
         self.config.validate()
         self.client = p.connect(p.GUI if gui else p.DIRECT)
@@ -204,8 +206,6 @@ class SimWorld:
 
     # ------------------------------------------------------------------ lifecycle
     def close(self) -> None:
-        import pybullet as p
-
         if self.client >= 0:
             try:
                 p.disconnect(self.client)
@@ -241,8 +241,6 @@ class SimWorld:
         SimConfig.arm and the hand's default; ``hand_params`` overrides keys of the hand's
         config section (e.g. ``{"mounting": "side"}`` for the i-HY hand).
         """
-        from sim_bridge import objects
-
         if mount not in ("fixed", "free"):
             raise SpecError(f"mount {mount!r} must be 'fixed' or 'free'")
         if hand_params is not None and not isinstance(hand_params, dict):
@@ -290,10 +288,6 @@ class SimWorld:
                         arm=s.arm, hand_params=s.hand_params)
 
     def _build(self, hand: SimHand, spec, mount: str, arm_params: ArmParams, start, rng) -> None:
-        import pybullet as p
-
-        from sim_bridge import objects
-
         cfg, kw = self.config, {"physicsClientId": self.client}
         p.resetSimulation(**kw)
         objects.forget_table(self.client)  # body ids restart from 0: the cached table is gone
@@ -339,8 +333,6 @@ class SimWorld:
 
     def _warn_if_in_table(self, table: int, start) -> None:
         """A start pose that puts the hand into the table explodes the contacts: say so."""
-        import pybullet as p
-
         pts = p.getClosestPoints(self.body, table, 0.0, physicsClientId=self.client)
         depth = min((cp[8] for cp in pts), default=0.0)
         if depth < -0.001:
@@ -410,8 +402,6 @@ class SimWorld:
         return batch
 
     def _run_tick(self) -> SensorBatch:
-        import pybullet as p
-
         cfg, hand, arm = self.config, self.hand, self.arm
         dt, client, body = cfg.physics_dt, self.client, self.body
         sensors = cfg.sensors
@@ -428,6 +418,9 @@ class SimWorld:
         flex_t: list[float] = []
         n_piezo = n_ft = 0
         pf_buf, w_buf = self._piezo_force_buf, self._wrench_buf
+        piezo_div = div["piezo"] if sensors and self._piezo is not None else 0
+        taxel_div = div["taxel"] if sensors and self._baro is not None else 0
+        last = t0_step + self._n_steps
         points: tuple = ()
         for _ in range(self._n_steps):
             arm.control(dt)
@@ -436,13 +429,16 @@ class SimWorld:
             self.step_count += 1
             s = self.step_count
             t = s * dt
-            points = p.getContactPoints(bodyA=body, physicsClientId=client)
+            # the one contact query of a step, made only where a sensor samples it (piezo,
+            # taxels) or the tick ends (ground truth of the last step): a pure query
+            if (s == last or (piezo_div and s % piezo_div == 0)
+                    or (taxel_div and s % taxel_div == 0)):
+                points = p.getContactPoints(bodyA=body, physicsClientId=client)
             if mount is not None:
+                mount.update()  # releases the peg once the object is lifted past it
                 if sensors and s % div["ft"] == 0:
-                    w_buf[n_ft] = mount.read_wrench()
+                    w_buf[n_ft] = mount.true_wrench()  # noise: once per tick, below
                     n_ft += 1
-                else:
-                    mount.update()
             if not sensors:
                 continue
             if self._piezo is not None and s % div["piezo"] == 0:
@@ -480,8 +476,10 @@ class SimWorld:
             batch.piezo = SampleBatch(self._pad_names, first_t(div["piezo"]),
                                       div["piezo"] * dt, volts)
         if mount is not None and n_ft:
+            # the tick's true wrenches through the F/T model at once (the same noise draws,
+            # in the same order, as sample by sample)
             batch.wrench = SampleBatch(WRENCH_NAMES, first_t(div["ft"]), div["ft"] * dt,
-                                       w_buf[:n_ft].copy())
+                                       mount.sensor.measure_batch(w_buf[:n_ft]))
         if taxel_rows:
             batch.taxels = SampleBatch(self._baro.taxel_names, taxel_t[0], div["taxel"] * dt,
                                        np.vstack(taxel_rows))
@@ -518,8 +516,6 @@ class SimWorld:
     def render_overhead(self, **kwargs):
         """Overhead camera image of the scene (sim_bridge.sensors.camera.render_overhead);
         pixel noise draws from the scene's seeded generator, so renders are reproducible."""
-        from sim_bridge.sensors.camera import render_overhead
-
         if self.scene is None:
             raise SpecError("render_overhead() before load_scene()")
         kwargs.setdefault("rng", self._camera_rng)

@@ -24,7 +24,7 @@ from mcap.stream_reader import breakup_chunk
 
 from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import BagNotFoundError, CorruptBagError, NotABagError
-from grasp_nodes.bag.recorder import TopicInfo, TopicSelection
+from grasp_nodes.bag.recorder import RUN_METADATA_NAME, TopicInfo, TopicSelection
 
 MAGIC = b"\x89MCAP0\r\n"
 _HEAD = struct.Struct("<BQ")
@@ -284,8 +284,6 @@ class BagReader:
 
     def run_metadata(self) -> dict[str, str]:
         """The grasp_run metadata record (first one found), {} if none."""
-        from grasp_nodes.bag.recorder import RUN_METADATA_NAME
-
         for name, data in self.scan()["metadata"]:
             if name == RUN_METADATA_NAME:
                 return data

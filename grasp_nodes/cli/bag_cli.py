@@ -6,12 +6,14 @@ Options follow `ros2 bag record` / `ros2 bag play` where they exist. Errors are 
 
 from __future__ import annotations
 
+# Handlers import their machinery inside the function on purpose (start-up time: every
+# `grasp` command registers all subcommands, and must not load rclpy, pybullet or numba
+# for the ones it does not run).
 import argparse
 import json
 import sys
 
-from grasp_nodes.nodes.player_node import add_play_arguments, run_play
-from grasp_nodes.nodes.recorder_node import add_record_arguments, run_record
+from grasp_nodes.nodes.bag_node_args import add_play_arguments, add_record_arguments
 
 
 def add_bag_subcommands(subparsers) -> None:
@@ -48,6 +50,18 @@ def add_bag_subcommands(subparsers) -> None:
     rp.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     rp.add_argument("--json", action="store_true", help="machine-readable summary")
     rp.set_defaults(func=run_reprocess)
+
+
+def run_record(args) -> int:
+    from grasp_nodes.nodes.recorder_node import run_record as record  # rclpy: start-up time
+
+    return record(args)
+
+
+def run_play(args) -> int:
+    from grasp_nodes.nodes.player_node import run_play as play  # rclpy: start-up time
+
+    return play(args)
 
 
 def run_info(args) -> int:

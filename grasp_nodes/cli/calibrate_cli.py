@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
+# The handler imports its machinery inside the function on purpose (start-up time: every
+# `grasp` command registers this subcommand and must not load numpy for it).
 import argparse
-
-import numpy as np
-
-from grasp_nodes.core import flexure_calibration_tool as tool
-from grasp_nodes.core.errors import ConfigError
 
 
 def add_calibrate_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -23,6 +20,11 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 def calibrate_main(argv: list[str] | None = None) -> int:
     """``grasp calibrate-flexure``: fit from a recording (or a simulated run) and write YAML."""
+    import numpy as np
+
+    from grasp_nodes.core import flexure_calibration_tool as tool
+    from grasp_nodes.core.errors import ConfigError
+
     ap = argparse.ArgumentParser(prog="grasp calibrate-flexure",
                                  description=tool.__doc__.split("\n")[0])
     ap.add_argument("--sensor", choices=tool.SENSOR_TYPES,

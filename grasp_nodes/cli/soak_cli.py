@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+# Handlers import their machinery inside the function on purpose (start-up time: every
+# `grasp` command registers all subcommands, and must not load rclpy, pybullet or numba
+# for the ones it does not run).
 import argparse
 import math
 

@@ -36,6 +36,7 @@ from grasp_nodes.core.flexure_calibration import (
     CalibrationReport,
     FibreCalibration,
     PhototransistorCalibration,
+    calibration_from_dict,
     calibration_report,
     new_calibration,
 )
@@ -358,8 +359,6 @@ def load_calibration_yaml(
     path: str | Path, sensor_type: str
 ) -> PhototransistorCalibration | FibreCalibration:
     """Read one sensor type's section of ``config/flexure_calibration.yaml``."""
-    from grasp_nodes.core.flexure_calibration import calibration_from_dict
-
     try:
         doc = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:

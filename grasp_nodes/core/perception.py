@@ -21,7 +21,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage
 
 from grasp_nodes.core.errors import ConfigError, SensorError
 
@@ -78,6 +77,8 @@ def segment(image: np.ndarray, table_rgb: np.ndarray | None = None,
 
 def largest_blob(mask: np.ndarray, min_pixels: int = DEFAULT_MIN_PIXELS) -> np.ndarray:
     """The largest 8-connected foreground blob; SensorError if none has min_pixels."""
+    from scipy import ndimage  # ~0.8 s of import: a node that never perceives does not pay it
+
     labels, n = ndimage.label(np.asarray(mask, dtype=bool), structure=np.ones((3, 3)))
     if n == 0:
         raise SensorError("segmentation found no object: the image is all table")

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from grasp_nodes.core.errors import GraspNodesError
+from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.launch import launch
 from grasp_nodes.launch.graph import load_graph
 
@@ -57,8 +58,6 @@ def _printer(out):
 
 
 def _run(skill: str, domain_id: int, timeout_s: float, say) -> tuple[dict, dict]:
-    from grasp_nodes.experiments.skill_client import SkillClient
-
     with SkillClient(domain_id, "grasp_demo") as client:
         say(f"calling /skills/{skill} with an empty request (perception picks the target)")
         result = client.run(skill, timeout_s=timeout_s)

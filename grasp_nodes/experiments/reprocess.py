@@ -27,12 +27,20 @@ from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
 import yaml
+from rclpy.serialization import deserialize_message, serialize_message
 
 from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import BagError
 from grasp_nodes.bag.reader import BagReader
 from grasp_nodes.bag.recorder import BagWriter, TopicSelection, WriterOptions, git_revision
+from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS, HandContactDetector
+from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
+from grasp_nodes.core.space_sweeper import SpaceSweeper
+from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
+from grasp_nodes.nodes import contact_detector_node as cd
+from grasp_nodes.nodes import space_sweeper_node as ss
+from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 OUT_TYPES = {"/contacts": "grasp_interfaces/msg/ContactState",
@@ -59,7 +67,6 @@ def bag_messages(path: str | Path, selection: TopicSelection | None = None,
         return
     if decode != "rclpy":
         raise ValueError(f"decode must be 'rclpy' or 'rosbags', got {decode!r}")
-    from rclpy.serialization import deserialize_message
 
     classes: dict[str, type] = {}
     for m in reader.messages(selection):
@@ -101,9 +108,6 @@ class ContactDetectorProcessor:
 
     def __init__(self, hand: str, params: dict | None = None, frame_id: str = "hand",
                  calibration_file: str = "") -> None:
-        from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS
-        from grasp_nodes.nodes import contact_detector_node as cd
-
         self._cd = cd
         self._params = {**DEFAULT_PARAMS, **(params or {})}
         self._calibration_file = calibration_file
@@ -115,8 +119,6 @@ class ContactDetectorProcessor:
 
     def _build(self, hand: str) -> None:
         """A fresh detector for `hand` (at the start and at every new epoch, as the node)."""
-        from grasp_nodes.core.contact_fusion import HandContactDetector
-
         self.hand = self._cd.resolve_hand(hand)
         self.detector = HandContactDetector(self.hand, self._params)
         self.flexure_angles = (self._cd.FlexureAngles(self.hand, self._calibration_file)
@@ -185,11 +187,6 @@ class SpaceSweeperProcessor:
                                         "/arm/pose": "arm_pose", "/sim/tick": "tick"}
 
     def __init__(self, hand: str, params: dict | None = None) -> None:
-        from grasp_nodes.core.space_sweeper import SpaceSweeper
-        from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
-        from grasp_nodes.nodes import space_sweeper_node as ss
-        from grasp_nodes.ros_conversions import TickAssembler
-
         self._ss = ss
         p = {**_yaml_params(CONFIG / "space_sweeper.yaml", "space_sweeper"), **(params or {})}
         self.dims = int(p["dims"])
@@ -208,8 +205,6 @@ class SpaceSweeperProcessor:
         self.stats = {"updates": 0, "errors": 0}
 
     def process(self, topic: str, msg: Any, t_ns: int) -> list[tuple[str, Any]]:
-        from grasp_nodes.ros_conversions import joint_sample_from_msg
-
         if topic in self.INPUTS:
             epoch = self.assembler.epoch
             self.assembler.add(self.INPUTS[topic], msg)
@@ -239,15 +234,11 @@ class SpaceSweeperProcessor:
         self.sweeper.reset()
 
     def finish(self) -> list[tuple[str, Any]]:
-        from grasp_nodes.ros_conversions import to_time
-
         self._map(0)  # the bag has ended: no ContactState is still coming
         return [("/map/snapshot", self._ss.snapshot_msg(self.sweeper, self.frame_id,
                                                         to_time(self.last_t)))]
 
     def _map(self, wait_ticks: int) -> None:
-        from grasp_nodes.core.errors import GraspNodesError
-
         for batch, contact in self._ss.ready_ticks(self.batches, self.contacts, wait_ticks):
             self.last_t = max(self.last_t, float(batch.t))
             try:
@@ -293,14 +284,10 @@ def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
     """Contact detector (+ mapper, if the hand has a two-link finger) over `src` -> `out`.
 
     Returns {"hand", "inputs", "written": {topic: n}, "detector": stats, "mapper": stats}."""
-    from rclpy.serialization import serialize_message
-
-    from grasp_nodes.core.errors import MapError
 
     hand = bag_hand(src, hand)
     src_meta = BagReader(src, strict=True).run_metadata()
     params = _yaml_params(CONFIG / "contact_detector.yaml", "contact_detector")
-    from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS
 
     detector = ContactDetectorProcessor(hand, {k: v for k, v in params.items()
                                                if k in DEFAULT_PARAMS},

@@ -6,7 +6,12 @@ from __future__ import annotations
 import json
 import math
 
+import rclpy
+from grasp_interfaces.srv import JudgeTrial, LoadScene, ResetScene, RunSkill
+from rclpy.executors import SingleThreadedExecutor
+
 from grasp_nodes.core.errors import GraspNodesError, SkillError
+from grasp_nodes.nodes.runtime import spin_until
 
 JUDGE_TIMEOUT_S = 180.0
 SCENE_TIMEOUT_S = 120.0  # a load waits for the executor's safe stop when aborting a skill
@@ -20,9 +25,6 @@ class SkillClient:
         self.name = name
 
     def __enter__(self) -> SkillClient:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
         self._context = rclpy.Context()
         rclpy.init(context=self._context, domain_id=self.domain_id)
         self._node = rclpy.create_node(self.name, context=self._context)
@@ -32,16 +34,12 @@ class SkillClient:
         return self
 
     def __exit__(self, *exc) -> None:
-        import rclpy
-
         self._executor.remove_node(self._node)
         self._node.destroy_node()
         self._executor.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=self._context)
 
     def _call(self, srv_type, name: str, request, timeout_s: float):
-        from grasp_nodes.nodes.runtime import spin_until
-
         client = self._clients.get(name)
         if client is None:  # one client per service: a soak makes thousands of calls
             client = self._clients[name] = self._node.create_client(srv_type, name)
@@ -56,8 +54,6 @@ class SkillClient:
     def run(self, skill: str, target=None, params: dict | None = None,
             timeout_s: float = 600.0) -> dict:
         """Call /skills/<skill>: with a target [x, y, z, yaw], else empty (perception)."""
-        from grasp_interfaces.srv import RunSkill
-
         request = RunSkill.Request()
         if target is not None:
             x, y, z, yaw = (float(v) for v in target)
@@ -79,8 +75,6 @@ class SkillClient:
         """/sim/load_scene, the object at `pose` [x, y, yaw] (all 0: its spec's pose);
         GraspNodesError with the simulator's reason if refused (busy, bad scene). Returns
         its message."""
-        from grasp_interfaces.srv import LoadScene
-
         request = LoadScene.Request(abort_running=abort_running)
         request.scene.hand, request.scene.seed, request.scene.arm = hand, int(seed), arm
         request.scene.arm_start = [float(v) for v in arm_start]
@@ -96,8 +90,6 @@ class SkillClient:
 
     def reset(self, abort_running: bool = False) -> str:
         """/sim/reset; GraspNodesError with the reason if refused. Returns its message."""
-        from grasp_interfaces.srv import ResetScene
-
         response = self._call(ResetScene, "/sim/reset",
                               ResetScene.Request(abort_running=abort_running), SCENE_TIMEOUT_S)
         if not response.success:
@@ -106,8 +98,6 @@ class SkillClient:
 
     def judge(self, skill_outcome: str, shake: bool) -> dict:
         """The simulator's ground-truth judgement (/sim/judge), after an optional 3 s shake."""
-        from grasp_interfaces.srv import JudgeTrial
-
         response = self._call(JudgeTrial, "/sim/judge",
                               JudgeTrial.Request(skill_outcome=skill_outcome, shake=shake),
                               JUDGE_TIMEOUT_S)

@@ -25,9 +25,15 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import psutil
+from rclpy.serialization import deserialize_message
+
+from grasp_nodes.bag.reader import BagReader
+from grasp_nodes.bag.typestore import message_class
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.launch import launch, load_graph
+from grasp_nodes.launch.recording import GraphRecorder
 
 DEFAULT_GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
 # (skill, object spec, [x, y, yaw] of the object): the demo's surface grasp from perception
@@ -70,8 +76,6 @@ def soak_graph(realtime: bool, graph: str | Path | None = None):
 def run_soak(minutes: float, out: str | Path, realtime: bool = False,
              graph: str | Path | None = None, say=print) -> dict:
     """Soak for `minutes`; writes <out>/soak.json and <out>/bag; returns the summary."""
-    from grasp_nodes.launch.recording import GraphRecorder
-
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise GraspNodesError(f"--out {out}: exists and is not empty (choose a new directory)")
@@ -143,8 +147,6 @@ def _round(client: SkillClient, index: int) -> Round:
 
 
 def _rss(running) -> dict[str, int]:
-    import psutil
-
     out = {}
     for name, pid in running.pids().items():
         try:
@@ -186,10 +188,6 @@ def lost_messages(bag: str | Path) -> dict:
     Left out: the first recorded tick (the recording began inside it) and the ticks the
     recorder received in its last EDGE_NS (their messages may still have been queued when it
     stopped). A message is told apart from a lockstep re-send by its stamp."""
-    from rclpy.serialization import deserialize_message
-
-    from grasp_nodes.bag.reader import BagReader
-    from grasp_nodes.bag.typestore import message_class
 
     ticks: dict[tuple[int, int], tuple[int, object]] = {}
     stamps: dict[str, set[int]] = defaultdict(set)

@@ -28,7 +28,12 @@ from typing import IO, Any
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
-from grasp_nodes.launch.environment import DomainClaim, child_env, claim_domain_id
+from grasp_nodes.launch.environment import (
+    PROJECT_ROOT,
+    DomainClaim,
+    child_env,
+    claim_domain_id,
+)
 from grasp_nodes.launch.graph import GraphSpec, NodeSpec, load_graph
 from grasp_nodes.launch.readiness import (
     GraphProbe,
@@ -415,8 +420,6 @@ def _as_graph(graph: GraphSpec | str | os.PathLike | None) -> GraphSpec:
     if isinstance(graph, GraphSpec):
         return graph
     if graph is None:
-        from grasp_nodes.launch.environment import PROJECT_ROOT
-
         graph = PROJECT_ROOT / "config" / "graph.yaml"
     return load_graph(graph)
 

@@ -3,11 +3,17 @@ topics and services, or fail naming exactly what is missing."""
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
 from grasp_nodes.core.errors import GraspNodesError
+from grasp_nodes.launch.environment import apply_dds_env_here
 from grasp_nodes.launch.graph import NodeSpec
 
 POLL_PERIOD_S = 0.1
@@ -34,8 +40,6 @@ class NodeDiedError(GraspNodesError, RuntimeError):
 
 def describe_exit(returncode: int) -> str:
     """'exit code 3' or 'exit code -9 (SIGKILL)'."""
-    import signal
-
     if returncode < 0:
         try:
             return f"exit code {returncode} ({signal.Signals(-returncode).name})"
@@ -72,13 +76,6 @@ class GraphProbe:
     """A hidden-ish rclpy node in its own context on the graph's domain, for graph queries."""
 
     def __init__(self, domain_id: int) -> None:
-        import os
-
-        import rclpy
-        from rclpy.signals import SignalHandlerOptions
-
-        from grasp_nodes.launch.environment import apply_dds_env_here
-
         apply_dds_env_here()  # effective if this process has not used DDS yet
         self.context = rclpy.Context()
         rclpy.init(

@@ -63,6 +63,7 @@ from grasp_nodes.core.contact_fusion import (
     validate_param,
 )
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
+from grasp_nodes.core.flexure_calibration import joint_calibrations
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import HandInfo, SampleBatch, SensorBatch
 from grasp_nodes.nodes.contact_msgs import contact_state_msg
@@ -133,8 +134,6 @@ class FlexureAngles:
     """
 
     def __init__(self, hand: HandInfo, calibration_file: str = "") -> None:
-        from grasp_nodes.core.flexure_calibration import joint_calibrations
-
         path = Path(calibration_file) if calibration_file else \
             CONFIG_DIR / "flexure_calibration.yaml"
         self.joints = tuple(hand.flexure_joints)

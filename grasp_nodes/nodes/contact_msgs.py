@@ -12,7 +12,8 @@ import math
 from grasp_interfaces.msg import ContactState, LinkContact
 
 from grasp_nodes.core.contact_fusion import HandContactState, LinkContactState
-from grasp_nodes.ros_conversions import to_time
+from grasp_nodes.core.contact_truth_table import Verdict
+from grasp_nodes.ros_conversions import from_time, to_time
 
 SOURCE_BITS = {
     "piezo": LinkContact.SOURCE_PIEZO,
@@ -93,9 +94,6 @@ def contact_state_from_msg(msg: ContactState, hand=None,
                            epoch_start_sec: int = 0) -> HandContactState:
     """ContactState -> HandContactState, so skills see over ROS what they see in-process
     (`t` in epoch time: the stamp less its epoch's start, ros_conversions.from_time)."""
-    from grasp_nodes.core.contact_truth_table import Verdict
-    from grasp_nodes.ros_conversions import from_time
-
     events = {v: k for k, v in EVENT_CODES.items()}
     errors = {v: k for k, v in ERROR_CODES.items()}
     links = {}

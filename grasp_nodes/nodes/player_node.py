@@ -8,7 +8,6 @@ player waits), so a paused player still answers.
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 import threading
@@ -30,7 +29,7 @@ from grasp_nodes.bag.player import Player, PlayOptions, selected_topics
 from grasp_nodes.bag.reader import BagMessage, BagReader
 from grasp_nodes.bag.recorder import TopicSelection
 from grasp_nodes.dds import localhost_dds_env
-from grasp_nodes.nodes.bag_node_args import add_selection_arguments, bag_node_main, remap
+from grasp_nodes.nodes.bag_node_args import add_play_arguments, bag_node_main
 from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
 PUBLISHER_DEPTH = 100
@@ -183,26 +182,6 @@ def play(bag: str, options: PlayOptions, ros_args: Sequence[str] | None = None,
     print("published " + ", ".join(f"{t}: {n}" for t, n in stats["published"].items()),
           flush=True)
     return stats
-
-
-def add_play_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", help="bag directory or .mcap file")
-    add_selection_arguments(p)
-    p.add_argument("-r", "--rate", type=float, default=1.0)
-    p.add_argument("-l", "--loop", action="store_true")
-    p.add_argument("-m", "--remap", type=remap, nargs="+", action="extend", default=[],
-                   metavar="OLD:=NEW")
-    p.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0, metavar="HZ",
-                   help="publish /clock at HZ (default 40 when given without a value)")
-    p.add_argument("--start-offset", type=float, default=0.0, help="s into the bag")
-    p.add_argument("-p", "--start-paused", action="store_true")
-    p.add_argument("-d", "--delay", type=float, default=0.0, help="s to wait before playing")
-    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                   help="before playing, wait up to S s until every topic has a subscriber")
-    p.add_argument("--no-validate", action="store_true",
-                   help="publish without checking each message deserializes")
-    p.add_argument("--allow-damaged", action="store_true",
-                   help="play what is readable from a truncated/corrupt bag")
 
 
 def run_play(args) -> int:

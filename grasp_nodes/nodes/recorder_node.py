@@ -8,7 +8,6 @@ recorded per topic. Topics without a publisher yet are retried at the next disco
 
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 import sys
@@ -35,12 +34,7 @@ from grasp_nodes.bag.recorder import (
 )
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.dds import localhost_dds_env
-from grasp_nodes.nodes.bag_node_args import (
-    add_selection_arguments,
-    bag_node_main,
-    key_value,
-    size,
-)
+from grasp_nodes.nodes.bag_node_args import add_record_arguments, bag_node_main
 from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
 SUBSCRIPTION_DEPTH = 1000  # deep reader queue: absorbs write stalls without loss
@@ -182,27 +176,6 @@ def record(output: str, selection: TopicSelection, options: WriterOptions,
     if not selection.selects_all and not stats:
         raise BagError(f"no topic matching the selection appeared; nothing recorded in {output}")
     return {"topics": stats, "skipped": dict(node.skipped)}
-
-
-def add_record_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("topics_pos", nargs="*", metavar="TOPIC", help="topics (default: all)")
-    add_selection_arguments(p)
-    p.add_argument("-a", "--all", action="store_true", help="all topics (the default)")
-    p.add_argument("--include-hidden-topics", action="store_true")
-    p.add_argument("-o", "--output", default="", help="bag directory (default rosbag2_<date>)")
-    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
-                   help="MCAP chunk compression")
-    p.add_argument("-b", "--max-bag-size", type=size, default=0, help="split at this size")
-    p.add_argument("-d", "--max-bag-duration", type=float, default=0.0,
-                   help="split after this many seconds")
-    p.add_argument("--chunk-size", type=size, default=512 * 1024)
-    p.add_argument("--flush-period", type=float, default=0.5,
-                   help="s between chunk flushes (crash safety)")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
-    p.add_argument("--meta", type=key_value, action="append", default=[], metavar="KEY=VALUE",
-                   help="run metadata (skill=, object=, offsets=, seed=, params=JSON)")
-    p.add_argument("--meta-file", default="", metavar="YAML",
-                   help="YAML/JSON mapping added to the run metadata (values stored as JSON)")
 
 
 def run_record(args) -> int:

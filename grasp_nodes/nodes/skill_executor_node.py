@@ -43,9 +43,11 @@ from collections import OrderedDict
 from collections.abc import Callable
 
 import numpy as np
+import yaml
 from grasp_interfaces.msg import ContactState, ControlCommand, SkillFeedback
+from grasp_interfaces.msg import SkillResult as SkillResultMsg
 from grasp_interfaces.srv import RunSkill, SceneChange
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -58,7 +60,7 @@ from grasp_nodes.core.errors import GraspNodesError, SkillError
 from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
-from grasp_nodes.core.perception import PerceptionErrorModel, estimate_object
+from grasp_nodes.core.perception import ObjectEstimate, PerceptionErrorModel, estimate_object
 from grasp_nodes.core.pinhole import make_pixel_to_world, world_to_pixel
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
@@ -192,8 +194,6 @@ class SkillExecutorNode(Node):
         self._hand_name = name
 
     def _on_set_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
         for p in params:
             if p.name == "hand":
                 if self._run is not None:
@@ -663,8 +663,6 @@ def _timeout(value: float) -> float | None:
 
 def _parse_overrides(names, values) -> dict:
     """Parameter overrides from the request's YAML scalars; SkillError on malformed YAML."""
-    import yaml
-
     out = {}
     for key, text in zip(names, values, strict=True):
         if len(text) > MAX_PARAM_TEXT:  # a number is short; kilobytes are not a parameter
@@ -679,8 +677,6 @@ def _parse_overrides(names, values) -> dict:
 
 
 def _estimate_from_msg(msg):
-    from grasp_nodes.core.perception import ObjectEstimate
-
     values = (msg.centroid.x, msg.centroid.y, msg.major_axis_yaw_rad)
     if not all(math.isfinite(v) for v in values):
         raise SkillError(f"object estimate must be finite, got {values}")
@@ -692,8 +688,6 @@ def _estimate_from_msg(msg):
 
 
 def _result_msg(result: SkillResult):
-    from grasp_interfaces.msg import SkillResult as SkillResultMsg
-
     msg = SkillResultMsg()
     msg.skill, msg.success, msg.outcome, msg.reason = (result.skill, bool(result.success),
                                                        result.outcome, result.reason)

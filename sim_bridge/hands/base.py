@@ -75,6 +75,7 @@ from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
+import pybullet as p
 
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_description import (
@@ -213,8 +214,6 @@ class SimHand(ABC):
         self, client: int, body_id: int, joint_index: dict[str, int], link_index: dict[str, int]
     ) -> None:
         """Remember pybullet ids, disable default motors, cache index arrays, then `reset`."""
-        import pybullet as p
-
         self.client, self.body = client, body_id
         self.joint_index, self.link_index = dict(joint_index), dict(link_index)
         missing = [n for n in self.joint_names() if n not in joint_index]
@@ -266,8 +265,6 @@ class SimHand(ABC):
     # ----------------------------------------------------------------- helpers for subclasses
     def joint_states(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """(positions, velocities) of the named joints in one pybullet call."""
-        import pybullet as p
-
         ids = [self.joint_index[n] for n in names]
         states = p.getJointStates(self.body, ids, physicsClientId=self.client)
         q = np.fromiter((s[0] for s in states), float, len(ids))
@@ -275,8 +272,6 @@ class SimHand(ABC):
         return q, qd
 
     def apply_torques(self, names: list[str], torques: np.ndarray) -> None:
-        import pybullet as p
-
         p.setJointMotorControlArray(
             self.body,
             [self.joint_index[n] for n in names],
@@ -298,8 +293,6 @@ class SimHand(ABC):
 
     def link_contact_profile(self, points: list | tuple) -> dict[str, list[tuple[float, float]]]:
         """{link name: [(position along link from its joint (m), normal force (N)), ...]}."""
-        import pybullet as p
-
         links = self.info().links
         by_slot: dict[int, list] = {}
         for cp in points:

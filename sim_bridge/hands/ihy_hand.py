@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet as p
 
 from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_description import load_hand_description
@@ -181,8 +182,6 @@ class IhyHand(SimHand):
         self, client: int, body_id: int, joint_index: dict[str, int], link_index: dict[str, int]
     ) -> None:
         """Base binding, then the rubber friction of the palm and finger surfaces (§5.3)."""
-        import pybullet as p
-
         super().bind(client, body_id, joint_index, link_index)
         mu = self.params["contact"]
         for lk in self.info().links:
@@ -295,8 +294,6 @@ class IhyHand(SimHand):
         return self._preshape_cmd
 
     def apply_actuation(self, dt: float) -> None:
-        import pybullet as p
-
         sp, td = self.params["springs"], self.params["tendon"]
         q, qd = self.joint_states(self._spring_joints)
         n = len(self.fingers)

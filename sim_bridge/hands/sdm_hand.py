@@ -37,10 +37,12 @@ import logging
 import math
 
 import numpy as np
+import pybullet as p
 
 from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_port import HandCmd, JointSample
 from sim_bridge.hands.base import SimHand
+from sim_bridge.sensors.flexure_units import FlexureSensorBank
 from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
 log = logging.getLogger(__name__)
@@ -72,8 +74,6 @@ class SdmHand(SimHand):
     # ----------------------------------------------------------------- description
     def _setup_flexure_sensors(self) -> None:
         """§3.2 phototransistor sensor on every compliant joint (the locked one has none)."""
-        from sim_bridge.sensors.flexure_units import FlexureSensorBank
-
         cfg = self.description.flexure
         self.flexure_config = cfg
         self._flex_bank = None
@@ -123,8 +123,6 @@ class SdmHand(SimHand):
         return "\n".join(parts)
 
     def bind(self, client, body_id, joint_index, link_index) -> None:
-        import pybullet as p
-
         super().bind(client, body_id, joint_index, link_index)
         # compliant urethane surfaces (§2.2 fingerpads): a spring-damper contact, not rigid
         soft = {"contactStiffness": self.k["contact_stiffness_n_per_m"],

@@ -13,6 +13,7 @@ Names and numbers: config/hands/test_finger.yaml, read through the hand's descri
 from __future__ import annotations
 
 import numpy as np
+import pybullet as p
 
 from grasp_nodes.core.hand_port import HandCmd
 from sim_bridge.hands.base import SimHand
@@ -52,8 +53,6 @@ class TestFinger(SimHand):
         return "\n".join(parts)
 
     def bind(self, client, body_id, joint_index, link_index) -> None:
-        import pybullet as p
-
         super().bind(client, body_id, joint_index, link_index)
         for name in (self._base, self._distal):
             p.changeDynamics(body_id, link_index[name], lateralFriction=self.k["friction"],
