@@ -40,9 +40,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from grasp_nodes.core.errors import ConfigError, SensorError
+from grasp_nodes.core.first_order_filter import first_order_iir
 from grasp_nodes.core.hand_port import SampleBatch
 
 BASELINE_MODES = ("literal", "gated")
@@ -160,8 +160,8 @@ class PiezoContactDetector:
             return self._empty(batch.t_first)
         self._baseline = np.where(np.isnan(self._baseline), 0.0, self._baseline)
         a_sig = lowpass_alpha(self.signal_cutoff_hz, dt)
-        signal, _ = lfilter([a_sig], [1.0, a_sig - 1.0], x, axis=0,
-                            zi=((1.0 - a_sig) * self._signal)[np.newaxis, :])
+        signal, _ = first_order_iir(a_sig, a_sig - 1.0, x,
+                                    zi=((1.0 - a_sig) * self._signal)[np.newaxis, :])
         self._signal = signal[-1].copy()
         a_base = lowpass_alpha(self.baseline_cutoff_hz, dt)
         on = self.snr_threshold
@@ -218,8 +218,8 @@ class PiezoContactDetector:
         n_switch = 1.0 / a_base
         k = self._count[np.newaxis, :] + np.arange(1, n_s + 1)[:, np.newaxis]  # count after
         mean = (self._baseline * self._count + np.cumsum(ax, axis=0)) / k
-        iir, _ = lfilter([a_base], [1.0, a_base - 1.0], ax, axis=0,
-                         zi=((1.0 - a_base) * self._baseline)[np.newaxis, :])
+        iir, _ = first_order_iir(a_base, a_base - 1.0, ax,
+                                 zi=((1.0 - a_base) * self._baseline)[np.newaxis, :])
         if np.all(self._count >= n_switch):
             after = iir
         else:  # per pad: running mean up to n_switch, then the IIR seeded from it
@@ -227,8 +227,8 @@ class PiezoContactDetector:
             for j in np.flatnonzero(np.isnan(after).any(axis=0)):
                 i0 = int(np.argmax(np.isnan(after[:, j])))
                 seed = after[i0 - 1, j] if i0 > 0 else self._baseline[j]
-                rest, _ = lfilter([a_base], [1.0, a_base - 1.0], ax[i0:, j],
-                                  zi=[(1.0 - a_base) * seed])
+                rest, _ = first_order_iir(a_base, a_base - 1.0, ax[i0:, j],
+                                          zi=[(1.0 - a_base) * seed])
                 after[i0:, j] = rest
         prev = np.vstack([self._baseline[np.newaxis, :], after[:-1]])
         self._baseline = after[-1].copy()

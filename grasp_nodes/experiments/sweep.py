@@ -629,8 +629,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, workers: int = 1,
               executor: str = "local", scheduler: str | None = None,
               trial_fn: TrialFn | str | None = None, progress: bool = True, client=None,
               plot: bool = True, validate: bool = True,
-              start_method: str = "spawn") -> SweepOutcome:
-    """Run (or resume) the sweep into `out_dir`; see the module docstring for the files."""
+              start_method: str = "spawn", reuse: bool = True) -> SweepOutcome:
+    """Run (or resume) the sweep into `out_dir`; see the module docstring for the files.
+    ``reuse=False``: the local executor starts a fresh process per trial (`make_executor`)."""
     if validate:
         validate_spec(spec)
         if trial_fn is None:  # bad skill parameter overrides fail here, before any process
@@ -644,7 +645,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, workers: int = 1,
     fn = resolve_trial_fn(trial_fn)  # an unloadable trial function fails before anything is written
     pool = make_executor(executor, workers, scheduler, client,  # unreachable scheduler: here
                          start_method, preload=[fn.__module__, *(
-                             DEFAULT_TRIAL_PRELOAD if trial_fn is None else ())])
+                             DEFAULT_TRIAL_PRELOAD if trial_fn is None else ())], reuse=reuse)
     out = Path(out_dir)
     try:
         prepare_out_dir(out, spec)

@@ -57,6 +57,36 @@ def _finite(x: np.ndarray, shape_tail: tuple[int, ...], what: str) -> np.ndarray
 
 
 # ------------------------------------------------------------------ §3.2 phototransistors
+# One unit's drawn geometry (`PhototransistorFlexureModel._build_unit`). The model functions
+# below take these arrays with a leading axis: 1 (one unit, any number of poses) or one row per
+# pose (a bank of units, one pose each: the sensor bank of a hand, sampled in one pass).
+PT_GEOMETRY = ("led_pos", "led_dir", "pt_pos", "pt_normal", "pt_gain", "ambient")
+
+
+def _pt_irradiance(pp, g: dict[str, np.ndarray], R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Relative irradiance (n, 4) at the PTs for distal poses R (n,3,3), p (n,3)."""
+    led = p + (R @ g["led_pos"][..., np.newaxis])[..., 0]  # (n, 3)
+    axis = (R @ g["led_dir"][..., np.newaxis])[..., 0]  # (n, 3)
+    d = g["pt_pos"] - led[:, None, :]  # LED -> PT, (n, 4, 3)
+    r2 = np.sum(d * d, axis=-1)
+    u = d / np.sqrt(r2)[..., None]
+    cos_led = np.einsum("nkc,nc->nk", u, axis)
+    cos_pt = -np.sum(u * g["pt_normal"], axis=-1)
+    pattern = np.clip(cos_led, 0, None) ** pp.led_lambert_m
+    accept = np.clip(cos_pt, 0, None) ** pp.pt_cos_n
+    return pattern * accept / r2
+
+
+def pt_expected_from_pose(pp, g: dict[str, np.ndarray], R: np.ndarray,
+                          p: np.ndarray) -> np.ndarray:
+    """Noise-free, unquantised voltages (n, 4) of units ``g`` (see PT_GEOMETRY) at poses."""
+    irr_ref = 1.0 / pp.joint_length_m**2  # I*R normalisation: facing the LED at rest
+    drop = pp.drop_at_rest_v * g["pt_gain"] * _pt_irradiance(pp, g, R, p) / irr_ref
+    drop = drop + g["ambient"]
+    head = pp.vcc - pp.v_ce_sat
+    return pp.vcc - head * (1.0 - np.exp(-drop / head))  # photodarlington saturates
+
+
 @dataclass
 class PhototransistorParams:
     """Nominal design of the §3.2 sensor (SI units)."""
@@ -145,30 +175,18 @@ class PhototransistorFlexureModel(_OpticalFlexureModel):
         gain = (1 + r.normal(0, pp.led_gain_sd)) * (1 + r.normal(0, pp.pt_gain_sd, 4))
         self.pt_gain = np.clip(gain, 0.3, None)
         self.ambient = np.clip(pp.ambient_v + r.normal(0, pp.ambient_sd_v, 4), 0.0, None)
-        # I*R normalisation: a PT on the LED axis at the joint length, facing it, at rest
-        self._irr_ref = 1.0 / pp.joint_length_m**2
+
+    def geometry(self) -> dict[str, np.ndarray]:
+        """This unit's drawn geometry with a leading axis of 1 (`pt_expected_from_pose`)."""
+        return {k: getattr(self, k)[np.newaxis] for k in PT_GEOMETRY}
 
     def _irradiance(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Relative irradiance (n, 4) at the PTs for distal poses R (n,3,3), p (n,3)."""
-        pp = self.params
-        led = p + R @ self.led_pos  # (n, 3)
-        axis = R @ self.led_dir  # (n, 3)
-        d = self.pt_pos[None, :, :] - led[:, None, :]  # LED -> PT, (n, 4, 3)
-        r2 = np.sum(d * d, axis=-1)
-        u = d / np.sqrt(r2)[..., None]
-        cos_led = np.einsum("nkc,nc->nk", u, axis)
-        cos_pt = -np.einsum("nkc,kc->nk", u, self.pt_normal)
-        pattern = np.clip(cos_led, 0, None) ** pp.led_lambert_m
-        accept = np.clip(cos_pt, 0, None) ** pp.pt_cos_n
-        return pattern * accept / r2
+        return _pt_irradiance(self.params, self.geometry(), R, p)
 
     def expected_from_pose(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Noise-free, unquantised voltages (n, 4) for distal poses."""
-        pp = self.params
-        drop = pp.drop_at_rest_v * self.pt_gain * self._irradiance(R, p) / self._irr_ref
-        drop = drop + self.ambient
-        head = pp.vcc - pp.v_ce_sat
-        return pp.vcc - head * (1.0 - np.exp(-drop / head))  # photodarlington saturates
+        return pt_expected_from_pose(self.params, self.geometry(), R, p)
 
     def expected_batch(self, theta_xyz: np.ndarray) -> np.ndarray:
         """Noise-free voltages (n, 4) for Euler angles (n, 3) of a pure-moment pose."""
@@ -197,6 +215,34 @@ class PhototransistorFlexureModel(_OpticalFlexureModel):
 
 
 # ------------------------------------------------------------------ §3.3 optical fibres
+# One unit's drawn geometry (`FibreFlexureModel._build_unit`); leading axis as PT_GEOMETRY's.
+FIBRE_GEOMETRY = ("corner_x", "embed", "depth", "tip_offset", "gain", "ambient", "sigma")
+
+
+def fibre_spot_offset(fp, g: dict[str, np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Light-spot displacement (n, 4) across each PT pair [m] (p1, p2, d1, d2)."""
+    L = fp.joint_length_m
+    kx = d[:, [0, 0, 2, 2]] / L  # local flexion rate at that end, rad/m
+    kz = d[:, [1, 1, 3, 3]] / L  # local twist rate
+    # fibre tip slope in the pair's plane: bend over its embedded length + the shear of a
+    # fibre at lateral offset x under twist (a point at (x, z) moves by τ z x in y)
+    slope = kx * g["embed"] + kz * g["corner_x"]
+    return g["depth"] * np.tan(slope) + 0.5 * g["embed"] * slope + g["tip_offset"]
+
+
+def fibre_expected(fp, g: dict[str, np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Noise-free, unquantised voltages (n, 8) of units ``g`` for deformations d (n, 4)."""
+    u = fibre_spot_offset(fp, g, d)  # (n, 4)
+    sig = np.repeat(g["sigma"], 2, axis=-1)
+    pts = np.tile([fp.pt_half_spacing_m, -fp.pt_half_spacing_m], 4)  # PT a at +y, b at -y
+    uu = np.repeat(u, 2, axis=1)
+    ref_sigma = fp.fibre_radius_m + fp.cavity_depth_m * np.tan(np.arcsin(fp.fibre_na)) / 2
+    # Gaussian spot; its peak falls as the spot spreads (power conserved over sigma^2)
+    irr = np.exp(-((uu - pts) ** 2) / (2 * sig**2)) * (ref_sigma / sig) ** 2
+    ir = fp.peak_v * g["gain"] * irr + g["ambient"]
+    return fp.v_max * np.tanh(ir / fp.v_max)  # output saturates below the supply
+
+
 @dataclass
 class FibreParams:
     """Nominal design of the §3.3 sensor (SI units)."""
@@ -255,30 +301,19 @@ class FibreFlexureModel(_OpticalFlexureModel):
         # spot radius at the PT plane: fibre core plus the NA cone (Gaussian sigma)
         self.sigma = fp.fibre_radius_m + self.depth * np.tan(np.arcsin(fp.fibre_na)) / 2.0
 
+    def geometry(self) -> dict[str, np.ndarray]:
+        """This unit's drawn geometry with a leading axis of 1 (`fibre_expected`)."""
+        return {k: getattr(self, k)[np.newaxis] for k in FIBRE_GEOMETRY}
+
     def spot_offset(self, deformation: np.ndarray) -> np.ndarray:
         """Light-spot displacement (n, 4) across each PT pair [m] (p1, p2, d1, d2)."""
         d = np.asarray(deformation, dtype=float).reshape(-1, 4)
-        L = self.joint_length_m
-        kx = d[:, [0, 0, 2, 2]] / L  # local flexion rate at that end, rad/m
-        kz = d[:, [1, 1, 3, 3]] / L  # local twist rate
-        # fibre tip slope in the pair's plane: bend over its embedded length + the shear of a
-        # fibre at lateral offset x under twist (a point at (x, z) moves by τ z x in y)
-        slope = kx * self.embed + kz * self.corner_x
-        return self.depth * np.tan(slope) + 0.5 * self.embed * slope + self.tip_offset
+        return fibre_spot_offset(self.params, self.geometry(), d)
 
     def expected_batch(self, deformation: np.ndarray) -> np.ndarray:
         """Noise-free, unquantised voltages (n, 8)."""
-        fp = self.params
         d = _finite(deformation, (4,), "deformation").reshape(-1, 4)
-        u = self.spot_offset(d)  # (n, 4)
-        sig = np.repeat(self.sigma, 2)
-        pts = np.tile([fp.pt_half_spacing_m, -fp.pt_half_spacing_m], 4)  # PT a at +y, b at -y
-        uu = np.repeat(u, 2, axis=1)
-        ref_sigma = fp.fibre_radius_m + fp.cavity_depth_m * np.tan(np.arcsin(fp.fibre_na)) / 2
-        # Gaussian spot; its peak falls as the spot spreads (power conserved over sigma^2)
-        irr = np.exp(-((uu - pts) ** 2) / (2 * sig**2)) * (ref_sigma / sig) ** 2
-        ir = fp.peak_v * self.gain * irr + self.ambient
-        return fp.v_max * np.tanh(ir / fp.v_max)  # output saturates below the supply
+        return fibre_expected(self.params, self.geometry(), d)
 
     def _measure(self, v: np.ndarray) -> np.ndarray:
         fp = self.params

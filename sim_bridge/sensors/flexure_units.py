@@ -52,21 +52,47 @@ class FlexureSensorBank:
         self.units = [build_flexure_unit(sensor_type, s, rate_hz) for s in unit_seeds.values()]
         for unit, rng in zip(self.units, noise_rng.spawn(len(self.units)), strict=True):
             unit.rng = rng  # the unit is built; from now on only its noise draws from it
+        if any(u.params != self.units[0].params for u in self.units):
+            raise ConfigError("a flexure sensor bank's units share one nominal design")
+        self._geometry: dict[str, np.ndarray] | None = None
         n = self.units[0].n_channels if self.units else 0
         self.channels = tuple(f"{j}/{k}" for j in self.joints for k in range(n))
 
     def sample(self, theta_xyz: np.ndarray) -> np.ndarray:
-        """Joint angles (n_joints, 3) [θx flexion, θy lateral, θz twist] rad -> volts row."""
-        t = np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3)
+        """Joint angles (n_joints, 3) [θx flexion, θy lateral, θz twist] rad -> volts row.
+
+        Every unit in one vectorised pass (`_expected`); each unit's noise still comes from its
+        own stream, drawn in unit order, so this equals sampling the units one by one.
+        """
+        if not self.units:
+            return np.zeros(0)
+        clean = self._expected(np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3))
+        return np.concatenate([u._measure(clean[i:i + 1])[0] for i, u in enumerate(self.units)])
+
+    def _expected(self, t: np.ndarray) -> np.ndarray:
+        """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
+        from sim_bridge.sensors import flexure_optics as fo
+
+        if self._geometry is None:  # the units' drawn geometry, stacked once
+            keys = fo.FIBRE_GEOMETRY if self.sensor_type == "fibre" else fo.PT_GEOMETRY
+            self._geometry = {k: np.stack([getattr(u, k) for u in self.units]) for k in keys}
+        params = self.units[0].params
         if self.sensor_type == "fibre":
             # each simulated flexure is one lumped segment: a uniform rate along the joint
             from grasp_nodes.core.flexure_kinematics import deformation_from_segments
 
-            d = deformation_from_segments(t[:, None, :])
-            rows = [u.sample(d[i]) for i, u in enumerate(self.units)]
-        else:
-            rows = [u.sample(t[i]) for i, u in enumerate(self.units)]
-        return np.concatenate(rows) if rows else np.zeros(0)
+            d = fo._finite(deformation_from_segments(t[:, None, :]), (4,), "deformation")
+            return fo.fibre_expected(params, self._geometry, d)
+        from grasp_nodes.core.flexure_kinematics import (
+            constant_rate_pose,
+            euler_xyz_to_matrix,
+            matrix_to_rotvec,
+        )
+
+        t = fo._finite(t, (3,), "theta_xyz")
+        R, p = constant_rate_pose(matrix_to_rotvec(euler_xyz_to_matrix(t)),
+                                  params.joint_length_m)
+        return fo.pt_expected_from_pose(params, self._geometry, R, p)
 
 
 def calibrate_flexure_unit(sensor_type: str, unit_seed: int, n: int = CALIBRATION_SAMPLES):

@@ -23,7 +23,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.signal import lfilter
+
+from grasp_nodes.core.first_order_filter import first_order_iir
 
 # §2.2: 10 MΩ load resistor; capacitance of the DT1-028K from the MSI data sheet (assumption).
 LOAD_RESISTANCE_OHM = 10e6
@@ -80,8 +81,9 @@ class PiezoFilmModel:
         steps = np.diff(forces, axis=0, prepend=self._last_force[np.newaxis, :])
         drive = -self.sensitivity_v_per_n * steps
         # v[k] = a*v[k-1] + drive[k]  ->  lfilter(b=[1], a=[1, -a]) with state a*v[-1]
+        # (first_order_iir: the same arithmetic without importing scipy.signal)
         zi = (self._a * self._v)[np.newaxis, :]
-        clean, zf = lfilter([1.0], [1.0, -self._a], drive, axis=0, zi=zi)
+        clean, zf = first_order_iir(1.0, -self._a, drive, zi=zi)
         self._v = zf[0] / self._a
         self._last_force = forces[-1].copy()
         noise = self.rng.normal(0.0, self.noise_v_rms, size=clean.shape)
