@@ -8,7 +8,8 @@ no arm PID, hand actuation, contact query or sensors counted). Measured: SimWorl
 control, hand actuation and every sensor (piezo / taxels / encoders / servos / flexure / F/T).
 (Stepping the scene with nothing driving it is not the same scene: the arm falls and the grasp
 opens; holding it with pybullet's built-in motors adds solver rows and is slower than ours.)
-Target (task brief): ratio >= 0.5.
+Target (issue #17): ratio >= 0.8. Each figure twice: wall time, and the thread's CPU time
+(robust against other processes on a shared machine).
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np
-import pybullet as p
 
 from grasp_nodes.core.errors import SpecError
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
@@ -55,30 +55,35 @@ def _commands(world: SimWorld, n_ticks: int) -> list[ControlCmd]:
     return cmds
 
 
-def _time_full(world: SimWorld, n_ticks: int) -> float:
+def _time_full(world: SimWorld, n_ticks: int) -> np.ndarray:
+    """[wall s, CPU s] of the scene's ticks."""
     cmds = _commands(world, n_ticks)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for cmd in cmds:
         world.step_control_tick(cmd)
-    return time.perf_counter() - t0
+    return np.array([time.perf_counter() - t0, time.thread_time() - c0])
 
 
-def _time_stepping_only(world: SimWorld, n_ticks: int) -> float:
-    """Replay the same (deterministic) trajectory, summing only the stepSimulation time."""
+def _time_stepping_only(world: SimWorld, n_ticks: int) -> np.ndarray:
+    """Replay the same (deterministic) trajectory, summing only the stepSimulation time
+    ([wall s, CPU s])."""
+    import pybullet as p  # after sim_bridge.world: imported with its banner silenced
+
     original = p.stepSimulation
-    spent = [0.0]
+    spent = np.zeros(2)
 
     def timed(*args, **kwargs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         original(*args, **kwargs)
         spent[0] += time.perf_counter() - t0
+        spent[1] += time.thread_time() - c0
 
     p.stepSimulation = timed
     try:
         _time_full(world, n_ticks)
     finally:
         p.stepSimulation = original
-    return spent[0]
+    return spent
 
 
 def run() -> dict:
@@ -98,20 +103,23 @@ def run() -> dict:
         world.close()
     sim_time = n_steps * cfg.physics_dt
     rtf_full, rtf_bare, rtf_ctrl = sim_time / full, sim_time / bare, sim_time / control_only
-    return {
-        "sim_realtime_factor_all_sensors": {
-            "value": rtf_full, "unit": "x real time", "baseline": rtf_bare,
-            "ratio": rtf_full / rtf_bare,
-            "note": f"{hand} scene, {sim_time:.1f} s sim at {1 / cfg.physics_dt:.0f} Hz; "
-                    "baseline = stepSimulation time alone on the same trajectory; "
-                    "target ratio >= 0.5",
-        },
-        "sim_realtime_factor_control_only": {
-            "value": rtf_ctrl, "unit": "x real time", "baseline": rtf_bare,
-            "ratio": rtf_ctrl / rtf_bare,
-            "note": "arm PID + hand actuation + contact query, sensors off",
-        },
-    }
+    scene = f"{hand} scene, {sim_time:.1f} s sim at {1 / cfg.physics_dt:.0f} Hz"
+    out = {}
+    # wall time (the figure of record) and this thread's CPU time (the same ratio without the
+    # waiting for a core that other work on a shared machine adds to wall time)
+    for k, suffix, clock in ((0, "", "wall"), (1, "_cpu", "CPU")):
+        out[f"sim_realtime_factor_all_sensors{suffix}"] = {
+            "value": rtf_full[k], "unit": "x real time", "baseline": rtf_bare[k],
+            "ratio": rtf_full[k] / rtf_bare[k],
+            "note": f"{scene}; {clock} time; baseline = stepSimulation time alone on the same "
+                    "trajectory; target ratio >= 0.8 (issue #17)",
+        }
+        out[f"sim_realtime_factor_control_only{suffix}"] = {
+            "value": rtf_ctrl[k], "unit": "x real time", "baseline": rtf_bare[k],
+            "ratio": rtf_ctrl[k] / rtf_bare[k],
+            "note": f"arm PID + hand actuation + contact query, sensors off; {clock} time",
+        }
+    return out
 
 
 if __name__ == "__main__":

@@ -26,14 +26,22 @@ FRESH = ("import json, sys\nfrom grasp_nodes.experiments.trial import run_trial\
          f"r = run_trial(*{TRIAL!r}, **{KW!r})\nprint(json.dumps(r['duration_s']))\n")
 
 
-def _fresh_process() -> tuple[float, float]:
+def _fresh_process() -> tuple[float, float, float]:
+    """(wall s, CPU s, simulated s) of a fresh process running the trial."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", FRESH], cwd=ROOT, capture_output=True,
                          text=True, check=True, timeout=600)
-    return time.perf_counter() - t0, float(out.stdout.strip().splitlines()[-1])
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, float(out.stdout.strip().splitlines()[-1])
 
 
-def _warm_worker() -> tuple[float, float]:
+def _warm_worker() -> tuple[float, float, float]:
+    """(wall s, CPU s, simulated s) of the trial in a warm worker (world reuse on)."""
     from grasp_nodes.experiments.trial import run_trial
     from sim_bridge import world_pool
 
@@ -41,28 +49,32 @@ def _warm_worker() -> tuple[float, float]:
     world_pool.enable_reuse()
     try:
         run_trial(*TRIAL, **KW)  # warm-up: imports done, world connected
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sim = run_trial(*TRIAL, **KW)["duration_s"]
-        return time.perf_counter() - t0, float(sim)
+        return time.perf_counter() - t0, time.process_time() - c0, float(sim)
     finally:
         if not was_on:
             world_pool.close_all()
 
 
 def run() -> dict:
-    fresh_wall, fresh_sim = _fresh_process()
-    warm_wall, warm_sim = _warm_worker()
-    if abs(fresh_sim - warm_sim) > 1e-9:
-        raise RuntimeError(f"the trial differs: {fresh_sim} s fresh vs {warm_sim} s warm")
-    per_fresh, per_warm = fresh_wall / fresh_sim, warm_wall / warm_sim
-    return {
-        "trial_wall_per_sim_second": {
-            "value": per_warm, "unit": "s wall / s sim", "baseline": per_fresh,
+    fresh = _fresh_process()
+    warm = _warm_worker()
+    if abs(fresh[2] - warm[2]) > 1e-9:
+        raise RuntimeError(f"the trial differs: {fresh[2]} s fresh vs {warm[2]} s warm")
+    sim = warm[2]
+    out = {}
+    # wall time (the figure of record) and CPU time (without the waiting for a core that other
+    # work on a shared machine adds)
+    for k, suffix, clock in ((0, "", "wall"), (1, "_cpu", "CPU")):
+        per_fresh, per_warm = fresh[k] / sim, warm[k] / sim
+        out[f"trial_wall_per_sim_second{suffix}"] = {
+            "value": per_warm, "unit": f"s {clock} / s sim", "baseline": per_fresh,
             "ratio": per_fresh / per_warm,
-            "note": f"{TRIAL[0]} sdm {TRIAL[1]}, {warm_sim:.2f} s simulated: warm long-lived "
-                    "worker (world reuse) vs a fresh process (imports + trial, baseline); "
-                    "target ratio >= 2"},
-    }
+            "note": f"{TRIAL[0]} sdm {TRIAL[1]}, {sim:.2f} s simulated, {clock} time: warm "
+                    "long-lived worker (world reuse) vs a fresh process (imports + trial, "
+                    "baseline); target ratio >= 2"}
+    return out
 
 
 if __name__ == "__main__":
