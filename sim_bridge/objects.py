@@ -39,6 +39,7 @@ import pybullet as p
 import yaml
 
 from grasp_nodes.core.errors import ConfigError, SpecError
+from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge.sensors.force_torque import ForceTorqueSensorModel
 
 PRIMITIVE_DIMS = {"box": ("x", "y", "z"), "cylinder": ("r", "h"), "sphere": ("r",)}
@@ -220,7 +221,7 @@ def _parse_compound_file(keys: dict[str, str], spec: str) -> ObjectSpec:
         raise SpecError(f"compound spec {spec!r} needs path=FILE.yaml")
     path = Path(keys["path"]).expanduser()
     try:
-        entry = yaml.safe_load(path.read_text())
+        entry = safe_load(path.read_text())  # libyaml (#17)
     except (OSError, yaml.YAMLError) as exc:
         raise SpecError(f"cannot read compound {path}: {exc}") from exc
     if not isinstance(entry, dict) or entry.get("shape") != "compound":
@@ -307,7 +308,7 @@ def load_object_catalog(path: str | os.PathLike | None = None) -> dict[str, Obje
     """Read config/objects.yaml (or `path`) into {name: ObjectSpec}. Bad file -> ConfigError."""
     path = Path(path) if path is not None else DEFAULT_CATALOG
     try:
-        data = yaml.safe_load(path.read_text())
+        data = safe_load(path.read_text())  # libyaml (#17)
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"cannot read object catalog {path}: {exc}") from exc
     if not isinstance(data, dict) or not isinstance(data.get("objects"), dict):

@@ -37,6 +37,7 @@ import yaml
 
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_port import ControlCmd, JointSample, SampleBatch, SensorBatch
+from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge import objects
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_urdf_parts, validate_arm_cmd
 from sim_bridge.hands.base import SimHand, create_hand
@@ -77,7 +78,7 @@ class SimConfig:
         data: dict = {}
         if path.exists():
             try:
-                data = yaml.safe_load(path.read_text()) or {}
+                data = safe_load(path.read_text()) or {}  # libyaml: ~100x faster (#17)
             except yaml.YAMLError as exc:
                 raise ConfigError(f"{path}: {exc}") from exc
         sim = dict(data.get("sim", {}))
