@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +34,21 @@ import yaml
 from grasp_nodes.core.errors import ConfigError, SpecError
 from grasp_nodes.core.hand_port import HandInfo, LinkInfo
 
-HANDS_DIR = Path(__file__).resolve().parents[2] / "config" / "hands"
+
+def hands_dir() -> Path:
+    """config/hands of the source tree, else of an installed package (share/grasp_nodes/...,
+    under sys.prefix or an AMENT_PREFIX_PATH entry: where colcon installs it)."""
+    source = Path(__file__).resolve().parents[2] / "config" / "hands"
+    ament = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    prefixes = [sys.prefix, *filter(None, ament)]
+    for path in [source, *(Path(p) / "share" / "grasp_nodes" / "config" / "hands"
+                           for p in prefixes)]:
+        if path.is_dir():
+            return path
+    return source  # missing: load_hand_description names it in its error
+
+
+HANDS_DIR = hands_dir()
 STIFF_SUFFIX = "_stiff"
 NOTE_KEYS = ("source", "sources", "notes")  # prose in a description, not parameters
 COMMON_KEYS = ("model", "fingers", "arm", "arm_start", *NOTE_KEYS)
@@ -217,6 +233,8 @@ def load_hand_description(name: str, overrides: Mapping | None = None,
     """
     base, _ = split_hand_name(name)
     if path is None:
+        if not HANDS_DIR.is_dir():
+            raise ConfigError(f"no hand descriptions: {HANDS_DIR} is missing")
         path = HANDS_DIR / f"{base}.yaml"
         if not path.exists():
             raise SpecError(f"unknown hand {name!r}; known: {list(known_hands())} (+ '_stiff')")
