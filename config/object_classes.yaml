@@ -220,7 +220,7 @@ basins:
     source: >-
       computed per object (basin_rules): the preshaped tips (free_fingertip at
       surface_grasp.preshape_travel_m, 52 mm) land on the table beside the object,
-      |u| <= min(52 mm - a/2, a/2) - e (the opposing tips are sure to reach only the palm centre); every finger's strip across the palm meets the object (the skill
+      |u| <= min(52 mm - a/2, a/2 - reach) - e, reach = innermost point of the far tip's free path within the skill's 80 mm lift budget (basin_rules.far_reach: 69 mm past the palm centre); every finger's strip across the palm meets the object (the skill
       catches only when all three touch), |v| <= b/2 - 13 mm - e; e = 9 mm (Baxter offset +
       backlash, config/sim.yaml)
   open_hand_enclose:
@@ -228,7 +228,7 @@ basins:
     frame: grasp
     source: >-
       computed per object (basin_rules): the open tips (free_fingertip at zero travel, 90.5 mm)
-      start outside the object, |u| <= min(90.5 mm - a/2, a/2) - e (the opposing tips are sure to reach only the palm centre); every finger's strip meets the
+      start outside the object, |u| <= min(90.5 mm - a/2, a/2 - reach) - e, reach = innermost point of the far tip's free path while below the object's top at the pre-grasp palm height (basin_rules.far_reach); every finger's strip meets the
       object, |v| <= b/2 - 13 mm - e; e = 9 mm
   pinch_bracket:
     rule: pinch_bracket
@@ -236,7 +236,7 @@ basins:
     source: >-
       computed per object (basin_rules): the two pinching tips (bases at palm z +-25 mm,
       free_fingertip at pinch_grasp.preshape_travel_m) land on both sides of the object,
-      |u| <= min(r_pinch - a/2, a/2) - e; the pads (24 mm) stay on the object or over its centre,
+      |u| <= min(r_pinch - a/2, a/2 - reach) - e (r_pinch 20.6 mm; reach: the far tip's free path below the object's top); the pads (24 mm) stay on the object or over its centre,
       |v| <= max(b, 24 mm)/2 - e; e = 9 mm
   assumed_fingerwalk:
     frame: object
