@@ -37,6 +37,14 @@ CLASS_OBJECTS = {
                             "box:x=0.03,y=0.1,z=0.04",
                             "box:x=0.04,y=0.09,z=0.03,mass=0.1",
                             "cylinder:r=0.04,h=0.03,mass=0.1"],
+    # §6.3.3: a three-finger grasp takes them and their profile does not block the walker.
+    # What these exercise today: objects ~65 mm wide or more, which the first three-finger
+    # close already takes on the proximal links (Alg. 4's until-condition at once), then the
+    # lift; no object narrower than that is walked in (docs/status.md, issue #18)
+    "fingerwalk": ["box:x=0.0738,y=0.069,z=0.0703,mass=0.04,mu=0.79",
+                   "box:x=0.0786,y=0.0747,z=0.0751,mass=0.07,mu=0.46,yaw=1.487",
+                   "box:x=0.075,y=0.065,z=0.1,mass=0.15,mu=0.5,yaw=0.4",
+                   "cylinder:r=0.0384,h=0.11,mass=0.344,mu=0.4,yaw=1.951"],
     # §2.4: what the 100 mm grasper takes, standing on the F/T mount
     "reactive_align_grasp": ["cylinder:r=0.03,h=0.15,mass=0.15",
                              "box:x=0.06,y=0.04,z=0.15,mass=0.2",
