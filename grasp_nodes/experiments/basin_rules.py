@@ -122,8 +122,8 @@ class ObjectBasin:
     u: tuple[float, float]
     v: tuple[float, float]
     axis_yaw: float  # world yaw of +u
-    a_m: float  # object extent along u
-    b_m: float  # object extent along v
+    a_m: float | None  # object extent along u (None: not used by a measured grid)
+    b_m: float | None  # object extent along v
     derivation: str  # the numbers that went in
     nominal_inside: bool = True  # False: a margin is negative, the basin is empty outright
 
@@ -256,7 +256,7 @@ def object_basin(basin, skill: str, hand: str, obj) -> ObjectBasin:
 
     if basin.rule in (None, "measured"):
         return ObjectBasin(basin.rule or "static", basin.frame, tuple(basin.x), tuple(basin.y),
-                           0.0, float("nan"), float("nan"), "as measured / assumed (source)")
+                           0.0, None, None, "as measured / assumed (source)")
     if basin.rule not in GRASP_RULES:
         raise ConfigError(f"basin {basin.name!r}: unknown rule {basin.rule!r} ({RULES})")
     axis = closing_axis_yaw(obj.length_m, obj.width_m, obj.yaw_rad)

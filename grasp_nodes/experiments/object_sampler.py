@@ -59,7 +59,9 @@ class SampledObject:
     footprint_m: tuple[tuple[float, float], ...] = ()
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["footprint_m"] = [list(pt) for pt in self.footprint_m]  # as JSON gives it back
+        return d
 
 
 def stable_key(text: str) -> int:
