@@ -79,7 +79,7 @@ def test_unknown_hand_and_missing_file_are_named():
         hd.hand_info("robotiq")
     with pytest.raises(SpecError):
         hd.hand_info("")
-    with pytest.raises(ConfigError, match="no_such.yaml"):
+    with pytest.raises(ConfigError, match=r"no_such\.yaml"):
         hd.load_hand_description("sdm", path=Path("/nonexistent/no_such.yaml"))
 
 

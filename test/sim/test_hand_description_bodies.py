@@ -8,6 +8,8 @@ collision boxes, the channels the world publishes) and compared with the descrip
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pybullet as p
 import pytest
@@ -69,7 +71,7 @@ def test_links_pads_and_taxels_of_the_bodies_are_the_description(built):
             assert any(strip == pytest.approx(span, abs=TOL) for span in spans), lk.name
     for finger, links in by_finger.items():  # a link ends where the next one's joint sits
         links.sort(key=lambda lk: lk.index)
-        for lk, nxt in zip(links, links[1:], strict=False):
+        for lk, nxt in itertools.pairwise(links):
             (a, _), (b, _) = _frame(world, lk.name), _frame(world, nxt.name)
             assert np.linalg.norm(b - a) == pytest.approx(lk.length_m, abs=1e-6), finger
     pads = tuple(lk.piezo_pad for lk in info.links if lk.piezo_pad)
