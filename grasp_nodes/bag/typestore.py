@@ -175,6 +175,7 @@ def split_schema(msgtype: str, schema_text: str) -> dict[str, str]:
 
 def decoding_store(msgtypes: list[str] | None = None, schemas: dict[str, str] | None = None):
     """A rosbags Typestore knowing `msgtypes` (from installed .msg) and/or embedded `schemas`."""
+    # rosbags only for bags decoded without rclpy (start-up time of the recorder/player nodes)
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.EMPTY)

@@ -158,6 +158,7 @@ _COLOURS = {0: "#d9d9d9", 1: "#ffffff", 2: "#f4a261", 3: "#d62828"}
 
 def plot_map(sweeper: SpaceSweeper, path: str | os.PathLike, title: str = "") -> None:
     """PNG of the map: 2D leaves as coloured squares; 3D non-empty nodes as a scatter."""
+    # matplotlib only when a plot is asked for (~2.5 s of import; the mapper never plots)
     import matplotlib
 
     matplotlib.use("Agg")
