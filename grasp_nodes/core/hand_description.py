@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,21 +29,14 @@ from typing import Any, ClassVar
 
 import yaml
 
+from grasp_nodes.core.config_files import config_dir
 from grasp_nodes.core.errors import ConfigError, SpecError
 from grasp_nodes.core.hand_port import HandInfo, LinkInfo
 
 
 def hands_dir() -> Path:
-    """config/hands of the source tree, else of an installed package (share/grasp_nodes/...,
-    under sys.prefix or an AMENT_PREFIX_PATH entry: where colcon installs it)."""
-    source = Path(__file__).resolve().parents[2] / "config" / "hands"
-    ament = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
-    prefixes = [sys.prefix, *filter(None, ament)]
-    for path in [source, *(Path(p) / "share" / "grasp_nodes" / "config" / "hands"
-                           for p in prefixes)]:
-        if path.is_dir():
-            return path
-    return source  # missing: load_hand_description names it in its error
+    """config/hands of the source tree, else of an installed package (core/config_files)."""
+    return config_dir("hands")
 
 
 HANDS_DIR = hands_dir()
