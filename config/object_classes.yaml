@@ -20,7 +20,7 @@ hands:
         value: 0.39
         source: >-
           §5.2 eq. 5.1, m_max = 2 k dx_max / g at the nominal dx_max = 15 mm, with the model's
-          fingertip stiffness k = 126 N/m (config/hand_ihy.yaml; the table `grasp budget`
+          fingertip stiffness k = 126 N/m (config/hands/ihy.yaml; the table `grasp budget`
           prints, grasp_nodes.experiments.presets.hand_mass_range)
       power:
         value: 1.5
@@ -80,7 +80,7 @@ classes:
     width_m:
       value: [0.022, 0.086]
       source: >-
-        min: the finger width 22 mm (config/hand_ihy.yaml geometry.finger_width; §6.3.2 'the
+        min: the finger width 22 mm (config/hands/ihy.yaml geometry.finger_width; §6.3.2 'the
         Surface Grasp cannot grasp objects smaller than the width of the fingers'); max
         derived: the preshaped fingertips (surface_grasp.preshape_travel_m = 4 mm) have their
         inner edges 52 mm from the palm centre (ihy_common.free_fingertip); less the Baxter
@@ -90,7 +90,7 @@ classes:
       value: [0.046, 0.15]
       source: >-
         min derived (session 3): the skill catches only when all three fingers touch, and f0 /
-        f1 sit 25 mm either side of the thumb, 22 mm wide (config/hand_ihy.yaml finger_z,
+        f1 sit 25 mm either side of the thumb, 22 mm wide (config/hands/ihy.yaml finger_z,
         finger_width): an object must reach 14 mm to each side, plus the Baxter arm's 9 mm
         error (config/sim.yaml): 2 x 23 mm (was 22 mm: a cylinder 30 mm across, 30 mm tall,
         was missed at the nominal pose, 'f0, f1, f2 closed to the stop', a 40 mm one held);
@@ -99,7 +99,7 @@ classes:
       value: [0.005, 0.11]
       source: >-
         issue #18 / §6.3.1: 'from a few mm tall' (5 mm assumed) 'up to about a finger length'
-        (proximal 65 + distal 45 mm, config/hand_ihy.yaml)
+        (proximal 65 + distal 45 mm, config/hands/ihy.yaml)
 
   pinch:
     summary: "small objects on a surface, narrower than a finger"
@@ -109,7 +109,7 @@ classes:
     shapes: [box, cylinder, sphere, mesh]
     width_m:
       value: [0.005, 0.022]
-      source: "§6.3.2: narrower than a finger (22 mm, config/hand_ihy.yaml); 5 mm assumed"
+      source: "§6.3.2: narrower than a finger (22 mm, config/hands/ihy.yaml); 5 mm assumed"
     length_m:
       value: [0.005, 0.08]
       source: >-
@@ -117,7 +117,7 @@ classes:
         fingertips under their own weight (§6.3.2)
     height_m:
       value: [0.005, 0.045]
-      source: "assumed: up to the distal link (45 mm, config/hand_ihy.yaml) the tips pinch"
+      source: "assumed: up to the distal link (45 mm, config/hands/ihy.yaml) the tips pinch"
 
   open_hand:
     summary: "objects that fit inside the open hand (spherical fingertip grasp)"
@@ -131,7 +131,7 @@ classes:
       source: >-
         min assumed: a finger width (narrower objects are the pinch's); max assumed: about
         the 115 mm tape roll of §5.4.3 and the 107 mm cylinder of §5.4.4; the open tips are
-        194 mm apart (config/hand_ihy.yaml open_splay 0.60), leaving room for the offsets
+        194 mm apart (config/hands/ihy.yaml open_splay 0.60), leaving room for the offsets
     length_m:
       value: [0.022, 0.12]
       source: "as width_m"

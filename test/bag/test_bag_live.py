@@ -247,8 +247,11 @@ def test_player_services_and_clock(env, recorded, procs):
         assert call(cli["resume"], Trigger.Request()).success
         spin_for(20.0, lambda: len(got) >= n)
         assert len(got) == n
-        # the remaining ~3 s of bag at 4x take ~0.75 s
-        assert got[-1] - t_resume == pytest.approx(3.0 / 4, abs=0.4)
+        # The remaining ~3 s of bag at 4x take ~0.75 s. The player paces by sleeping, so it is
+        # never ahead of 4x; a loaded machine (xdist on 2 cores) only makes it late, so the upper
+        # bound is what 1x would take: the rate did change, without a tight wall-clock bound.
+        elapsed = got[-1] - t_resume
+        assert 3.0 / 4 - 0.15 <= elapsed < 3.0, elapsed
         assert clocks == sorted(clocks)  # /clock never runs backwards
         player.communicate(timeout=20)
         assert player.returncode == 0

@@ -34,7 +34,7 @@ def test_thesis_grids():
 
 @pytest.mark.unit
 def test_wrench_bound_from_geometry():
-    # catalog: allen wrench 114.5 mm long (§6.3.1); config/hand_ihy.yaml finger width 22 mm
+    # catalog: allen wrench 114.5 mm long (§6.3.1); config/hands/ihy.yaml finger width 22 mm
     length = presets._object_length("allen_wrench")
     assert length == pytest.approx(0.1145)
     w = presets._ihy_cfg()["geometry"]["finger_width"]
@@ -68,10 +68,6 @@ def test_ch5_forces_puts_the_cylinder_on_the_ft_mount():
 
 
 @pytest.mark.integration
-@pytest.mark.xfail(reason="failed at the end of session 3 on the loaded machine, cause not yet "
-                   "found (after the i-HY pre-grasp height/yaw changes and #16's input bounds); "
-                   "open item in the session note: investigate, then remove this mark",
-                   strict=False)
 def test_reproduce_ch5_forces_quick_reports_three_forces(tmp_path):
     import re
 

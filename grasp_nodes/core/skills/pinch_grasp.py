@@ -43,7 +43,7 @@ class PinchGrasp(DescendingIhySkill):
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "pinch_x_m": Param(0.035, 0.0, 0.1, "palm x of the f0/f1 bases where the pinch "
-                           "closes (config/hand_ihy.yaml geometry.finger_x)"),
+                           "closes (config/hands/ihy.yaml geometry.finger_x)"),
         "preshape_travel_m": Param(0.006, 0.0, 0.045, "f0/f1 partly closed: r_prox x "
                                    "open_splay = 10 mm x 0.6 rad puts the proximal links "
                                    "vertical (gap between the tips ~34 mm)"),
