@@ -32,6 +32,7 @@ import yaml
 from grasp_nodes.core.config_files import config_dir
 from grasp_nodes.core.errors import ConfigError, SpecError
 from grasp_nodes.core.hand_port import HandInfo, LinkInfo
+from grasp_nodes.core.yaml_load import safe_load
 
 
 def hands_dir() -> Path:
@@ -76,7 +77,7 @@ def deep_merge(base: Mapping, override: Mapping) -> dict:
 def read_description_file(path: Path) -> dict:
     """The mapping in a description file; ConfigError if it is missing or not YAML."""
     try:
-        data = yaml.safe_load(Path(path).read_text())
+        data = safe_load(Path(path).read_text())  # libyaml: ~100x the pure-Python parse
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"hand description {path}: {exc}") from exc
     if not isinstance(data, dict):
