@@ -35,6 +35,12 @@ def workspace(tmp_path_factory):
     return ws, env
 
 
+# The module's workspace fixture builds the C++ interfaces (colcon, ~3 min quiet, 18 min at load
+# 10): the suite-wide 300 s limit would cut the build, not catch a hang; the build's own
+# subprocess timeout (900 s) does that.
+pytestmark = pytest.mark.timeout(960)
+
+
 def _in_prefix(ws: Path, env: dict, command: str, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(["sh", "-c", f". install/setup.sh && {command}"], cwd=ws, env=env,
                           capture_output=True, text=True, **kw)
