@@ -10,6 +10,14 @@ STAMPS   := $(VENV)/.stamps
 IFACE_BUILD := build/grasp_interfaces
 MSG_FILES := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv) msg_defs/CMakeLists.txt msg_defs/package.xml
 PYTEST_ARGS ?=
+# Opt-in parallel run: `make test PYTEST_XDIST="-n 2 --dist loadfile"` (each worker claims its
+# own ROS domain in test/conftest.py; loadfile keeps a module's shared graph on one worker).
+# Not the default yet: its first full run (session 4, at load 10) is still being triaged.
+PYTEST_XDIST ?=
+# This machine's environment sets PYTHONDONTWRITEBYTECODE=1: then every test process and every
+# node a test launches recompiles the package from source and pytest re-rewrites every test
+# module's asserts (~20 s of a collection). Bytecode caches are wanted here.
+unexport PYTHONDONTWRITEBYTECODE
 DEMO_OUT ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: setup test test-unit test-integration demo bench lint lock clean
@@ -47,13 +55,13 @@ $(STAMPS)/editable: $(STAMPS)/interfaces setup.py setup.cfg package.xml
 	@touch $@
 
 test: setup
-	@$(PY) -m pytest -q $(PYTEST_ARGS)
+	@$(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 test-unit: setup
-	@$(PY) -m pytest -q -m unit $(PYTEST_ARGS)
+	@$(PY) -m pytest -q -m unit $(PYTEST_XDIST) $(PYTEST_ARGS)
 
 test-integration: setup
-	@$(PY) -m pytest -q -m integration $(PYTEST_ARGS)
+	@$(PY) -m pytest -q -m integration $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 demo: setup
 	@$(VENV)/bin/grasp demo --record $(DEMO_OUT)
