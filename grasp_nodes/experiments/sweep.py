@@ -321,6 +321,17 @@ class _Worker:
     args: tuple | None = None  # the task it runs now (None = idle)
 
 
+def _process_context(start_method: str, preload: Iterable[str]):
+    """The multiprocessing context of `start_method`; ConfigError for an unknown one."""
+    if start_method not in START_METHODS:
+        raise ConfigError(f"unknown start method {start_method!r}; "
+                          f"start methods: {', '.join(START_METHODS)}")
+    ctx = get_context(start_method)
+    if start_method == "forkserver":  # the server imports once; each process forks from it
+        ctx.set_forkserver_preload(list(preload))
+    return ctx
+
+
 class _LocalExecutor:
     """Up to `workers` long-lived worker processes (one per core), each importing the
     simulator once and running one trial after the other on its reused pybullet worlds
@@ -329,14 +340,9 @@ class _LocalExecutor:
     ``reuse=False``: the old behaviour, one fresh process per trial (`_FreshProcessExecutor`)."""
 
     def __init__(self, workers: int, start_method: str = "spawn", preload: Iterable[str] = ()):
-        if start_method not in START_METHODS:
-            raise ConfigError(f"unknown start method {start_method!r}; "
-                              f"start methods: {', '.join(START_METHODS)}")
         self.workers = workers
-        self._ctx = get_context(start_method)
         self._preload = tuple(dict.fromkeys([__name__, *preload]))
-        if start_method == "forkserver":  # the server imports once; each worker forks from it
-            self._ctx.set_forkserver_preload(list(self._preload))
+        self._ctx = _process_context(start_method, self._preload)
         self._pool: list[_Worker] = []
 
     def _spawn(self) -> _Worker:
@@ -406,13 +412,8 @@ class _FreshProcessExecutor:
     trial's error; the other trials go on."""
 
     def __init__(self, workers: int, start_method: str = "spawn", preload: Iterable[str] = ()):
-        if start_method not in START_METHODS:
-            raise ConfigError(f"unknown start method {start_method!r}; "
-                              f"start methods: {', '.join(START_METHODS)}")
         self.workers = workers
-        self._ctx = get_context(start_method)
-        if start_method == "forkserver":  # the server imports once; each trial forks from it
-            self._ctx.set_forkserver_preload([__name__, *preload])
+        self._ctx = _process_context(start_method, (__name__, *preload))
         self._running: dict = {}  # result connection -> (process, args)
 
     def _start(self, fn: Callable, args: tuple) -> None:
