@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from no_simulator import REFUSE_PYBULLET
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("grasp_nodes", "sim_bridge")
@@ -22,16 +23,7 @@ CONTRACTS = ROOT / ".importlinter"
 
 # Run in a fresh interpreter: a finder refuses pybullet (and so sim_bridge, whose package
 # imports it), then every module named on the command line is imported.
-WITHOUT_PYBULLET = """
-import importlib, sys
-
-class NoPybullet:
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] == "pybullet":
-            raise ImportError(f"{name} is made unimportable by test_layers")
-        return None
-
-sys.meta_path.insert(0, NoPybullet())
+WITHOUT_PYBULLET = REFUSE_PYBULLET + """
 failed = {}
 for name in sys.argv[1:]:
     try:

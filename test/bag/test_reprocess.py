@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from no_simulator import REFUSE_PYBULLET
 from rosbags.highlevel import AnyReader
 
 from grasp_nodes.bag.recorder import TopicSelection
@@ -249,16 +250,7 @@ def _reprocessed(env, bag: Path, tmp_path: Path) -> Path:
 # A node process whose interpreter cannot import pybullet (a finder refuses it, and so
 # sim_bridge, whose package imports it): a graph on a real hand needs no simulator installed
 # (issue #12 part 1). argv: module, then the node's ROS arguments.
-NO_SIMULATOR_NODE = """
-import importlib, sys
-
-class NoPybullet:
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] == "pybullet":
-            raise ImportError(f"{name} is made unimportable by this test")
-        return None
-
-sys.meta_path.insert(0, NoPybullet())
+NO_SIMULATOR_NODE = REFUSE_PYBULLET + """
 module = importlib.import_module(sys.argv[1])
 loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("pybullet", "sim_bridge"))
 print(sys.argv[1], "imported; simulator modules loaded:", loaded or "none", flush=True)
