@@ -8,7 +8,15 @@ PY       := $(VENV)/bin/python
 PIP      := $(PY) -m pip --disable-pip-version-check -q
 STAMPS   := $(VENV)/.stamps
 IFACE_BUILD := build/grasp_interfaces
-MSG_FILES := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv) msg_defs/CMakeLists.txt msg_defs/package.xml
+IFACE_TOOLS := msg_defs/build_into_venv.sh msg_defs/cmake/pip_wheel_fixup.cmake
+MSG_FILES := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv msg_defs/action/*.action) msg_defs/CMakeLists.txt msg_defs/package.xml
+# Stand-ins for distro interface packages (msg_defs/compat/<name>, only the types used here,
+# definitions identical to upstream). Each is built into the venv only when `import <name>`
+# fails, so in a ROS environment the distro's package is used; the `.ours` stamp remembers
+# that the venv's copy is ours, so an edited definition is rebuilt rather than taken for the
+# environment's.
+COMPAT_PKGS := tf2_msgs control_msgs
+COMPAT_STAMPS := $(COMPAT_PKGS:%=$(STAMPS)/compat-%)
 PYTEST_ARGS ?=
 # Two workers (each claims its own ROS domain in test/conftest.py; loadfile keeps a module's
 # shared graph on one worker). Measured on a clean clone, load ~3 (session 5): 27.3 min for the
@@ -37,18 +45,24 @@ $(STAMPS)/requirements: $(STAMPS)/venv requirements.lock
 	@$(PY) -c "import rclpy, pybullet, numpy, rosbags, mcap" 
 	@touch $@
 
-$(STAMPS)/interfaces: $(STAMPS)/requirements $(MSG_FILES)
+$(STAMPS)/interfaces: $(STAMPS)/requirements $(MSG_FILES) $(IFACE_TOOLS)
 	@echo "[setup] building grasp_interfaces (msg_defs/) into $(VENV)"
-	@command -v cmake >/dev/null || $(PIP) install cmake
-	@V=$$(cd $(VENV) && pwd); mkdir -p $(IFACE_BUILD) && cd $(IFACE_BUILD) && \
-	  AMENT_PREFIX_PATH=$$V PATH=$$V/bin:$$PATH cmake $(CURDIR)/msg_defs -DCMAKE_PREFIX_PATH=$$V \
-	    -DCMAKE_INSTALL_PREFIX=$$V -DPython3_EXECUTABLE=$$V/bin/python -DBUILD_TESTING=OFF \
-	    > cmake.log 2>&1 || { tail -n 30 cmake.log; exit 1; }; \
-	  AMENT_PREFIX_PATH=$$V PATH=$$V/bin:$$PATH $(MAKE) -j2 install > make.log 2>&1 || { tail -n 30 make.log; exit 1; }
-	@$(PY) -c "import grasp_interfaces.msg, grasp_interfaces.srv"
+	@msg_defs/build_into_venv.sh msg_defs $(IFACE_BUILD) $(VENV)
+	@$(PY) -c "import grasp_interfaces.msg, grasp_interfaces.srv, grasp_interfaces.action"
 	@touch $@
 
-$(STAMPS)/editable: $(STAMPS)/interfaces setup.py setup.cfg package.xml
+.SECONDEXPANSION:
+$(STAMPS)/compat-%: $(STAMPS)/requirements $(IFACE_TOOLS) $$(shell find msg_defs/compat/$$* -type f)
+	@if [ ! -e $@.ours ] && $(PY) -c "import $*" 2>/dev/null; then \
+	  echo "[setup] $*: using the environment's ($$($(PY) -c 'import $*, os; print(os.path.dirname($*.__path__[0]))'))"; \
+	else \
+	  echo "[setup] building the $* stand-in (msg_defs/compat/$*) into $(VENV)"; \
+	  msg_defs/build_into_venv.sh msg_defs/compat/$* build/compat/$* $(VENV) && touch $@.ours && \
+	  $(PY) -c "import $*.msg"; \
+	fi
+	@touch $@
+
+$(STAMPS)/editable: $(STAMPS)/interfaces $(COMPAT_STAMPS) setup.py setup.cfg package.xml
 	@echo "[setup] installing grasp_nodes (editable)"
 	@$(PIP) install --no-deps --no-build-isolation -e . > $(STAMPS)/editable.log 2>&1 || { grep -v "is ignored" $(STAMPS)/editable.log | tail -n 30; exit 1; }
 	@cd / && $(CURDIR)/$(PY) -c "import grasp_nodes, sim_bridge"

@@ -21,6 +21,10 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>grasp_interfaces</exec_depend>
+  <!-- tf2_msgs and control_msgs come from the distro; without one, the Makefile builds a
+       stand-in with the same definitions from msg_defs/compat/ into the venv. -->
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -4,7 +4,7 @@
   <name>grasp_interfaces</name>
   <version>0.1.0</version>
   <description>Messages and services of grasp_nodes: raw hand sensor batches (piezo, taxels,
-    flexure optics, F/T), per-link contact state, skill requests/results/feedback, map
+    flexure optics, F/T), per-link contact state, skill requests/results/feedback and the RunSkill action, map
     snapshots and scene specs.</description>
   <maintainer email="dev@grasp-nodes.invalid">grasp_nodes developers</maintainer>
   <license>Apache-2.0</license>
@@ -15,6 +15,7 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
