@@ -18,8 +18,9 @@ disabled, real moving masses):
 Which profile a scene uses: the hand's ``default_arm`` (SDM: wam, §2.4; i-HY: baxter, §5.4.1)
 unless SimConfig.arm or ``SimWorld.load_scene(arm=...)`` names another one.
 
-The arm URDF part is generated here; the hand (`sim_bridge.hands.base.SimHand`) is attached to
-the ``flange`` link so arm + hand are one multibody.
+The arm's links and joints come from `grasp_nodes.core.urdf` (`arm_geometry` gives it this
+profile's masses and limits); the hand (`sim_bridge.hands.base.SimHand`) is attached to the
+``flange`` link so arm + hand are one multibody.
 """
 
 from __future__ import annotations
@@ -33,13 +34,10 @@ import pybullet as p
 
 from grasp_nodes.core.errors import CommandError, ConfigError
 from grasp_nodes.core.hand_port import ArmCmd
-from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
+from grasp_nodes.core.urdf import ARM_JOINTS, FLANGE, ArmGeometry  # noqa: F401 - FLANGE re-exported
 
 log = logging.getLogger(__name__)
 
-ARM_JOINTS = ("arm_x", "arm_y", "arm_z", "arm_yaw")
-ARM_LINKS = ("carriage_x", "carriage_y", "carriage_z", "flange")
-FLANGE = "flange"
 GRAVITY = 9.81
 
 
@@ -97,44 +95,11 @@ class ArmParams:
         return params
 
 
-def arm_urdf_parts(params: ArmParams, base_z: float = 0.0,
-                   palm_normal: str = "horizontal") -> list[str]:
-    """URDF links/joints of the arm, from a massless world-fixed ``arm_base`` to ``flange``.
-
-    ``palm_normal`` only places the (visual, non-colliding) flange disc behind the palm: at
-    -y for a side-mounted hand, above the palm (+z) for an overhead one (hands/base.py).
-    """
-    if palm_normal not in ("horizontal", "down"):
-        raise ConfigError(f"palm_normal must be 'horizontal' or 'down', got {palm_normal!r}")
-    if palm_normal == "down":
-        disc_xyz, disc_rpy = (0.0, 0.0, 0.05), (0.0, 0.0, 0.0)
-    else:
-        disc_xyz, disc_rpy = (0.0, -0.035, 0.0), (math.pi / 2, 0.0, 0.0)
-    m = params.link_masses_kg
-    lo, hi = params.workspace_lo, params.workspace_hi
-    grey = (0.3, 0.3, 0.35, 1.0)
-    # Carriage shapes are small and do not collide: the real arm links are out of the scene.
-    parts = [
-        link_xml("arm_base", 0.0, (), collide=False),
-        link_xml("carriage_x", m[0], (Shape("box", size=(0.06, 0.06, 0.06), rgba=grey),),
-                 collide=False),
-        link_xml("carriage_y", m[1], (Shape("box", size=(0.05, 0.05, 0.05), rgba=grey),),
-                 collide=False),
-        link_xml("carriage_z", m[2], (Shape("box", size=(0.04, 0.04, 0.04), rgba=grey),),
-                 collide=False),
-        link_xml("flange", m[3], (Shape("cylinder", radius=0.03, length=0.03,
-                                        xyz=disc_xyz, rpy=disc_rpy, rgba=grey),),
-                 collide=False),
-        joint_xml("arm_x", "prismatic", "arm_base", "carriage_x", xyz=(0, 0, base_z),
-                  axis=(1, 0, 0), lower=lo[0], upper=hi[0], effort=1e4, velocity=10),
-        joint_xml("arm_y", "prismatic", "carriage_x", "carriage_y", axis=(0, 1, 0),
-                  lower=lo[1], upper=hi[1], effort=1e4, velocity=10),
-        joint_xml("arm_z", "prismatic", "carriage_y", "carriage_z", axis=(0, 0, 1),
-                  lower=lo[2] - base_z, upper=hi[2] - base_z, effort=1e4, velocity=10),
-        joint_xml("arm_yaw", "revolute", "carriage_z", "flange", axis=(0, 0, 1),
-                  lower=lo[3], upper=hi[3], effort=1e4, velocity=10),
-    ]
-    return parts
+def arm_geometry(params: ArmParams, base_z: float = 0.0) -> ArmGeometry:
+    """What the URDF (`grasp_nodes.core.urdf.arm_elements`) needs of an arm profile."""
+    return ArmGeometry(name=params.name, link_masses_kg=tuple(params.link_masses_kg),
+                       lower=tuple(float(v) for v in params.workspace_lo),
+                       upper=tuple(float(v) for v in params.workspace_hi), base_z=base_z)
 
 
 def validate_arm_cmd(cmd: ArmCmd) -> None:

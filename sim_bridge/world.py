@@ -38,13 +38,14 @@ import yaml
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_port import ControlCmd, JointSample, SampleBatch, SensorBatch
+from grasp_nodes.core.urdf import RobotModel, robot_model
 from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge import objects
-from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_urdf_parts, validate_arm_cmd
+from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_geometry, validate_arm_cmd
 from sim_bridge.hands.base import SimHand, create_hand
 from sim_bridge.object_bounds import check_object_bounds
 from sim_bridge.sensors.camera import render_overhead
-from sim_bridge.urdf_builder import robot_xml, write_temp_urdf
+from sim_bridge.urdf_builder import write_temp_urdf
 
 log = logging.getLogger(__name__)
 
@@ -195,6 +196,7 @@ class SimWorld:
         self.scene: Scene | None = None
         self.hand: SimHand | None = None
         self.arm: Arm | None = None
+        self.robot: RobotModel | None = None  # the loaded arm + hand (grasp_nodes.core.urdf)
         self.obj = None
         self.body = -1
         self.tick = 0
@@ -297,9 +299,9 @@ class SimWorld:
                                     deterministicOverlappingPairs=1, **kw)
         p.setGravity(0, 0, cfg.gravity, **kw)
         table = objects.make_table(self.client)
-        urdf = robot_xml("arm_hand", [*arm_urdf_parts(arm_params, palm_normal=hand.palm_normal()),
-                                      hand.urdf_fragment(FLANGE)])
-        path = write_temp_urdf(urdf)
+        # the robot ROS publishes (/robot_description) is this model, from the same description
+        robot = robot_model(hand.description, hand.stiff, arm_geometry(arm_params))
+        path = write_temp_urdf(robot.to_xml())
         flags = p.URDF_USE_INERTIA_FROM_FILE
         if hand.self_collision:  # fingers collide with each other, never with their ancestors
             flags |= p.URDF_USE_SELF_COLLISION | p.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
@@ -319,6 +321,7 @@ class SimWorld:
         self.arm.bind(self.client, self.body, joint_index, hand_mass)
         self.arm.set_joint_pose(np.asarray(start) + arm_params.offset_m)  # believed = start
         self.hand = hand
+        self.robot = robot
         hand.bind(self.client, self.body, joint_index, link_index)
         self._warn_if_in_table(table, start)
         self.obj = None

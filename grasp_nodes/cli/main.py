@@ -26,6 +26,7 @@ _SUBCOMMANDS: list[tuple[str, str]] = [
     ("grasp_nodes.cli.calibrate_cli", "add_calibrate_subcommands"),
     ("grasp_nodes.cli.soak_cli", "add_soak_subcommands"),
     ("grasp_nodes.cli.bench_cli", "add_bench_subcommands"),
+    ("grasp_nodes.cli.urdf_cli", "add_urdf_subcommands"),
 ]
 
 

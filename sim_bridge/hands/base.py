@@ -17,10 +17,12 @@ How a hand lives in the simulation (all of this is binding for every hand module
     above the table (z = 0), and yaw turns the hand about the vertical.
   The hand applies this turn in its own URDF fragment (the joint to ``parent``); the world
   publishes it as ``HandInfo.params["palm_normal"]``.
-* A hand contributes its links and joints as a URDF fragment (`urdf_fragment`), attached to the
-  link named by ``parent`` (the flange). Arm + hand are then ONE multibody, so link masses and
-  inertias are real and the arm's PID feels the hand. Use `sim_bridge.urdf_builder` for
-  inertias. Link and joint names must be unique (prefix them with the finger name).
+* A hand contributes its links and joints (`urdf_elements`), attached to the link named by
+  ``parent`` (the flange). Arm + hand are then ONE multibody, so link masses and inertias are
+  real and the arm's PID feels the hand. The links and joints of every model are built from
+  the description by `grasp_nodes.core.urdf` (names documented there), the same robot the ROS
+  graph publishes as /robot_description. Link and joint names must be unique (prefix them
+  with the finger name).
 * After loading, the world calls `bind(client, body_id, joint_index, link_index)` (names ->
   pybullet indices of the whole multibody). A hand disables pybullet's default velocity motors
   of its joints in `bind` (the base class does it for `self.joint_names()`).
@@ -85,6 +87,7 @@ from grasp_nodes.core.hand_description import (
     split_hand_name,
 )
 from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample
+from grasp_nodes.core.urdf import Element, hand_elements
 
 __all__ = ["HAND_CLASSES", "STIFF_SUFFIX", "SimHand", "create_hand", "quantize",
            "split_hand_name"]
@@ -180,9 +183,10 @@ class SimHand(ABC):
         gives the nodes."""
         return self._info
 
-    @abstractmethod
-    def urdf_fragment(self, parent: str) -> str:
-        """URDF <link>/<joint> XML of the hand, rooted at a fixed joint to link ``parent``."""
+    def urdf_elements(self, parent: str) -> list[Element]:
+        """URDF links/joints of the hand, rooted at a fixed joint to link ``parent``: the
+        description's model rules in `grasp_nodes.core.urdf` (the robot ROS publishes too)."""
+        return hand_elements(self.description, self.stiff, parent)
 
     @abstractmethod
     def joint_names(self) -> list[str]:

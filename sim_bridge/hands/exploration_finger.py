@@ -17,7 +17,6 @@ import pybullet as p
 
 from grasp_nodes.core.hand_port import HandCmd
 from sim_bridge.hands.base import SimHand
-from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
 
 class ExplorationFinger(SimHand):
@@ -34,23 +33,6 @@ class ExplorationFinger(SimHand):
 
     def joint_names(self) -> list[str]:
         return list(self._joints)
-
-    def urdf_fragment(self, parent: str) -> str:
-        k = self.k
-        l0, l1, w = k["base_length_m"], k["distal_length_m"], k["link_width_m"]
-        base = Shape("box", size=(w, l0, w), xyz=(0, l0 / 2, 0), rgba=(0.2, 0.4, 0.8, 1))
-        tip = Shape("box", size=(w, l1, w), xyz=(0, l1 / 2, 0), rgba=(0.3, 0.5, 0.9, 1))
-        b, d, j = self._base, self._distal, self._joint
-        parts = [link_xml(b, k["link_mass_kg"], (base,)),
-                 link_xml(d, k["link_mass_kg"], (tip,)),
-                 joint_xml(f"{self.fingers[0]}_mount", "fixed", parent, b)]
-        if self.stiff:
-            parts.append(joint_xml(j, "fixed", b, d, xyz=(0, l0, 0)))
-        else:
-            r = k["joint_range_rad"]
-            parts.append(joint_xml(j, "revolute", b, d, xyz=(0, l0, 0),
-                                   axis=(0, 0, 1), lower=-r, upper=r, effort=100, velocity=50))
-        return "\n".join(parts)
 
     def bind(self, client, body_id, joint_index, link_index) -> None:
         super().bind(client, body_id, joint_index, link_index)

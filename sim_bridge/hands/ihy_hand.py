@@ -37,19 +37,14 @@ import pybullet as p
 from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_description import load_hand_description
 from grasp_nodes.core.hand_port import HandCmd, JointSample
+from grasp_nodes.core.urdf import preshape_signs
 from sim_bridge.hands.base import SimHand, quantize
 from sim_bridge.sensors.flexure_units import FlexureSensorBank
-from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
 _DEFAULT = load_hand_description("ihy")  # the names of the default file (tests, tools)
 FINGERS = _DEFAULT.fingers
 THUMB = _DEFAULT.data["thumb"]
 PRESHAPE_FINGERS = tuple(_DEFAULT.data["preshape_fingers"])
-
-
-def preshape_signs(preshape_fingers: tuple[str, ...]) -> dict[str, float]:
-    """The first preshape finger (at +z) and the second (at -z) turn towards each other."""
-    return {preshape_fingers[0]: -1.0, preshape_fingers[1]: 1.0}
 
 
 class RX28Servo:
@@ -161,23 +156,6 @@ class IhyHand(SimHand):
             return np.array([1.0, 0.0, 0.0])  # palm taxels run across the palm from its -x edge
         return np.array([0.0, 1.0, 0.0])
 
-    # ----------------------------------------------------------------- geometry (URDF)
-    def urdf_fragment(self, parent: str) -> str:
-        g = self.params["geometry"]
-        w, h, t = g["palm_width"], g["palm_height"], g["palm_thickness"]
-        parts = [
-            # palm link frame at the palm's -x edge so palm taxel positions run 0..palm_width;
-            # turned so the palm normal points down for the overhead mounting (hands/base.py)
-            joint_xml("palm_mount", "fixed", parent, "palm", xyz=(-w / 2, 0.0, 0.0),
-                      rpy=self.palm_rpy_in_flange()),
-            link_xml("palm", g["palm_mass"],
-                     [Shape("box", size=(w, t, h), xyz=(w / 2, -t / 2, 0.0),
-                            rgba=(0.3, 0.3, 0.35, 1.0))]),
-        ]
-        for f in self.fingers:
-            parts.extend(self._finger_urdf(f))
-        return "".join(parts)
-
     def bind(
         self, client: int, body_id: int, joint_index: dict[str, int], link_index: dict[str, int]
     ) -> None:
@@ -188,63 +166,6 @@ class IhyHand(SimHand):
             value = mu["palm_mu"] if lk.name == "palm" else mu["finger_mu"]
             p.changeDynamics(body_id, link_index[lk.name], lateralFriction=float(value),
                              physicsClientId=client)
-
-    def _finger_urdf(self, f: str) -> list[str]:
-        g = self.params["geometry"]
-        w = g["palm_width"]
-        thumb, (upper, lower) = self._thumb, self._preshape_fingers
-        x = g["finger_x"] if f != thumb else -g["finger_x"]
-        z = {upper: g["finger_z"], lower: -g["finger_z"], thumb: 0.0}[f]
-        base = (x + w / 2, 0.0, z)  # in the palm link frame (origin at the palm's -x edge)
-        # thumb frame turned by pi about the palm normal so that it, too, closes towards -x
-        rpy = (0.0, math.pi, 0.0) if f == thumb else (0.0, 0.0, 0.0)
-        fw, ft = g["finger_width"], g["finger_thickness"]
-        lp, lf, ftk = g["proximal_length"], g["flexure_length"], g["flexure_thickness"]
-        grey, pad = (0.75, 0.75, 0.7, 1.0), (0.2, 0.2, 0.2, 1.0)
-        knuckle = Shape("box", size=(0.012, 0.006, fw), xyz=(0.0, -0.003, 0.0), rgba=grey)
-        parts = []
-        if f in self._preshape_fingers:
-            pmin, pmax = self.params["preshape"]["min"], self.params["preshape"]["max"]
-            lo, hi = sorted((self._preshape_sign[f] * pmin, self._preshape_sign[f] * pmax))
-            parts.append(joint_xml(f"{f}_preshape", "revolute", "palm", f"{f}_knuckle", xyz=base,
-                                   rpy=rpy, axis=(0.0, 1.0, 0.0), lower=lo, upper=hi))
-        else:
-            parts.append(joint_xml(f"{f}_mount", "fixed", "palm", f"{f}_knuckle", xyz=base,
-                                   rpy=rpy))
-        parts.append(link_xml(f"{f}_knuckle", g["knuckle_mass"], [knuckle], collide=False))
-        # proximal pin joint; the open stop (q = 0) tilts the finger outward by open_splay
-        parts.append(joint_xml(f"{f}_proximal", "revolute", f"{f}_knuckle", f"{f}_proximal",
-                               xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, -g["open_splay"]),
-                               axis=(0.0, 0.0, 1.0), lower=0.0, upper=g["proximal_max"]))
-        parts.append(link_xml(f"{f}_proximal", g["proximal_mass"], [
-            Shape("box", size=(ft, lp, fw), xyz=(0.0, lp / 2, 0.0), rgba=grey),
-            Shape("box", size=(ftk, lf / 2, fw * 0.9), xyz=(0.0, lp + lf / 4, 0.0), rgba=pad),
-        ]))
-        flex_origin = (0.0, lp + lf / 2, 0.0)
-        distal_shapes = [
-            Shape("box", size=(ftk, lf / 2, fw * 0.9), xyz=(0.0, lf / 4, 0.0), rgba=pad),
-            Shape("box", size=(ft, self._l_tip, fw), xyz=(0.0, lf / 2 + self._l_tip / 2, 0.0),
-                  rgba=grey),
-        ]
-        if self.stiff:
-            # rigid block across the distal joint (§5.4.2, Fig. 5.7): one fixed joint
-            parts.append(joint_xml(f"{f}_distal_flex", "fixed", f"{f}_proximal", f"{f}_distal",
-                                   xyz=flex_origin))
-        else:
-            # flexure = flexion joint -> tiny carrier -> twist joint (its softest modes, §3.3)
-            tiny = Shape("box", size=(0.004, 0.004, 0.004))
-            parts.append(joint_xml(f"{f}_distal_flex", "revolute", f"{f}_proximal",
-                                   f"{f}_flex_mid", xyz=flex_origin, axis=(0.0, 0.0, 1.0),
-                                   lower=g["distal_min"], upper=g["distal_max"]))
-            parts.append(link_xml(f"{f}_flex_mid", 0.002, [tiny], collide=False))
-            parts.append(joint_xml(f"{f}_distal_twist", "revolute", f"{f}_flex_mid",
-                                   f"{f}_distal", axis=(0.0, 1.0, 0.0), lower=-g["twist_limit"],
-                                   upper=g["twist_limit"]))
-        # the inertia of the distal link is that of its fingertip block
-        tip = distal_shapes[1]
-        parts.append(link_xml(f"{f}_distal", g["distal_mass"], distal_shapes,
-                              inertia=tip.inertia(g["distal_mass"]), com=tip.xyz))
-        return parts
 
     # ----------------------------------------------------------------- commands
     def reset(self) -> None:

@@ -43,7 +43,6 @@ from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_port import HandCmd, JointSample
 from sim_bridge.hands.base import SimHand
 from sim_bridge.sensors.flexure_units import FlexureSensorBank
-from sim_bridge.urdf_builder import Shape, joint_xml, link_xml
 
 log = logging.getLogger(__name__)
 
@@ -86,41 +85,6 @@ class SdmHand(SimHand):
 
     def joint_names(self) -> list[str]:
         return list(self._joints)
-
-    def urdf_fragment(self, parent: str) -> str:
-        k = self.k
-        w, dz = k["palm_width_m"], k["finger_spacing_z_m"] / 2
-        t, h = k["link_thickness_m"], k["link_height_m"]
-        l1, l2 = k["proximal_length_m"], k["distal_length_m"]
-        palm = Shape("box", size=(w + 2 * t, 0.02, 2 * dz + h + 0.01), xyz=(0, -0.01, 0),
-                     rgba=(0.2, 0.2, 0.2, 1.0))
-        parts = [link_xml("palm", k["palm_mass_kg"], (palm,)),
-                 joint_xml("palm_mount", "fixed", parent, "palm")]
-        sides = self.info().params["finger_sides"]
-        for i, f in enumerate(self.fingers):
-            side = float(sides[f])  # x side of the palm
-            z = dz if i % 2 == 0 else -dz
-            axis = (0.0, 0.0, side)  # closing = rotating the tip towards x = 0
-            prox = Shape("box", size=(t, l1, h), xyz=(0, l1 / 2, 0), rgba=(0.85, 0.5, 0.2, 1))
-            dist = Shape("box", size=(t, l2, h), xyz=(0, l2 / 2, 0), rgba=(0.9, 0.6, 0.3, 1))
-            parts.append(link_xml(f"{f}_proximal", k["proximal_mass_kg"], (prox,)))
-            parts.append(link_xml(f"{f}_distal", k["distal_mass_kg"], (dist,)))
-            # rest: proximal splayed outwards by proximal_rest, distal bent inwards by distal_rest
-            parts.append(joint_xml(
-                f"{f}_proximal_joint", "revolute", "palm", f"{f}_proximal",
-                xyz=(side * w / 2, 0.0, z), rpy=(0, 0, -side * k["proximal_rest_rad"]), axis=axis,
-                lower=-k["proximal_backbend_rad"], upper=k["proximal_range_rad"], effort=100,
-                velocity=50))
-            distal_rpy = (0, 0, side * k["distal_rest_rad"])
-            if self.stiff:
-                parts.append(joint_xml(f"{f}_distal_joint", "fixed", f"{f}_proximal",
-                                       f"{f}_distal", xyz=(0, l1, 0), rpy=distal_rpy))
-            else:
-                parts.append(joint_xml(
-                    f"{f}_distal_joint", "revolute", f"{f}_proximal", f"{f}_distal",
-                    xyz=(0, l1, 0), rpy=distal_rpy, axis=axis, lower=-k["distal_backbend_rad"],
-                    upper=k["distal_range_rad"], effort=100, velocity=50))
-        return "\n".join(parts)
 
     def bind(self, client, body_id, joint_index, link_index) -> None:
         super().bind(client, body_id, joint_index, link_index)
