@@ -541,6 +541,7 @@ class _IhyModel(_Model):
             "finger_encoder": {f: f"{f}_proximal" for f in d.fingers},
             "servo_resolution_rad": math.radians(sv["resolution_deg"]),
             "servo_rate_hz": sv["rate_hz"], "servo_position_unit": "m",
+            "servo_torque_limit_nm": sv["torque_limit"],  # PD output limit (GripperCommand)
             "servo_effort_unit": "N*m (servo load)",
             "encoder_bits": int(sn["encoder_bits"]), "encoder_rate_hz": sn["encoder_rate_hz"],
             "travel_min": sv["travel_min"], "travel_max": sv["travel_max"],

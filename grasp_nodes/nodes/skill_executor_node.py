@@ -17,6 +17,12 @@
   tick once), assembled (all their messages came; the rest lost one or were left incomplete),
   answered, passed over, and the wall wait for /contacts (median, 95th percentile).
 - One skill at a time: a request while busy is refused with a reason (accepted = false).
+- The same skills as actions `/skills/<name>/run` (grasp_interfaces/action/RunSkill) and the
+  hand as `/gripper_controller/gripper_cmd` (control_msgs/action/GripperCommand, a
+  core.skills.gripper_motion run): nodes/skill_actions.py. Services and actions start, cancel
+  and end a run through the same methods (`start_skill`, `start_gripper`, `abort`,
+  `wait_done`), so the busy rule, the safe stop and the watchdog are one code path. Action
+  feedback is the tick's SkillFeedback every `action_feedback_every` control ticks.
 
 Every control tick (one `/sim/tick` plus its sensor messages, rebuilt with TickAssembler, and
 the contact detector's `/contacts` of the same (epoch, tick)) is answered with one
@@ -57,7 +63,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_interfaces.msg import ContactState, ControlCommand, SkillFeedback
 from grasp_interfaces.msg import SkillResult as SkillResultMsg
 from grasp_interfaces.srv import RunSkill, SceneChange
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -71,12 +82,15 @@ from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.perception import ObjectEstimate, PerceptionErrorModel, estimate_object
-from grasp_nodes.core.pinhole import make_pixel_to_world, world_to_pixel
+from grasp_nodes.core.pinhole import make_pixel_to_world, straight_down_camera_xyz, world_to_pixel
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
+from grasp_nodes.core.skills.gripper_motion import GripperGoal, GripperMotion
 from grasp_nodes.core.skills.safe_stop import SafeStop, safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main
+from grasp_nodes.nodes.skill_actions import SkillActions
+from grasp_nodes.nodes.static_frames import StaticFrames
 
 QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 MAX_PARAM_TEXT = 256  # characters of one RunSkill.param_values entry
@@ -86,6 +100,10 @@ EPOCH_LEAD = 2
 WAIT_POLL_S = 0.05  # service threads poll their condition this often (ticks run meanwhile)
 MAX_WAITING = 500  # assembled ticks held for their /contacts (bounded: a real-time simulator)
 INTAKE_PERIOD_S = 5.0  # /diagnostics period (wall)
+# the service host's worker threads: a running action's execute callback, a goal waiting for
+# perception, /skills/cancel and /skills/scene_change each hold one while they wait, and an
+# action cancel must still find a free one (it is acknowledged at once)
+HOST_WORKERS = 8
 
 
 class _IntakeStats:
@@ -142,6 +160,9 @@ class _Run:
         self.last_cmd: ControlCmd | None = None  # its latest command (from a tick with contacts)
         self.last_contacts_wall = self.started_wall  # wall time of its latest tick with contacts
         self.passed_over = 0  # ticks answered without it: the detector skipped their /contacts
+        self.ticks = 0  # control ticks it was ticked on (action feedback decimation)
+        # action feedback: called from the tick callback with the tick's SkillFeedback
+        self.on_feedback: Callable[[SkillFeedback], None] | None = None
 
 
 class SkillExecutorNode(Node):
@@ -179,8 +200,10 @@ class SkillExecutorNode(Node):
         self.create_timer(1.0, self._publish_idle_state, callback_group=ticks)
         self.create_timer(INTAKE_PERIOD_S, self._publish_intake, callback_group=ticks)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._service_host = BlockingServiceHost(self, ros_args=kwargs.get("cli_args"))
+        self._service_host = BlockingServiceHost(self, workers=HOST_WORKERS,
+                                                 ros_args=kwargs.get("cli_args"))
         self._create_services(self._service_host.node)
+        self._actions = SkillActions(self, self._service_host.node, sorted(SKILLS), result_msg)
         self._service_host.start()
         self.get_logger().info(f"skill_executor up: hand={self._hand_name}, skills: "
                                f"{', '.join(sorted(SKILLS))}")
@@ -199,6 +222,7 @@ class SkillExecutorNode(Node):
 
     def destroy_node(self) -> None:
         self._service_host.close()  # first: its callbacks use this node
+        self._actions.destroy()
         super().destroy_node()
 
     def _declare_parameters(self) -> None:
@@ -222,6 +246,13 @@ class SkillExecutorNode(Node):
             "wall s after /skills/scene_change BEGIN without END at which skills are accepted "
             "again (a simulator that died mid-change must not lock the executor); also how "
             "long a request waits for the first tick of the current scene", 1.0, 3600.0))
+        d("action_feedback_every", 10, ParameterDescriptor(
+            description="action feedback (RunSkill, GripperCommand) every this many control "
+            "ticks of the running skill (10 ms ticks: 10 = 10 Hz); /skills/state stays at every "
+            "tick", integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
+        for key, spec in GripperMotion.all_params().items():
+            d(f"gripper.{key}", spec.default, rng(f"GripperCommand: {spec.doc}", spec.lo,
+                                                  spec.hi))
         d("perception.centroid_sigma_m", 0.0, rng("perception error: centroid sigma", 0.0, 0.2))
         d("perception.axis_sigma_rad", 0.0, rng("perception error: axis sigma", 0.0, 1.6))
         d("perception.bias_x_m", 0.0, rng("perception error: centroid bias x", -0.2, 0.2))
@@ -248,6 +279,7 @@ class SkillExecutorNode(Node):
                                  callback_group=group)
         self.create_subscription(CameraInfo, "/camera/overhead/camera_info",
                                  self._on_camera_info, 2, callback_group=group)
+        self._frames = StaticFrames(self, callback_group=group)  # the camera's pose
 
     def _set_hand(self, name: str) -> None:
         self._hand = hand_info(name)
@@ -477,7 +509,7 @@ class SkillExecutorNode(Node):
                 try:
                     cmd = skill.tick(batch, contacts, batch.t)
                     run.last_cmd, run.last_contacts_wall = cmd, run.last_tick_wall
-                    self._publish_state(skill, batch.t, busy=True)
+                    self._feedback(run, self._publish_state(skill, batch.t, busy=True))
                     return cmd
                 except Exception as exc:  # a skill bug must still leave the robot safe
                     self.get_logger().error(f"skill {skill.name} raised: {exc!r}")
@@ -520,13 +552,27 @@ class SkillExecutorNode(Node):
                 self._run = None
         run.done.set()
 
-    def _publish_state(self, skill, t: float, busy: bool) -> None:
+    def _publish_state(self, skill, t: float, busy: bool) -> SkillFeedback:
         msg = SkillFeedback(skill=skill.name, state=skill.state, busy=busy,
                             elapsed_s=float(t - skill.t_start))
         msg.header.stamp = rc.to_time(t, self._asm.epoch_start_sec)
         if skill.result is not None:
             msg.detail = f"{skill.result.outcome}: {skill.result.reason}"
         self._state_pub.publish(msg)
+        return msg
+
+    def _feedback(self, run: _Run, msg: SkillFeedback) -> None:
+        """Every `action_feedback_every`-th tick of an action's run: its feedback (from the
+        tick callback; a failing sink is logged, the tick goes on)."""
+        run.ticks += 1
+        every = int(self.get_parameter("action_feedback_every").value)
+        if run.on_feedback is None or (run.ticks - 1) % every:
+            return
+        try:
+            run.on_feedback(msg)
+        except Exception as exc:  # the action's transport must never break the control tick
+            self.get_logger().warning(f"action feedback failed: {exc!r}",
+                                      throttle_duration_sec=2.0)
 
     def _publish_intake(self) -> None:
         msg = DiagnosticArray(status=[self._intake.status()])
@@ -540,17 +586,45 @@ class SkillExecutorNode(Node):
     # ---- services -------------------------------------------------------------------------
     def _on_run(self, name: str, request: RunSkill.Request, response: RunSkill.Response):
         try:
-            self._check_gate()
-            self._wait_for_scene()
-            skill, skill_request = self._prepare(name, request)
+            run = self.start_skill(name, request)
         except (GraspNodesError, ValueError) as exc:
             return self._refuse(response, name, str(exc))
+        if not self.wait_done(run):
+            return self._refuse(response, name, "skill_executor is shutting down")
+        response.accepted = True
+        response.result = result_msg(run.result)
+        return response
+
+    # ---- runs: one code path for the services and the actions ------------------------------
+    def start_skill(self, name: str, request) -> _Run:
+        """Start skill `name` for a RunSkill request or goal (the same fields): the scene gate,
+        the current scene's first tick, validation (perception for an empty request), the
+        busy rule. GraspNodesError/ValueError with the reason if it cannot start."""
+        self._check_gate()
+        self._wait_for_scene()
+        skill, skill_request = self._prepare(name, request)
+        return self._launch(skill, skill_request)
+
+    def start_gripper(self, goal: GripperGoal) -> _Run:
+        """Start a GripperCommand motion (core.skills.gripper_motion) like a skill, with the
+        node's gripper.* parameters; GraspNodesError with the reason if it cannot start."""
+        self._check_gate()
+        self._wait_for_scene()
+        params = {key: self.get_parameter(f"gripper.{key}").value
+                  for key in GripperMotion.all_params()}
+        motion = GripperMotion(goal, params)
+        motion.check(self._hand)
+        return self._launch(motion, SkillRequest())
+
+    def _launch(self, skill, skill_request: SkillRequest) -> _Run:
+        """Make `skill` the running skill unless busy (SkillError); it starts on the next tick
+        (or the tick the simulator holds for us)."""
         with self._lock:
             busy = self._busy_reason()
             if busy:
-                return self._refuse(response, name, busy)
+                raise SkillError(busy)
             run = self._run = _Run(skill, skill_request, self._min_epoch)
-        self.get_logger().info(f"skill {name} started")
+        self.get_logger().info(f"skill {skill.name} started")
         # under the tick lock: a tick callback that read `_run` as None just before we set it
         # has finished holding its tick by now (or sees the run), so no tick is left held
         # while a skill waits for it (a lockstep stall)
@@ -558,13 +632,20 @@ class SkillExecutorNode(Node):
             held, self._held_tick = self._held_tick, None
             if held is not None:  # the simulator waits on this tick: start the skill on it
                 self._answer_locked(*held)
-        if not self._wait(run.done.is_set):
-            return self._refuse(response, name, "skill_executor is shutting down")
-        result = run.result
-        self.get_logger().info(f"skill {name}: {result.outcome} ({result.reason})")
-        response.accepted = True
-        response.result = _result_msg(result)
-        return response
+        return run
+
+    def wait_done(self, run: _Run) -> bool:
+        """Block (a service thread) until `run` ended; False on shutdown. Logs the outcome."""
+        while not run.done.wait(WAIT_POLL_S):
+            if not self.context.ok() or self._service_host.closing():
+                return False
+        self.get_logger().info(f"skill {run.skill.name}: {run.result.outcome} "
+                               f"({run.result.reason})")
+        return True
+
+    def abort(self, run: _Run | None, reason: str) -> _Run | None:
+        """The safe abort of /skills/cancel (arm stopped, hand opened) for `run`; see _abort."""
+        return self._abort(run, reason)
 
     def _busy_reason(self) -> str:
         """Why no skill can start now ("" = it can); call with self._lock held."""
@@ -645,10 +726,14 @@ class SkillExecutorNode(Node):
         wait_s = float(self.get_parameter("perception.image_wait_s").value)
         if not self._wait(self._view_current, wait_s):
             raise SkillError("empty request (use perception) but no overhead camera image of "
-                             "the current scene (and arm pose) has arrived on "
+                             "the current scene (and arm pose, and the camera frame on /tf_static) "
+                             "has arrived on "
                              f"/camera/overhead/image_raw within {wait_s} s")
         image = rc.image_from_msg(self._image)
-        intrinsics = rc.intrinsics_from_camera_info(self._camera_info)
+        info = self._camera_info
+        # where the camera is: its optical frame in the world, from /tf_static
+        camera_xyz = straight_down_camera_xyz(self._frames.lookup("world", info.header.frame_id))
+        intrinsics = rc.intrinsics_from_camera_info(info, camera_xyz)
         image = self._self_filter(image, intrinsics)
         estimate = estimate_object(image, make_pixel_to_world(intrinsics))
         g = self.get_parameter
@@ -660,12 +745,14 @@ class SkillExecutorNode(Node):
         return model.apply(estimate)
 
     def _view_current(self) -> bool:
-        """An image and camera info rendered in the current epoch, and its arm pose (the
-        self-filter's hand position): an image of the scene before a load/reset is stale."""
+        """An image and camera info rendered in the current epoch, the camera's pose (TF), and
+        the arm pose (the self-filter's hand position): an image of the scene before a
+        load/reset is stale."""
         image, info, start = self._image, self._camera_info, self._asm.epoch_start_sec
         return (image is not None and info is not None and self._last_arm_pose is not None
                 and rc.from_time(image.header.stamp) >= start
-                and rc.from_time(info.header.stamp) >= start)
+                and rc.from_time(info.header.stamp) >= start
+                and self._frames.lookup("world", info.header.frame_id) is not None)
 
     def _self_filter(self, image: np.ndarray, intrinsics: dict) -> np.ndarray:
         """Paint the robot's own hand out of the image (robot self-filtering): the camera sees
@@ -796,7 +883,7 @@ def _estimate_from_msg(msg):
                           height_m=msg.height_m)
 
 
-def _result_msg(result: SkillResult):
+def result_msg(result: SkillResult) -> SkillResultMsg:
     msg = SkillResultMsg()
     msg.skill, msg.success, msg.outcome, msg.reason = (result.skill, bool(result.success),
                                                        result.outcome, result.reason)

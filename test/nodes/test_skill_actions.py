@@ -1,0 +1,209 @@
+"""The skill executor's actions through the real graph, with rclpy's own ActionClient (a client
+this package did not write): /skills/surface_grasp/run (grasp_interfaces/action/RunSkill) and
+/gripper_controller/gripper_cmd (control_msgs/action/GripperCommand).
+
+Each test launches the trial graph (sim_bridge in lockstep, contact_detector, skill_executor,
+each its own process) on the i-HY: surface_grasp on the allen wrench (§6.3.1), and the
+GripperCommand close on the tape roll (§5.4.3) with the palm started at open_loop_close's
+closing pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import launch_fixtures
+import pytest
+from action_msgs.msg import GoalStatus
+from control_msgs.action import GripperCommand
+from grasp_interfaces.action import RunSkill
+from grasp_interfaces.msg import ArmCommand, ControlCommand, SceneSpec
+from grasp_interfaces.srv import LoadScene
+from grasp_interfaces.srv import RunSkill as RunSkillSrv
+from rclpy.action import ActionClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from grasp_nodes.experiments.trial import plan_trial
+from grasp_nodes.experiments.trial_ros import trial_graph
+from sim_bridge.hands.base import create_hand
+
+ros_domain = launch_fixtures.ros_domain
+ros_probe = launch_fixtures.ros_probe
+start_graph = launch_fixtures.start_graph
+
+pytestmark = pytest.mark.integration
+
+IHY = create_hand("ihy").info()
+RUN_TIMEOUT_S = 180.0  # wall; surface_grasp is ~10 s of sim time
+EFFORT_N = 20.0  # GripperCommand max_effort on the tape roll (tendon tension)
+FEEDBACK_EVERY = 10  # the node's default action_feedback_every (10 ms ticks: 10 Hz)
+
+
+class Recorder:
+    """/control/command with the wall time each arrived."""
+
+    def __init__(self, probe) -> None:
+        self.commands: list[tuple[float, ControlCommand]] = []
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        probe.node.create_subscription(
+            ControlCommand, "/control/command",
+            lambda m: self.commands.append((time.monotonic(), m)), qos)
+
+
+def _is_safe_stop(cmd: ControlCommand) -> bool:
+    """Arm stopped, every i-HY tendon servo at zero travel (the hand open)."""
+    return (cmd.arm.mode == ArmCommand.MODE_STOP
+            and set(cmd.hand.actuator_names) == set(IHY.actuators)
+            and all(v == 0.0 for v in cmd.hand.setpoints))
+
+
+def _client(probe, action_type, name: str) -> ActionClient:
+    client = ActionClient(probe.node, action_type, name)
+    assert probe.spin_until(client.server_is_ready, 60.0), f"no action server {name}"
+    return client
+
+
+def _send(probe, client: ActionClient, goal, feedback: list | None = None):
+    """The goal handle once the server answered the goal request."""
+    future = client.send_goal_async(  # keep the action's Feedback (of the FeedbackMessage)
+        goal, feedback_callback=None if feedback is None else lambda m: feedback.append(
+            m.feedback))
+    assert probe.spin_until(future.done, 60.0), "no goal response"
+    return future.result()
+
+
+def _result(probe, handle, timeout: float = RUN_TIMEOUT_S):
+    future = handle.get_result_async()
+    assert probe.spin_until(future.done, timeout), "no action result in time"
+    return future.result()
+
+
+def _skill_goal(target) -> RunSkill.Goal:
+    goal = RunSkill.Goal(has_target=True)
+    x, y, z, yaw = target
+    goal.target.position.x, goal.target.position.y, goal.target.position.z = x, y, z
+    goal.target.orientation.z, goal.target.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    return goal
+
+
+def _gripper_goal(position: float, max_effort: float) -> GripperCommand.Goal:
+    goal = GripperCommand.Goal()
+    goal.command.position, goal.command.max_effort = position, max_effort
+    return goal
+
+
+def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
+    plan = plan_trial("surface_grasp", "allen_wrench")
+    running = start_graph(trial_graph(plan))
+    running.wait_ready(90.0)
+    recorder = Recorder(ros_probe)
+    client = _client(ros_probe, RunSkill, "/skills/surface_grasp/run")
+
+    # a whole run: feedback at the control tick (decimated), then the result
+    feedback: list = []
+    handle = _send(ros_probe, client, _skill_goal(plan.target), feedback)
+    assert handle.accepted
+    done = _result(ros_probe, handle)
+    res = done.result.result
+    print(f"surface_grasp by action: {res.outcome} ({res.reason}), {res.duration_s:.2f} s "
+          f"sim, {len(feedback)} feedback messages, states "
+          f"{sorted({f.feedback.state for f in feedback})}")
+    assert res.skill == "surface_grasp"
+    assert res.outcome == "success", (res.outcome, res.reason)
+    assert done.status == GoalStatus.STATUS_SUCCEEDED
+    assert feedback and all(f.feedback.skill == "surface_grasp" for f in feedback)
+    assert any(f.feedback.busy for f in feedback)
+    # decimated: about one per FEEDBACK_EVERY ticks of 10 ms, not one per tick
+    expected = res.duration_s / (0.01 * FEEDBACK_EVERY)
+    assert 0.5 * expected <= len(feedback) <= 1.5 * expected + 2, (len(feedback), expected)
+
+    # a second goal while one runs is rejected; the service says why (one code path)
+    feedback = []
+    first = _send(ros_probe, client, _skill_goal(plan.target), feedback)
+    assert first.accepted
+    assert ros_probe.spin_until(lambda: any(f.feedback.elapsed_s >= 1.0 for f in feedback),
+                                60.0), "no feedback of a running skill"
+    second = _send(ros_probe, client, _skill_goal(plan.target))
+    assert not second.accepted
+    busy = ros_probe.call(RunSkillSrv, "/skills/surface_grasp",
+                          RunSkillSrv.Request(**{k: getattr(_skill_goal(plan.target), k)
+                                                 for k in ("has_target", "target")}), 30.0)
+    assert busy is not None and not busy.accepted and "busy" in busy.result.reason
+
+    # cancel mid-run: acknowledged at once, then the safe stop (arm stopped, hand open)
+    sent = time.monotonic()
+    cancel = first.cancel_goal_async()
+    assert ros_probe.spin_until(cancel.done, 10.0), "no cancel response"
+    acked = time.monotonic()
+    assert len(cancel.result().goals_canceling) == 1
+    done = _result(ros_probe, first, 60.0)
+    res = done.result.result
+    assert done.status == GoalStatus.STATUS_CANCELED, (done.status, res.outcome, res.reason)
+    assert res.outcome == "aborted" and "cancel" in res.reason
+    ros_probe.spin_until(lambda: False, 1.0)  # the last commands arrive
+    cmds = [c for _, c in recorder.commands]
+    first_stop = next(i for i, (w, c) in enumerate(recorder.commands)
+                      if w >= sent and c.arm.mode == ArmCommand.MODE_STOP)
+    late = [c.tick for w, c in recorder.commands[:first_stop] if w >= acked]
+    after = cmds[first_stop:]
+    print(f"cancel acknowledged after {1000 * (acked - sent):.0f} ms wall; {len(late)} "
+          f"commands arrived after the acknowledgement before the stop; {len(after)} "
+          f"safe-stop commands")
+    assert acked - sent < 2.0
+    assert len(late) <= 2  # one control tick (+ one in flight)
+    assert all(_is_safe_stop(c) for c in after), [(c.tick, c.arm.mode) for c in after]
+    assert len(after) >= 50  # SAFE_OPEN_S = 0.5 s of 10 ms ticks
+    assert running.returncode is None
+
+
+def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(start_graph,
+                                                                             ros_probe):
+    plan = plan_trial("open_loop_close", "tape_roll")
+    at_object = dataclasses.replace(plan, start=plan.target)  # palm where the close happens
+    running = start_graph(trial_graph(at_object))
+    running.wait_ready(90.0)
+    client = _client(ros_probe, GripperCommand, "/gripper_controller/gripper_cmd")
+    travel_max = float(IHY.params["travel_max"])
+
+    # out of range: rejected, and the node keeps serving
+    assert not _send(ros_probe, client, _gripper_goal(travel_max + 0.01, 10.0)).accepted
+    assert not _send(ros_probe, client, _gripper_goal(0.02, -1.0)).accepted
+
+    # close on the tape roll: the fingers stop on contact at the effort limit
+    feedback: list = []
+    handle = _send(ros_probe, client, _gripper_goal(travel_max, EFFORT_N), feedback)
+    assert handle.accepted
+    assert not _send(ros_probe, client, _gripper_goal(0.0, 0.0)).accepted  # busy
+    done = _result(ros_probe, handle, 120.0)
+    r = done.result
+    print(f"close on the tape roll: position {r.position * 1000:.1f} mm, effort "
+          f"{r.effort:.1f} N, stalled {r.stalled}, reached_goal {r.reached_goal}, "
+          f"{len(feedback)} feedback")
+    assert done.status == GoalStatus.STATUS_SUCCEEDED
+    assert r.stalled and not r.reached_goal
+    assert r.effort >= 0.8 * EFFORT_N, r.effort  # at the limit (20 Hz load samples lag a little)
+    assert r.position < travel_max - 0.005  # stopped on the object, well short of closed
+    assert feedback
+
+    # open again: reached
+    done = _result(ros_probe, _send(ros_probe, client, _gripper_goal(0.0, 0.0)), 120.0)
+    assert done.status == GoalStatus.STATUS_SUCCEEDED and done.result.reached_goal
+
+    # the same close with nothing in the hand: reached_goal, not stalled
+    scene = SceneSpec(hand=plan.hand, arm=plan.arm, arm_start=list(plan.target))
+    scene.object.spec = "none"
+    loaded = ros_probe.call(LoadScene, "/sim/load_scene", LoadScene.Request(scene=scene), 60.0)
+    assert loaded is not None and loaded.success, loaded
+    # max_effort 0 = the servos' limit: the free fingers' springs alone pull the tendon to
+    # ~10 N by 12 mm of travel (T r_prox = k_prox q + preload), which a low limit would stop
+    position = 0.02
+    done = _result(ros_probe, _send(ros_probe, client, _gripper_goal(position, 0.0)), 120.0)
+    r = done.result
+    print(f"empty close: position {r.position * 1000:.1f} mm, effort {r.effort:.1f} N, "
+          f"stalled {r.stalled}, reached_goal {r.reached_goal}")
+    assert done.status == GoalStatus.STATUS_SUCCEEDED
+    assert r.reached_goal and not r.stalled
+    assert abs(r.position - position) <= 0.001
+    assert running.returncode is None
