@@ -54,7 +54,7 @@ $(STAMPS)/interfaces: $(STAMPS)/requirements $(MSG_FILES) $(IFACE_TOOLS)
 .SECONDEXPANSION:
 $(STAMPS)/compat-%: $(STAMPS)/requirements $(IFACE_TOOLS) $$(shell find msg_defs/compat/$$* -type f)
 	@if [ ! -e $@.ours ] && $(PY) -c "import $*" 2>/dev/null; then \
-	  echo "[setup] $*: using the environment's ($$($(PY) -c 'import $*, os; print(os.path.dirname($*.__path__[0]))'))"; \
+	  echo "[setup] $*: using the environment's ($$($(PY) -c 'import $*, os; print($*.__path__[0])'))"; \
 	else \
 	  echo "[setup] building the $* stand-in (msg_defs/compat/$*) into $(VENV)"; \
 	  msg_defs/build_into_venv.sh msg_defs/compat/$* build/compat/$* $(VENV) && touch $@.ours && \

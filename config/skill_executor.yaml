@@ -18,3 +18,9 @@ skill_executor:
     perception.self_filter_radius_m: 0.15   # paint the hand out of the overhead image
     perception.image_wait_s: 30.0      # wall s an empty request waits for the first overhead image
     perception.seed: 0
+    action_feedback_every: 10          # action feedback every 10 control ticks (10 Hz)
+    gripper.rate_m_s: 0.01             # GripperCommand (docs/design.md): tendon travel rate
+    gripper.squeeze_rate_m_s: 0.002    # ... after a finger's contact, until max_effort
+    gripper.settle_s: 0.3              # ... wait after every finger stopped
+    gripper.tolerance_m: 0.001         # ... reached_goal: within this of the position
+    gripper.timeout_s: 20.0            # ... give up (result ABORTED, outcome timeout)
