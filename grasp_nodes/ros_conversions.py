@@ -485,7 +485,10 @@ def _concat(batches: list[SampleBatch]) -> SampleBatch:
 
 # ---- overhead camera -----------------------------------------------------------------------
 
-def image_msg(rgb: np.ndarray, stamp: Time, frame_id: str = "overhead_camera"):
+CAMERA_FRAME = "overhead_camera"  # the image's optical frame; its pose is on /tf_static
+
+
+def image_msg(rgb: np.ndarray, stamp: Time, frame_id: str = CAMERA_FRAME):
     msg = Image()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
@@ -502,9 +505,9 @@ def image_from_msg(msg) -> np.ndarray:
     return np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.width, 3)
 
 
-def camera_info_msg(intrinsics: dict, stamp: Time, frame_id: str = "overhead_camera"):
-    """CameraInfo of a straight-down camera: K and P as usual, and (there is no TF in this
-    graph) the camera's world position in D[5:8] after the five plumb_bob coefficients."""
+def camera_info_msg(intrinsics: dict, stamp: Time, frame_id: str = CAMERA_FRAME):
+    """CameraInfo of a straight-down camera: K and P, no distortion (plumb_bob, D = 0). Where
+    the camera is comes from TF (frame ``frame_id`` on /tf_static), as for any camera."""
     msg = CameraInfo()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
@@ -514,16 +517,15 @@ def camera_info_msg(intrinsics: dict, stamp: Time, frame_id: str = "overhead_cam
     msg.width = int(intrinsics.get("width", 0))
     msg.height = int(intrinsics.get("height", 0))
     msg.distortion_model = "plumb_bob"
-    cam = [float(v) for v in intrinsics["camera_xyz"]]
-    msg.d = [0.0, 0.0, 0.0, 0.0, 0.0, *cam]
+    msg.d = [0.0] * 5
     msg.k = [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
     msg.p = [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
     return msg
 
 
-def intrinsics_from_camera_info(msg) -> dict:
-    if len(msg.d) < 8:
-        raise ValueError("CameraInfo lacks the camera position (D[5:8])")
+def intrinsics_from_camera_info(msg, camera_xyz: tuple[float, float, float]) -> dict:
+    """The pinhole intrinsics (core/pinhole.py) of a CameraInfo and the camera's world
+    position (from TF: the translation of world -> the CameraInfo's frame)."""
     return {"fx": msg.k[0], "fy": msg.k[4], "cx": msg.k[2], "cy": msg.k[5],
             "width": msg.width, "height": msg.height,
-            "camera_xyz": (msg.d[5], msg.d[6], msg.d[7])}
+            "camera_xyz": tuple(float(v) for v in camera_xyz)}

@@ -29,6 +29,17 @@ overhead image, so nothing of the old scene can pass for the new one.
 
 After a scene loads, tick 0 is the state before any physics step (as SimHandPort.read()
 before the first advance), so a lockstep graph replays an in-process run tick for tick.
+
+Robot and frames (docs/design.md "Frames"): /robot_description (std_msgs/String, transient
+local) is the URDF the simulator loaded (`grasp_nodes.core.urdf`), /joint_states every movable
+joint of it (flexures included; /hand/joint_states stays the 200 Hz proximal encoders),
+/tf the movable joints, /tf_static the fixed joints and the fixed frames world -> arm_base,
+table, mount (fixed mount only) and overhead_camera (the optical frame of the camera image).
+This node does robot_state_publisher's job itself because it holds the robot model already
+(no URDF parse, no extra process and DDS hop per tick on a 2-core machine); a real hand's
+driver publishes /robot_description + /joint_states and a ROS install's robot_state_publisher
+the rest. Beside the F/T batches, /mount/wrench_stamped (geometry_msgs/WrenchStamped) carries
+the last sample of every `wrench_stamped_decimation`-th batch.
 """
 
 from __future__ import annotations
@@ -40,7 +51,9 @@ import threading
 import time
 from collections.abc import Callable
 
+import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
 from grasp_interfaces.msg import ControlCommand, SimTick
 from grasp_interfaces.srv import JudgeTrial, LoadScene, ResetScene
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -48,12 +61,16 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
-from grasp_nodes.core.hand_port import ControlCmd, SensorBatch
+from grasp_nodes.core.hand_port import ControlCmd, SampleBatch, SensorBatch
+from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
 from grasp_nodes.core.planar_orientation import planar_yaw
+from grasp_nodes.nodes import robot_frames as rf
 from grasp_nodes.nodes.runtime import node_main, stop_requested
 from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.judge import TrialJudge, shake
@@ -67,8 +84,9 @@ SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 # the scene it starts with (load_scene changes scenes), the physics and the pacing it was built
 # with, the camera image size its subscribers expect
 STARTUP_ONLY = ("hand", "object", "mount", "object_pose", "seed", "arm", "arm_start", "pacing",
-                "physics_dt", "control_period", "camera_size")
+                "physics_dt", "control_period", "camera_size", "tf_arm_pose")
 CAMERA_PX = (16, 1920)
+TF_ARM_POSES = ("measured", "true")
 
 
 def check_camera_size(size: list) -> None:
@@ -82,6 +100,29 @@ def check_camera_size(size: list) -> None:
 def _float(desc: str, lo: float, hi: float) -> ParameterDescriptor:
     return ParameterDescriptor(description=desc, floating_point_range=[
         FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def _int(desc: str, lo: int, hi: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=desc, integer_range=[
+        IntegerRange(from_value=lo, to_value=hi)])
+
+
+def check_tf_arm_pose(value: str) -> None:
+    """tf_arm_pose must be one of TF_ARM_POSES (ConfigError otherwise)."""
+    if value not in TF_ARM_POSES:
+        raise ConfigError(f"tf_arm_pose must be one of {TF_ARM_POSES}, got {value!r}")
+
+
+def last_wrench_msg(batch: SampleBatch, epoch_start_sec: int,
+                    frame_id: str = "mount") -> WrenchStamped:
+    """geometry_msgs/WrenchStamped of the last sample of an F/T batch, stamped at its time."""
+    msg = WrenchStamped()
+    t = batch.t_first + (batch.n_samples - 1) * batch.period
+    msg.header.stamp = rc.to_time(t, epoch_start_sec)
+    msg.header.frame_id = frame_id
+    f, tq = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, tq.x, tq.y, tq.z = (float(v) for v in batch.data[-1])
+    return msg
 
 
 class SimBridgeNode(Node):
@@ -112,6 +153,10 @@ class SimBridgeNode(Node):
         self._bad_commands = 0
         self._epoch = 0
         self._epoch_start_sec = 0
+        self._camera_xyz: tuple[float, float, float] | None = None
+        self._static_due = True  # the scene's fixed frames are to be (re)published
+        self._wrench_batches = 0
+        self._robot_state: rf.RobotState | None = None  # /joint_states + /tf messages
         self._world_lock = threading.RLock()  # ticks and judge vs a scene change's thread
         world = MutuallyExclusiveCallbackGroup()
         scenes = MutuallyExclusiveCallbackGroup()  # one scene change at a time
@@ -166,6 +211,15 @@ class SimBridgeNode(Node):
         d("scene_change_timeout_s", 60.0, _float(
             "wall s a scene change waits for the skill executor (its safe stop included)",
             1.0, 3600.0))
+        d("tf_arm_pose", "measured", ParameterDescriptor(
+            description="arm joints on /joint_states and /tf: 'measured' = where the arm "
+            "believes it is (= /arm/pose, what a real arm driver reports; the baxter profile's "
+            "calibration offset differs from the truth, §5.4.1) | 'true' = where it is"))
+        d("robot_state_decimation", 1, _int(
+            "publish /joint_states and /tf every N control ticks", 1, 1000))
+        d("wrench_stamped_decimation", 1, _int(
+            "publish /mount/wrench_stamped (last sample of the batch) every N F/T batches",
+            1, 1000))
         d("mesh_dirs", ["runs/meshes"], ParameterDescriptor(
             description="directories a scene's mesh:path= / compound:path= names a file in "
             "(relative to the working directory; catalog objects keep their own files)",
@@ -177,6 +231,7 @@ class SimBridgeNode(Node):
             desc.read_only = True  # set_descriptor refuses once that one says read-only
             self.set_descriptor(name, desc)
         check_camera_size(list(self.get_parameter("camera_size").value))
+        check_tf_arm_pose(self.get_parameter("tf_arm_pose").value)
 
     def _make_publishers(self) -> dict:
         types = rc.message_types()
@@ -185,6 +240,13 @@ class SimBridgeNode(Node):
         pubs["image"] = self.create_publisher(Image, "/camera/overhead/image_raw", 2)
         pubs["camera_info"] = self.create_publisher(CameraInfo, "/camera/overhead/camera_info",
                                                     2)
+        pubs["robot_description"] = self.create_publisher(String, "/robot_description",
+                                                          rf.LATCHED_QOS)
+        pubs["joint_states"] = self.create_publisher(JointState, "/joint_states", 10)
+        pubs["tf"] = self.create_publisher(TFMessage, "/tf", rf.TF_QOS)
+        pubs["tf_static"] = self.create_publisher(TFMessage, "/tf_static", rf.LATCHED_QOS)
+        pubs["wrench_stamped"] = self.create_publisher(WrenchStamped, "/mount/wrench_stamped",
+                                                       10)
         return pubs
 
     def _timer_period(self) -> float:
@@ -211,6 +273,9 @@ class SimBridgeNode(Node):
         self._waiting_tick = None
         self._next_camera_t = 0.0
         self._rt_origin = None
+        self._wrench_batches = 0
+        self._pubs["robot_description"].publish(String(data=self.world.robot.to_xml()))
+        self._static_due = True  # new robot, mount: the fixed frames go out with tick 0
         self._publish_batch(SimHandPort(self.world).read())
 
     def _next_epoch_start(self) -> int:
@@ -244,11 +309,16 @@ class SimBridgeNode(Node):
             pub("servos", rc.joint_state_msg(sample))
         if batch.wrench is not None and batch.wrench.n_samples:
             pub("wrench", rc.wrench_msg(batch.wrench))
+            decimation = int(self.get_parameter("wrench_stamped_decimation").value)
+            if self._wrench_batches % decimation == 0:  # not counted: no tick waits on it
+                self._pubs["wrench_stamped"].publish(last_wrench_msg(batch.wrench, e0))
+            self._wrench_batches += 1
         if batch.arm_pose is not None:
             pub("arm_pose", rc.arm_pose_msg(batch.arm_pose, batch.t))
         if batch.arm_velocity is not None:
             pub("arm_velocity", rc.arm_velocity_msg(batch.arm_velocity, batch.t))
         sent += self._maybe_publish_camera(batch.t)  # not counted: no tick waits on it
+        self._publish_frames(batch, e0)  # not counted either
         tick = SimTick(tick=int(batch.tick), sim_time_s=float(batch.t),
                        period_s=float(self.world.config.control_period),
                        lockstep=self.get_parameter("pacing").value == "lockstep",
@@ -279,7 +349,43 @@ class SimBridgeNode(Node):
                                                                                       stamp))]
         for kind, msg in sent:
             self._pubs[kind].publish(msg)
+        camera_xyz = tuple(float(v) for v in intr["camera_xyz"])
+        if camera_xyz != self._camera_xyz:  # camera_height_m changed (or the first image)
+            self._camera_xyz = camera_xyz
+            self._static_due = True
         return sent
+
+    def _publish_frames(self, batch: SensorBatch, e0: int) -> None:
+        """/joint_states and /tf of this tick (every robot_state_decimation-th), and the fixed
+        frames on /tf_static when they changed (a new scene, a moved camera)."""
+        if self._static_due:
+            self._publish_static_frames(e0)
+        if batch.tick % int(self.get_parameter("robot_state_decimation").value):
+            return
+        if self._robot_state is None or self._robot_state.model is not self.world.robot:
+            self._robot_state = rf.RobotState(self.world.robot)  # a new scene's robot
+        state = self._robot_state
+        state.update(self.world.joint_positions(self.get_parameter("tf_arm_pose").value),
+                     rc.to_time(batch.t, e0))
+        self._pubs["joint_states"].publish(state.joint_state)
+        self._pubs["tf"].publish(state.tf)
+
+    def _publish_static_frames(self, e0: int) -> None:
+        """Every fixed frame in one latched /tf_static message (depth 1: a late subscriber
+        gets only the last one): world -> arm_base (the arm's base is the world origin), the
+        robot's fixed joints, the scene's table and mount, the overhead camera."""
+        stamp = rc.to_time(0.0, e0)
+        robot_fixed = rf.RobotState(self.world.robot).fixed_transforms(stamp)
+        frames = [rf.transform_msg(rf.WORLD, self.world.robot.root, np.eye(4), stamp)]
+        for name, pose in self.world.scene_frames().items():
+            frames.append(rf.transform_msg(rf.WORLD, name, pose, stamp))
+        if self._camera_xyz is not None:
+            pose = np.eye(4)
+            pose[:3, :3] = STRAIGHT_DOWN_ROTATION  # core/pinhole.py
+            pose[:3, 3] = self._camera_xyz
+            frames.append(rf.transform_msg(rf.WORLD, rc.CAMERA_FRAME, pose, stamp))
+        self._pubs["tf_static"].publish(rf.static_tf([*frames, *robot_fixed]))
+        self._static_due = False
 
     def _step(self, cmd: ControlCmd | None) -> None:
         try:

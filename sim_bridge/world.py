@@ -517,6 +517,43 @@ class SimWorld:
     def joint_names(self) -> tuple[str, ...]:
         return ARM_JOINTS
 
+    def joint_positions(self, arm: str = "true") -> dict[str, float]:
+        """Position (rad, m) of every movable joint of the robot (`self.robot`), by name.
+
+        ``arm`` "true": the arm joints where they are; "measured": where the arm believes
+        they are (its calibration offset removed, = `SensorBatch.arm_pose`, §5.4.1). The hand
+        joints are always the simulated ones: the simulator's joint state, as a simulator's
+        joint-state broadcaster reports it (for /joint_states and /tf; skills, detectors and
+        the mapper read the sensors, never this).
+        """
+        if self.robot is None:
+            raise SpecError("joint_positions() before load_scene()")
+        if arm not in ("true", "measured"):
+            raise ConfigError(f"arm joint positions must be 'true' or 'measured', got {arm!r}")
+        names = [j.name for j in self.robot.movable_joints]
+        index = self.hand.joint_index
+        states = p.getJointStates(self.body, [index[n] for n in names],
+                                  physicsClientId=self.client)
+        out = {n: float(st[0]) for n, st in zip(names, states, strict=True)}
+        if arm == "measured":
+            for n, q in zip(ARM_JOINTS, self.arm.measured_pose(), strict=True):
+                out[n] = float(q)
+        return out
+
+    def scene_frames(self) -> dict[str, np.ndarray]:
+        """World 4x4 poses of the scene's fixed frames: ``table`` (top face centre, z = 0) and,
+        with a fixed mount, ``mount`` (the F/T reporting frame of /mount/wrench: the plate's
+        top centre under the object, z up, x at the object's yaw at spawn)."""
+        frames = {"table": np.eye(4)}
+        mount = self.obj.mount if self.obj is not None else None
+        if mount is not None:
+            pose = np.eye(4)
+            c, s = math.cos(mount.yaw), math.sin(mount.yaw)
+            pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+            pose[:3, 3] = mount.origin
+            frames["mount"] = pose
+        return frames
+
     def render_overhead(self, **kwargs):
         """Overhead camera image of the scene (sim_bridge.sensors.camera.render_overhead);
         pixel noise draws from the scene's seeded generator, so renders are reproducible."""

@@ -20,6 +20,11 @@ from grasp_nodes.core.errors import ConfigError
 
 NEAR_M = 0.05
 FAR_M = 5.0
+# The camera's optical frame (REP 103: z along the view, x = image right, y = image down) in
+# the world when it looks straight down with the image convention above: the world turned by
+# pi about x. Its pose travels on /tf_static (frame "overhead_camera").
+STRAIGHT_DOWN_ROTATION = ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0))
+STRAIGHT_DOWN_TOL = 1e-3  # rad-ish: entries of the rotation matrix
 
 
 def _finite_positive(name: str, value: float) -> float:
@@ -51,6 +56,20 @@ def overhead_intrinsics(center_xy: tuple[float, float], height_m: float, width_p
         "camera_xyz": (cx, cy, float(height_m)), "near": near_m, "far": far_m,
         "m_per_px_table": float(height_m) / f_px,  # metres per pixel on the table (z = 0)
     }
+
+
+def straight_down_camera_xyz(pose: np.ndarray) -> tuple[float, float, float]:
+    """World position of a camera whose optical-frame pose (4x4, in the world) is ``pose``;
+    ConfigError unless it looks straight down as this model assumes (STRAIGHT_DOWN_ROTATION)."""
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        raise ConfigError(f"camera pose must be a finite 4x4 transform, got {pose!r}")
+    turn = np.abs(pose[:3, :3] - np.asarray(STRAIGHT_DOWN_ROTATION)).max()
+    if turn > STRAIGHT_DOWN_TOL:
+        raise ConfigError("the overhead camera model needs a straight-down camera (optical "
+                          f"frame = world turned by pi about x); its rotation is off by {turn:.3g}")
+    x, y, z = (float(v) for v in pose[:3, 3])
+    return (x, y, z)
 
 
 def pixel_to_world(uv: np.ndarray, intrinsics: dict, plane_z: float = 0.0) -> np.ndarray:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -106,8 +107,32 @@ class Joint:
         """4x4 transform parent link frame -> child link frame at joint position ``q``."""
         return self.origin() @ self.motion(q)
 
+    @cached_property
+    def _origin_quaternion(self) -> Quat:
+        return rpy_quaternion(self.rpy)
+
+    @cached_property
+    def _unit_axis(self) -> Vec3:
+        x, y, z = (float(v) for v in self.axis)
+        n = math.sqrt(x * x + y * y + z * z)
+        return (x / n, y / n, z / n)
+
+    def pose(self, q: float = 0.0) -> tuple[Vec3, Quat]:
+        """(translation, quaternion x, y, z, w) parent link frame -> child link frame at ``q``:
+        `transform` in plain floats, cheap enough for every control tick (the /tf path)."""
+        xyz, q0 = tuple(float(v) for v in self.xyz), self._origin_quaternion
+        if not self.movable or q == 0.0:
+            return xyz, q0
+        ax, ay, az = self._unit_axis
+        if self.kind == "prismatic":  # along the axis, in the rotated joint frame
+            dx, dy, dz = rotate(q0, (ax * q, ay * q, az * q))
+            return (xyz[0] + dx, xyz[1] + dy, xyz[2] + dz), q0
+        s, c = math.sin(q / 2.0), math.cos(q / 2.0)
+        return xyz, quat_multiply(q0, (ax * s, ay * s, az * s, c))
+
 
 Element = Link | Joint
+Quat = tuple[float, float, float, float]  # x, y, z, w
 
 
 @dataclass(frozen=True)
@@ -181,6 +206,33 @@ def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
         [-sp, cp * sr, cp * cr],
     ])
+
+
+def rpy_quaternion(rpy: Sequence[float]) -> Quat:
+    """Quaternion (x, y, z, w) of URDF roll, pitch, yaw (= qz(yaw) qy(pitch) qx(roll))."""
+    r, pch, y = (float(v) / 2.0 for v in rpy)
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(pch), math.sin(pch),
+                              math.cos(y), math.sin(y))
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def quat_multiply(a: Quat, b: Quat) -> Quat:
+    """Hamilton product a b (rotate by b, then by a)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def rotate(q: Quat, v: Sequence[float]) -> Vec3:
+    """Vector ``v`` rotated by the unit quaternion ``q``."""
+    x, y, z, w = q
+    vx, vy, vz = v
+    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
+            vz + w * tz + x * ty - y * tx)
 
 
 def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:

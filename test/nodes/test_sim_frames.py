@@ -1,0 +1,243 @@
+"""The simulator node's robot and frames (issue #14 parts 3-4): /robot_description,
+/joint_states, /tf + /tf_static, /mount/wrench_stamped, CameraInfo without the pose hack.
+
+The sim_bridge node runs in this process (so the test can read its pybullet world) on the
+session domain; a probe node subscribes like any ROS client and drives a few lockstep ticks
+of a closing i-HY hand over the tape roll on the F/T mount. Every URDF link's pose composed
+from /tf_static + /tf is compared with the simulator's link frame at the same tick.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import launch_fixtures
+import numpy as np
+import pybullet as p
+import pytest
+import yourdfpy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from grasp_interfaces.msg import SimTick, WrenchBatch
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+
+from grasp_nodes import ros_conversions as rc
+from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
+from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
+from grasp_nodes.nodes.robot_frames import LATCHED_QOS, TF_QOS, pose_from_transform
+from grasp_nodes.nodes.static_frames import STATIC_LISTENER_QOS
+from sim_bridge.node import SimBridgeNode
+
+ros_domain = launch_fixtures.ros_domain
+ros_probe = launch_fixtures.ros_probe
+
+pytestmark = pytest.mark.integration
+TICKS = 25  # closing ticks: the fingers move, the flexures bend on the roll
+WAIT_S = 30.0
+
+
+class Frames:
+    """What a ROS client of the simulator sees, collected by the probe node."""
+
+    def __init__(self, probe) -> None:
+        node = probe.node
+        self.static: dict[str, object] = {}
+        self.tf: dict[int, dict[str, object]] = {}  # stamp (ns) -> child -> transform
+        self.description: list[String] = []
+        self.joints: dict[int, JointState] = {}
+        self.ticks: list[SimTick] = []
+        self.wrench: dict[int, WrenchStamped] = {}
+        self.batches: list[WrenchBatch] = []
+        self.camera_info: list[CameraInfo] = []
+        node.create_subscription(TFMessage, "/tf_static", self._on_static, STATIC_LISTENER_QOS)
+        node.create_subscription(TFMessage, "/tf", self._on_tf, TF_QOS)
+        node.create_subscription(String, "/robot_description", self.description.append,
+                                 LATCHED_QOS)
+        node.create_subscription(JointState, "/joint_states",
+                                 lambda m: self.joints.__setitem__(_ns(m.header.stamp), m), 100)
+        node.create_subscription(SimTick, "/sim/tick", self.ticks.append, 100)
+        node.create_subscription(WrenchStamped, "/mount/wrench_stamped",
+                                 lambda m: self.wrench.__setitem__(_ns(m.header.stamp), m), 100)
+        node.create_subscription(WrenchBatch, "/mount/wrench", self.batches.append, 100)
+        node.create_subscription(CameraInfo, "/camera/overhead/camera_info",
+                                 self.camera_info.append, 10)
+
+    def _on_static(self, msg: TFMessage) -> None:
+        for t in msg.transforms:
+            self.static[t.child_frame_id] = t
+
+    def _on_tf(self, msg: TFMessage) -> None:
+        for t in msg.transforms:
+            self.tf.setdefault(_ns(t.header.stamp), {})[t.child_frame_id] = t
+
+    def world_pose(self, frame: str, stamp_ns: int) -> np.ndarray:
+        """Pose of ``frame`` in world, chained through /tf (at the stamp) and /tf_static."""
+        pose = np.eye(4)
+        dynamic = self.tf[stamp_ns]
+        for _ in range(64):
+            if frame == "world":
+                return pose
+            t = dynamic.get(frame) or self.static.get(frame)
+            assert t is not None, f"no transform to {frame}"
+            pose = pose_from_transform(t) @ pose
+            frame = t.header.frame_id
+        raise AssertionError("transform loop")
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _sim_link_frames(world) -> dict[str, np.ndarray]:
+    kw = {"physicsClientId": world.client}
+    out = {}
+    for j in range(p.getNumJoints(world.body, **kw)):
+        name = p.getJointInfo(world.body, j, **kw)[12].decode()
+        st = p.getLinkState(world.body, j, computeForwardKinematics=True, **kw)
+        pose = np.eye(4)
+        pose[:3, :3] = np.asarray(p.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+        pose[:3, 3] = st[4]
+        out[name] = pose
+    pos, _orn = p.getBasePositionAndOrientation(world.body, **kw)
+    base = np.eye(4)
+    base[:3, 3] = pos
+    out[world.robot.root] = base
+    return out
+
+
+def _start(probe, tf_arm_pose: str, wrench_decimation: int = 1) -> SimBridgeNode:
+    sim = SimBridgeNode(context=probe.context, parameter_overrides=[
+        Parameter("hand", value="ihy"), Parameter("object", value="tape_roll"),
+        Parameter("mount", value="fixed"), Parameter("arm_start", value=[0.01, 0.0, 0.16, 0.3]),
+        Parameter("tf_arm_pose", value=tf_arm_pose),
+        Parameter("wrench_stamped_decimation", value=wrench_decimation)])
+    probe.executor.add_node(sim)
+    return sim
+
+
+def _run_ticks(probe, sim: SimBridgeNode, frames: Frames, n: int) -> SimTick:
+    """Answer n lockstep ticks with a closing hand; returns the tick the simulator waits at."""
+    pub = probe.node.create_publisher(type(rc.command_msg(ControlCmd(tick=0), 0.0)),
+                                      "/control/command", 10)
+    fingers = sim.world.hand.info().fingers
+    close = HandCmd(mode="position", setpoints={f"{f}_tendon": 0.03 for f in fingers})
+    for k in range(n):
+        assert probe.spin_until(lambda k=k: any(t.tick == k for t in frames.ticks), WAIT_S)
+        tick = next(t for t in frames.ticks if t.tick == k)
+        cmd = ControlCmd(tick=k, arm=ArmCmd(mode="hold"), hand=close)
+        pub.publish(rc.command_msg(cmd, tick.sim_time_s, tick.epoch, tick.epoch_start.sec))
+    assert probe.spin_until(lambda: any(t.tick == n for t in frames.ticks), WAIT_S)
+    last = next(t for t in frames.ticks if t.tick == n)
+    stamp = _ns(last.header.stamp)
+    assert probe.spin_until(lambda: stamp in frames.tf and stamp in frames.joints, WAIT_S)
+    return last
+
+
+@pytest.fixture
+def closed(ros_probe):
+    frames = Frames(ros_probe)
+    sim = _start(ros_probe, "true", wrench_decimation=3)
+    try:
+        last = _run_ticks(ros_probe, sim, frames, TICKS)
+        yield ros_probe, sim, frames, last
+    finally:
+        ros_probe.executor.remove_node(sim)
+        sim.destroy_node()
+
+
+def test_every_urdf_link_has_a_transform_matching_the_simulator(closed):
+    _probe, sim, frames, last = closed
+    stamp = _ns(last.header.stamp)
+    sim_frames = _sim_link_frames(sim.world)
+    assert set(sim_frames) == {lk.name for lk in sim.world.robot.links}
+    worst_mm, worst_rot = 0.0, 0.0
+    for link, truth in sim_frames.items():
+        pose = frames.world_pose(link, stamp)
+        worst_mm = max(worst_mm, 1e3 * float(np.linalg.norm(pose[:3, 3] - truth[:3, 3])))
+        worst_rot = max(worst_rot, float(np.abs(pose[:3, :3] - truth[:3, :3]).max()))
+    assert worst_mm < 1.0, f"worst link position error {worst_mm:.3f} mm"
+    assert worst_rot < 1e-3
+    # the flexures really moved: the comparison is not of an open hand at its zero pose
+    js = frames.joints[stamp]
+    q = dict(zip(js.name, js.position, strict=True))
+    assert max(abs(q[f"{f}_proximal"]) for f in ("f0", "f1", "f2")) > 0.05
+
+
+def test_joint_states_name_every_movable_joint_with_flexures(closed):
+    _probe, sim, frames, last = closed
+    js = frames.joints[_ns(last.header.stamp)]
+    movable = [j.name for j in sim.world.robot.movable_joints]
+    assert list(js.name) == movable
+    assert {"f0_distal_flex", "f0_distal_twist", "f0_preshape", "arm_yaw"} <= set(js.name)
+    truth = sim.world.joint_positions("true")
+    assert np.allclose(js.position, [truth[n] for n in movable], atol=1e-12)
+
+
+def test_robot_description_is_the_simulated_urdf_and_parses(closed):
+    _probe, sim, frames, _last = closed
+    text = frames.description[-1].data
+    assert text == sim.world.robot.to_xml()
+    urdf = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=True, load_meshes=False,
+                              build_collision_scene_graph=False)
+    assert set(urdf.link_map) == {lk.name for lk in sim.world.robot.links}
+
+
+def test_static_frames_camera_table_mount(closed):
+    _probe, sim, frames, _last = closed
+    for name in ("arm_base", "table", "mount", "overhead_camera", "palm", "f2_knuckle"):
+        assert name in frames.static, name
+    cam = pose_from_transform(frames.static["overhead_camera"])
+    assert frames.static["overhead_camera"].header.frame_id == "world"
+    assert np.allclose(cam[:3, :3], STRAIGHT_DOWN_ROTATION, atol=1e-9)
+    assert np.allclose(cam[:3, 3], [0.0, 0.0, sim.get_parameter("camera_height_m").value])
+    mount = pose_from_transform(frames.static["mount"])
+    assert np.allclose(mount[:3, 3], sim.world.obj.mount.origin, atol=1e-9)
+    info = frames.camera_info[-1]
+    assert info.header.frame_id == "overhead_camera" and len(info.d) == 5 and not any(info.d)
+
+
+def test_wrench_stamped_is_the_last_sample_of_every_third_batch(closed):
+    _probe, _sim, frames, _last = closed
+    assert frames.wrench
+    by_end = {}
+    for b in frames.batches:
+        t_last = rc.from_time(b.header.stamp) + (len(b.samples) - 1) * b.sample_period_s
+        by_end[round(t_last * 1e9)] = b.samples[-1]
+    stamps = sorted(frames.wrench)
+    assert len(stamps) == math.ceil(len(frames.batches) / 3) or len(stamps) >= 2
+    for ns in stamps:
+        ws = frames.wrench[ns]
+        assert ws.header.frame_id == "mount"
+        key = min(by_end, key=lambda k: abs(k - ns))
+        assert abs(key - ns) < 1000  # the same sample time (ns rounding)
+        assert ws.wrench.force.z == pytest.approx(by_end[key].force.z)
+    gaps = np.diff(stamps) / 1e9
+    assert np.allclose(gaps, 0.03, atol=1e-6)  # every 3rd 10 ms batch
+
+
+def test_measured_arm_pose_puts_the_flange_at_arm_pose(ros_probe):
+    """tf_arm_pose 'measured' (the default): world -> flange is /arm/pose, where the (baxter)
+    arm believes it is; its calibration offset (config/sim.yaml) separates it from the truth."""
+    frames = Frames(ros_probe)
+    poses: list[PoseStamped] = []
+    ros_probe.node.create_subscription(PoseStamped, "/arm/pose", poses.append, 100)
+    sim = _start(ros_probe, "measured")
+    try:
+        last = _run_ticks(ros_probe, sim, frames, 3)
+        stamp = _ns(last.header.stamp)
+        assert ros_probe.spin_until(lambda: any(_ns(m.header.stamp) == stamp for m in poses),
+                                    WAIT_S)
+        arm = next(m for m in poses if _ns(m.header.stamp) == stamp).pose.position
+        flange = frames.world_pose("flange", stamp)
+        assert np.allclose(flange[:3, 3], [arm.x, arm.y, arm.z], atol=1e-9)
+        truth = _sim_link_frames(sim.world)["flange"][:3, 3]
+        offset = np.asarray(sim.world.arm.p.offset_m[:3])
+        # the arm's reading is of the last control update, one physics step (1 ms) before the
+        # link frames: the arm still settles at ~um per step
+        assert np.allclose(truth - flange[:3, 3], offset, atol=1e-4)
+    finally:
+        ros_probe.executor.remove_node(sim)
+        sim.destroy_node()
