@@ -17,4 +17,6 @@ NODE_EXECUTABLES: dict[str, tuple[str, str]] = {
                      "records topics to an MCAP rosbag2 directory"),
     "bag_player": ("grasp_nodes.nodes.player_node:main",
                    "plays an MCAP rosbag2 back (rate, loop, topics, clock)"),
+    "contact_markers": ("grasp_nodes.nodes.contact_markers_node:main",
+                        "contacts and taxel loads as MarkerArrays on the URDF links"),
 }

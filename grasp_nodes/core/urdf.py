@@ -341,6 +341,18 @@ def arm_elements(arm: ArmGeometry, palm_normal: str = "horizontal") -> list[Elem
 
 
 # ------------------------------------------------------------------------------ the hands
+# Positions along a link (LinkInfo taxel positions, contact locations) are measured from the
+# link frame's origin (its joint) along this unit axis of the URDF link frame: fingers extend
+# along +y when open; the i-HY palm's taxels run across the palm from its -x edge.
+DEFAULT_LINK_AXIS: Vec3 = (0.0, 1.0, 0.0)
+LINK_AXES: dict[str, dict[str, Vec3]] = {"ihy": {"palm": (1.0, 0.0, 0.0)}}
+
+
+def link_axis(model: str, link: str) -> Vec3:
+    """Unit axis along link ``link`` of a hand of model ``model`` (see LINK_AXES)."""
+    return LINK_AXES.get(model, {}).get(link, DEFAULT_LINK_AXIS)
+
+
 def palm_normal(description: HandDescription) -> str:
     """"horizontal" (side mounting) or "down" (overhead), as `HandInfo.params` says."""
     return description.info(False).params["palm_normal"]

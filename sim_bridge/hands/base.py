@@ -87,7 +87,7 @@ from grasp_nodes.core.hand_description import (
     split_hand_name,
 )
 from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample
-from grasp_nodes.core.urdf import Element, hand_elements
+from grasp_nodes.core.urdf import Element, hand_elements, link_axis
 
 __all__ = ["HAND_CLASSES", "STIFF_SUFFIX", "SimHand", "create_hand", "quantize",
            "split_hand_name"]
@@ -212,9 +212,10 @@ class SimHand(ABC):
         """Unit vector along ``link_name`` in its URDF link frame (origin at the link's joint).
 
         Positions along a link (taxels, contact profiles) are measured along this axis from the
-        link frame origin. Default: +y (fingers extend along the palm normal when open).
+        link frame origin: `grasp_nodes.core.urdf.link_axis` of the hand's model (fingers +y,
+        the i-HY palm +x), the same axis the nodes place contacts and taxels with.
         """
-        return np.array([0.0, 1.0, 0.0])
+        return np.array(link_axis(self.description.model, link_name))
 
     # ----------------------------------------------------------------- binding
     def bind(

@@ -151,11 +151,6 @@ class IhyHand(SimHand):
     def joint_names(self) -> list[str]:
         return self._preshape_joints + self._spring_joints
 
-    def link_axis(self, link_name: str) -> np.ndarray:
-        if link_name == "palm":
-            return np.array([1.0, 0.0, 0.0])  # palm taxels run across the palm from its -x edge
-        return np.array([0.0, 1.0, 0.0])
-
     def bind(
         self, client: int, body_id: int, joint_index: dict[str, int], link_index: dict[str, int]
     ) -> None:
