@@ -16,3 +16,9 @@ sim_bridge:
     camera_rate_hz: 2.0      # sim time; perception needs few frames
     camera_size: [160, 120]
     camera_height_m: 1.0
+    # robot and frames (docs/design.md "Frames"): /robot_description, /joint_states, /tf,
+    # /tf_static; the F/T mount also as geometry_msgs/WrenchStamped
+    tf_arm_pose: measured          # arm joints on /joint_states + /tf: measured (= /arm/pose,
+                                   # what a real arm reports) | true (where the arm is)
+    robot_state_decimation: 1      # /joint_states + /tf every N control ticks
+    wrench_stamped_decimation: 1   # /mount/wrench_stamped (last sample) every N F/T batches
