@@ -18,12 +18,17 @@ refuses, cancels and stops the same way whichever interface asked:
   run succeeded, ABORTED otherwise (outcome and reason in the RunSkill result).
 
 The servers live on the executor's service host node (runtime.BlockingServiceHost): an
-execute callback waits as long as its run, like a RunSkill service call.
+execute callback waits as long as its run, like a RunSkill service call. Name remaps
+(`-r /gripper_controller/gripper_cmd:=/left/gripper_cmd`) are applied here (`remapped`): the
+rcl_action of the Jazzy wheels does not remap action names (ros2/ros2#1312; rcl added it in
+ros2/rcl#1170, after Jazzy's rcl); a remapped name matches no further rule, so an rcl that
+does remap too changes nothing.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
@@ -39,6 +44,7 @@ from rclpy.node import Node
 
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.skills.gripper_motion import GripperGoal
+from grasp_nodes.nodes.runtime import service_remaps
 
 GRIPPER_ACTION = "/gripper_controller/gripper_cmd"
 CANCEL_REASON = "cancelled by an action cancel request"
@@ -46,6 +52,19 @@ CANCEL_REASON = "cancelled by an action cancel request"
 
 def skill_action_name(skill: str) -> str:
     return f"/skills/{skill}/run"
+
+
+def remapped(name: str, rules: Sequence[str], namespace: str = "/") -> str:
+    """`name` (absolute) after the first matching `FROM:=TO` rule of `rules` (service_remaps'
+    list: "-r", rule, ...); a relative FROM or TO is taken in `namespace`."""
+    def expand(n: str) -> str:
+        return n if n.startswith("/") else f"{namespace.rstrip('/')}/{n}"
+
+    for rule in rules[1:]:
+        src, sep, dst = rule.partition(":=")
+        if sep and src != "-r" and expand(src) == name:
+            return expand(dst)
+    return name
 
 
 class Executor(Protocol):
@@ -56,13 +75,24 @@ class Executor(Protocol):
     def abort(self, run: Any, reason: str) -> Any: ...
     def wait_done(self, run: Any) -> bool: ...
     def get_logger(self) -> Any: ...
+    def get_name(self) -> str: ...
 
 
 class SkillActions:
     """The action servers of one skill executor (module doc), created on `host`."""
 
     def __init__(self, executor: Executor, host: Node, skills: Sequence[str],
-                 result_msg: Callable[[Any], SkillResultMsg]) -> None:
+                 result_msg: Callable[[Any], SkillResultMsg],
+                 ros_args: Sequence[str] | None = None) -> None:
+        """`ros_args`: the executor's ROS arguments (its cli_args, else sys.argv), whose name
+        remaps apply to the action names as runtime.BlockingServiceHost applies them to the
+        services."""
+        rules = service_remaps(sys.argv if ros_args is None else ros_args,
+                               executor.get_name())
+
+        def name(action: str) -> str:
+            return remapped(action, rules, host.get_namespace())
+
         self._ex = executor
         self._result_msg = result_msg  # core SkillResult -> its message (the node's converter)
         self._log = executor.get_logger()
@@ -72,15 +102,15 @@ class SkillActions:
         self._runs: dict[bytes, Any] = {}  # goal id -> its run
         group = ReentrantCallbackGroup()
         self._servers = [
-            ActionServer(host, RunSkillAction, skill_action_name(name),
+            ActionServer(host, RunSkillAction, name(skill_action_name(skill)),
                          execute_callback=self._execute_skill,
-                         goal_callback=lambda goal, n=name: self._on_goal(
+                         goal_callback=lambda goal, n=skill: self._on_goal(
                              n, lambda: executor.start_skill(n, goal)),
                          handle_accepted_callback=self._on_accepted,
                          cancel_callback=self._on_cancel, callback_group=group)
-            for name in skills]
+            for skill in skills]
         self._servers.append(ActionServer(
-            host, GripperCommand, GRIPPER_ACTION, execute_callback=self._execute_gripper,
+            host, GripperCommand, name(GRIPPER_ACTION), execute_callback=self._execute_gripper,
             goal_callback=lambda goal: self._on_goal("gripper_command", lambda: (
                 executor.start_gripper(GripperGoal(float(goal.command.position),
                                                    float(goal.command.max_effort))))),

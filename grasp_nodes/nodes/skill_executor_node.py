@@ -203,7 +203,8 @@ class SkillExecutorNode(Node):
         self._service_host = BlockingServiceHost(self, workers=HOST_WORKERS,
                                                  ros_args=kwargs.get("cli_args"))
         self._create_services(self._service_host.node)
-        self._actions = SkillActions(self, self._service_host.node, sorted(SKILLS), result_msg)
+        self._actions = SkillActions(self, self._service_host.node, sorted(SKILLS), result_msg,
+                                    ros_args=kwargs.get("cli_args"))
         self._service_host.start()
         self.get_logger().info(f"skill_executor up: hand={self._hand_name}, skills: "
                                f"{', '.join(sorted(SKILLS))}")

@@ -183,13 +183,35 @@ def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(star
           f"{len(feedback)} feedback")
     assert done.status == GoalStatus.STATUS_SUCCEEDED
     assert r.stalled and not r.reached_goal
-    assert r.effort >= 0.8 * EFFORT_N, r.effort  # at the limit (20 Hz load samples lag a little)
+    # at the limit: 20 Hz load samples; a finger above it by 10 % lets tendon out (GIVE_WAY)
+    assert 0.8 * EFFORT_N <= r.effort <= 1.2 * EFFORT_N, r.effort
     assert r.position < travel_max - 0.005  # stopped on the object, well short of closed
     assert feedback
 
     # open again: reached
     done = _result(ros_probe, _send(ros_probe, client, _gripper_goal(0.0, 0.0)), 120.0)
     assert done.status == GoalStatus.STATUS_SUCCEEDED and done.result.reached_goal
+
+    # a gripper motion is a run like a skill: a skill goal meanwhile is rejected, and cancel
+    # is the safe abort (arm stopped, hand opened)
+    recorder = Recorder(ros_probe)
+    feedback = []
+    handle = _send(ros_probe, client, _gripper_goal(travel_max, EFFORT_N), feedback)
+    assert handle.accepted
+    skills = _client(ros_probe, RunSkill, "/skills/open_loop_close/run")
+    assert not _send(ros_probe, skills, _skill_goal(plan.target)).accepted
+    assert ros_probe.spin_until(lambda: bool(feedback), 30.0)
+    sent = time.monotonic()
+    cancel = handle.cancel_goal_async()
+    assert ros_probe.spin_until(cancel.done, 10.0) and cancel.result().goals_canceling
+    done = _result(ros_probe, handle, 60.0)
+    assert done.status == GoalStatus.STATUS_CANCELED
+    assert not done.result.stalled and not done.result.reached_goal
+    ros_probe.spin_until(lambda: False, 1.0)
+    after = [c for w, c in recorder.commands if w >= sent]
+    stops = [i for i, c in enumerate(after) if c.arm.mode == ArmCommand.MODE_STOP]
+    assert stops and all(_is_safe_stop(c) for c in after[stops[0]:])
+    assert len(after) - stops[0] >= 50
 
     # the same close with nothing in the hand: reached_goal, not stalled
     scene = SceneSpec(hand=plan.hand, arm=plan.arm, arm_start=list(plan.target))
@@ -207,3 +229,42 @@ def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(star
     assert r.reached_goal and not r.stalled
     assert abs(r.position - position) <= 0.001
     assert running.returncode is None
+
+
+@pytest.mark.integration
+def test_the_gripper_action_name_is_remappable(ros_domain):
+    import rclpy
+    from rclpy.action import get_action_server_names_and_types_by_node
+    from rclpy.signals import SignalHandlerOptions
+
+    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=ros_domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = SkillExecutorNode(context=context, use_global_arguments=False, cli_args=[
+        "--ros-args", "-r", "/gripper_controller/gripper_cmd:=/left_hand/gripper_cmd"])
+    try:
+        host = node._service_host.node
+        names: set[str] = set()
+        deadline = time.monotonic() + 10.0
+        while "/left_hand/gripper_cmd" not in names and time.monotonic() < deadline:
+            names = {n for n, _ in get_action_server_names_and_types_by_node(
+                host, host.get_name(), host.get_namespace())}
+            time.sleep(0.1)
+        assert "/left_hand/gripper_cmd" in names, names
+        assert "/gripper_controller/gripper_cmd" not in names
+        assert "/skills/surface_grasp/run" in names
+    finally:
+        node.destroy_node()
+        context.shutdown()
+
+
+@pytest.mark.unit
+def test_remapped_applies_the_first_matching_rule():
+    from grasp_nodes.nodes.skill_actions import remapped
+
+    rules = ["-r", "/a/b:=/c/d", "-r", "gripper_cmd:=other", "-r", "/a/b:=/never"]
+    assert remapped("/a/b", rules) == "/c/d"
+    assert remapped("/hand/gripper_cmd", rules, "/hand") == "/hand/other"
+    assert remapped("/x", rules) == "/x" and remapped("/a/b", []) == "/a/b"

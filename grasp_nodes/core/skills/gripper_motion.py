@@ -38,6 +38,7 @@ from grasp_nodes.core.skills.ihy_common import CONTROL_DT, TRUSTED_SOURCES, fing
 
 NAME = "gripper_command"
 EFFORT_CAP = 0.9  # max_effort 0: this fraction of the servo torque limit (the PD saturates)
+GIVE_WAY = 0.1  # a finger at max_effort lets out tendon above (1 + this) x max_effort
 
 
 @dataclass(frozen=True)
@@ -175,6 +176,8 @@ class GripperMotion(Skill):
         self._read_servos(batch)
         target, lo_hi = float(self.goal.position), closure_range(self.hand)
         for f in self.hand.fingers:
+            if self.stopped.get(f) == "effort":
+                self._give_way(f)
             if f in self.stopped:
                 continue
             s = self.cmd_travel[f]
@@ -198,8 +201,20 @@ class GripperMotion(Skill):
             self.goto("settle", t)
         return self._cmd()
 
+    def _give_way(self, f: str) -> None:
+        """A finger held at max_effort whose tension rose beyond it by GIVE_WAY (the other
+        fingers squeezing the object against it, the servo still taking up its lag) lets the
+        tendon out at the squeeze rate: the limit holds as a torque limit would, rather than
+        only stopping the pull."""
+        if self.tension.get(f, 0.0) > (1.0 + GIVE_WAY) * self.limit_n:
+            self.cmd_travel[f] = max(self.cmd_travel[f] - self.p["squeeze_rate_m_s"] * CONTROL_DT,
+                                     closure_range(self.hand)[0])
+
     def _on_settle(self, batch, contacts, t):
         self._read_servos(batch)
+        for f in self.hand.fingers:
+            if self.stopped.get(f) == "effort":
+                self._give_way(f)
         if self.elapsed(t) >= self.p["settle_s"]:
             st = self.status()
             self.extra.update(position_m=st.position, effort_n=st.effort, stalled=st.stalled,
