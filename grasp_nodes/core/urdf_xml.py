@@ -95,11 +95,14 @@ def link_xml(
             "</inertial>"
         )
     parts = [f'<link name="{name}">', inertial]
-    for s in shapes:
+    for k, s in enumerate(shapes):
         origin = f'<origin xyz="{_f(s.xyz)}" rpy="{_f(s.rpy)}"/>'
+        # one material name per colour: URDF materials are global by name (urdfdom, RViz),
+        # so two visuals of a link sharing a name would both take the first one's colour
+        material = f"{name}_m" if k == 0 else f"{name}_m{k}"
         parts.append(
             f"<visual>{origin}<geometry>{s.geometry_xml()}</geometry>"
-            f'<material name="{name}_m"><color rgba="{_f(s.rgba)}"/></material></visual>'
+            f'<material name="{material}"><color rgba="{_f(s.rgba)}"/></material></visual>'
         )
         if collide:
             parts.append(f"<collision>{origin}<geometry>{s.geometry_xml()}</geometry></collision>")
