@@ -19,6 +19,7 @@ import pytest
 import yourdfpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from grasp_interfaces.msg import SimTick, WrenchBatch
+from grasp_interfaces.srv import LoadScene
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, JointState
 from std_msgs.msg import String
@@ -238,6 +239,30 @@ def test_measured_arm_pose_puts_the_flange_at_arm_pose(ros_probe):
         # the arm's reading is of the last control update, one physics step (1 ms) before the
         # link frames: the arm still settles at ~um per step
         assert np.allclose(truth - flange[:3, 3], offset, atol=1e-4)
+    finally:
+        ros_probe.executor.remove_node(sim)
+        sim.destroy_node()
+
+
+def test_a_new_scene_republishes_the_robot_and_its_fixed_frames(ros_probe):
+    """/tf_static keeps one latched message: after a load_scene with another hand and no
+    mount, a late subscriber gets the new robot's frames (and no mount) from it alone."""
+    frames = Frames(ros_probe)
+    sim = _start(ros_probe, "measured")
+    try:
+        assert ros_probe.spin_until(lambda: "mount" in frames.static, WAIT_S)
+        request = LoadScene.Request()
+        request.scene.hand = "sdm"
+        request.scene.object.spec = "none"
+        answer = ros_probe.call(LoadScene, "/sim/load_scene", request, timeout=WAIT_S)
+        assert answer is not None and answer.success, answer
+        assert ros_probe.spin_until(
+            lambda: frames.description and "sdm_on_wam" in frames.description[-1].data, WAIT_S)
+        late = Frames(ros_probe)  # subscribes now: only the latched messages reach it
+        assert ros_probe.spin_until(lambda: "palm" in late.static and late.description, WAIT_S)
+        assert "mount" not in late.static and "f2_knuckle" not in late.static
+        assert {"arm_base", "table", "overhead_camera"} <= set(late.static)
+        assert "sdm_on_wam" in late.description[-1].data
     finally:
         ros_probe.executor.remove_node(sim)
         sim.destroy_node()
