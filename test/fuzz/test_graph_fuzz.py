@@ -189,6 +189,8 @@ class FuzzGraph:
             for srv, types in node.get_service_names_and_types_by_node(name, "/"):
                 if srv.rsplit("/", 1)[-1] in PARAMETER_SERVICES or srv in SKIPPED:
                     continue
+                if "/_action/" in srv:  # the action protocol's own services (rclpy's); a
+                    continue  # goal takes the RunSkill service's start path, fuzzed there
                 pkg, _, cls = types[0].split("/")
                 out[srv] = getattr(importlib.import_module(f"{pkg}.srv"), cls)
                 self.owner[srv] = SERVICE_HOSTS.get(name, name)  # the node with parameters
