@@ -12,7 +12,8 @@ NODE_EXECUTABLES: dict[str, tuple[str, str]] = {
     "space_sweeper": ("grasp_nodes.nodes.space_sweeper_node:main",
                       "space-sweeping map of object geometry (quadtree/octree)"),
     "skill_executor": ("grasp_nodes.nodes.skill_executor_node:main",
-                       "grasping skills as services /skills/<name>"),
+                       "grasping skills as services /skills/<name> and actions "
+                       "/skills/<name>/run; control_msgs GripperCommand"),
     "bag_recorder": ("grasp_nodes.nodes.recorder_node:main",
                      "records topics to an MCAP rosbag2 directory"),
     "bag_player": ("grasp_nodes.nodes.player_node:main",

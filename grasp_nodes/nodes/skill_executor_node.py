@@ -1,4 +1,5 @@
-"""`skill_executor` node: the grasping skills (grasp_nodes.core.skills) as ROS services.
+"""`skill_executor` node: the grasping skills (grasp_nodes.core.skills) as ROS services and
+actions, and the hand as a control_msgs GripperCommand action.
 
 - One service per registered skill at `/skills/<name>` (grasp_interfaces/RunSkill). A request
   with no target and no object estimate means "use perception" (the latest overhead camera
