@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import sys
 import threading
+import traceback
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -127,6 +128,10 @@ class SkillActions:
             run = start()
         except (GraspNodesError, ValueError) as exc:
             self._log.warning(f"action goal for {name} rejected: {exc}")
+            return GoalResponse.REJECT
+        except Exception:  # a bug: say so loudly, but answer the goal (as service_guard does)
+            self._log.error(f"action goal for {name}: unexpected error (rejected):\n"
+                            f"{traceback.format_exc()}")
             return GoalResponse.REJECT
         self._started.run = run
         return GoalResponse.ACCEPT
