@@ -55,6 +55,12 @@ DEFAULT_CATALOG = Path(__file__).resolve().parent.parent / "config" / "objects.y
 TABLE_HALF_EXTENTS = (0.75, 0.75, 0.02)  # m; top face at z = 0 (hand_port convention)
 TABLE_RGBA = (0.30, 0.45, 0.30, 1.0)  # matte green, the background for §5.4.1 segmentation
 TABLE_MU = 0.5
+# Rolling resistance as a lever arm b (m): a rolling object feels a torque b * N. Real contacts
+# of hard plastic, wood or metal on a table have b of a few hundredths of a millimetre (rolling
+# resistance coefficient b / r ~ 0.001-0.005 for r = 10-50 mm; assumed, no thesis figure).
+# Without it, Bullet's box-cylinder contact lets a rod lying at a yaw off the table's axes roll
+# away on its own (measured: 36 mm in 3 s from rest, session 6, docs/parameters.md).
+ROLLING_RESISTANCE_M = 5e-5
 
 
 @dataclass(frozen=True)
@@ -615,7 +621,10 @@ def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
                              baseOrientation=p.getQuaternionFromEuler((0, 0, yaw)), **kw)
     if concave:  # pybullet gives a triangle mesh no inertia: the filled solid's
         p.changeDynamics(body, -1, localInertiaDiagonal=_solid_inertia(spec), **kw)
-    p.changeDynamics(body, -1, lateralFriction=spec.mu, **kw)
+    # Bullet combines rolling friction as b_obj * mu_table + b_table * mu_obj; the table has
+    # none, so the object's coefficient carries the pair's lever arm
+    p.changeDynamics(body, -1, lateralFriction=spec.mu,
+                     rollingFriction=ROLLING_RESISTANCE_M / TABLE_MU, **kw)
     obj = SimObject(client, spec, body)
     if mount == "fixed":
         obj.mount = FixedMount(client, body, table_id=table, rng=rng,

@@ -209,6 +209,40 @@ def test_catalog_objects_rest_on_the_table(client, name):
 
 
 @pytest.mark.integration
+@pytest.mark.parametrize("yaw", [0.0, 0.7, 2.916])
+def test_a_lying_rod_stays_where_it_lies(client, tmp_path, yaw):
+    """Without rolling resistance Bullet's box-cylinder contact rolled a rod lying off the
+    table's axes away from rest (31-36 mm in 3 s at yaw 0.7 / 2.9 rad, session 6)."""
+    from sim_bridge.objects import spawn_object
+
+    path = tmp_path / "rod.yaml"
+    path.write_text("shape: compound\nmass: 0.0164\nmu: 0.87\nparts:\n"
+                    "- {shape: cylinder, r: 0.01875, h: 0.108, rpy: [0.0, 1.5707963, 0.0]}\n")
+    obj = spawn_object(client, parse_object_spec(f"compound:path={path},yaw={yaw}"), "free")
+    start = obj.pose()
+    _settle(client, 3.0)
+    assert np.linalg.norm(obj.pose()[:2] - start[:2]) < 1e-3
+
+
+@pytest.mark.integration
+def test_a_pushed_sphere_rolls_and_slows_by_its_rolling_resistance(client):
+    """Rolling resistance b: a rolling sphere decelerates at (5/7) g b / r, not faster (it
+    still rolls when pushed: the fix above must not glue objects to the table)."""
+    import pybullet as pb
+
+    from sim_bridge.objects import ROLLING_RESISTANCE_M, spawn_object
+
+    r, v0 = 0.02, 0.2
+    obj = spawn_object(client, parse_object_spec(f"sphere:r={r},mass=0.05"), "free")
+    _settle(client, 0.2)
+    pb.resetBaseVelocity(obj.body_id, [v0, 0, 0], [0, v0 / r, 0], physicsClientId=client)
+    _settle(client, 1.0)
+    v = pb.getBaseVelocity(obj.body_id, physicsClientId=client)[0][0]
+    expected = v0 - 5 / 7 * 9.81 * ROLLING_RESISTANCE_M / r
+    assert 0.7 * v0 < v <= expected + 0.01
+
+
+@pytest.mark.integration
 def test_tape_roll_has_a_real_hole(client):
     import pybullet as pb
 

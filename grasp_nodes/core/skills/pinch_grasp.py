@@ -49,8 +49,14 @@ class PinchGrasp(DescendingIhySkill):
                                    "vertical (gap between the tips ~34 mm)"),
         **descent_params("time for the preshape motor; assumed (RX-28 no-load 8.9 rad/s: "
                          "pi/2 in 0.2 s)"),
-        "backoff_m": Param(0.008, 0.0, 0.05, "rise after the surface contact; assumed: "
-                           "the Baxter z dead band (8 mm, config/sim.yaml) must be crossed"),
+        "backoff_m": Param(0.002, 0.0, 0.05, "rise after the surface contact, so the tips "
+                           "leave the table; derived from the class: the closing tips rise "
+                           "~3 mm more on their arc before they meet (measured), so they "
+                           "pass below the top of the class's lowest objects (5 mm, "
+                           "config/object_classes.yaml) only from <= 2 mm; was 8 mm "
+                           "(assumed for the Baxter z dead band; the arm rose the full 8 mm, "
+                           "and the tips met 11 mm up, above 5-7 mm objects: "
+                           "docs/parameters.md, session 6)"),
         "pinch_yaw_rad": Param(0.0, -1.6, 1.6, "extra yaw into the pinch plane; assumed"),
         "tighten_m": tighten_param("tightening after contact (§5.4.3: 4 mm)"),
     }

@@ -10,6 +10,13 @@ caught the object: §6.3.1 "detected by the change in closure rate of the base a
 finger senses contact as its angle stops; a finger that stopped at its closing stop without
 contact closed on nothing (outcome "missed").
 
+Step 8 "Wait (for fingers to stop)" is taken literally: after each STEP the arm holds while
+any finger still closes (its base angle gained more than `angle_eps_rad` over the last
+`wait_s`), up to `wait_max_s`. A fixed wait let the arm keep rising while the free fingers
+were still closing, so their tips reached the object's wall several mm up, and on an object
+a few mm tall they met its top edge or passed over it (measured on an 8 mm box: tips touched
+at 7 mm of its 8.1 mm, then slid over; session 6, docs/parameters.md).
+
 "Stop increasing" is judged only over steps in which the arm measurably rose (the Baxter arm
 has a z dead band of several mm, §5.4.1, so a commanded STEP may not move it at all: no rise,
 no information) and only after the base angles have been seen increasing once (a closure
@@ -57,8 +64,12 @@ class SurfaceGrasp(DescendingIhySkill):
                          "torque limit needs ~0.3 s)"),
         "step_m": Param(0.002, 0.0002, 0.02, "STEP of Algorithm 2; assumed (a fraction of "
                         "the 29 mm object height so the tips cannot jump over it)"),
-        "wait_s": Param(0.15, 0.01, 2.0, "wait for the fingers to stop (Alg. 2 step 8); "
-                        "assumed: > one 20 Hz servo period + the tendon closing time"),
+        "wait_s": Param(0.15, 0.01, 2.0, "wait for the fingers to stop (Alg. 2 step 8): "
+                        "the least wait, and the window over which a finger counts as "
+                        "stopped; assumed: > one 20 Hz servo period + the tendon closing time"),
+        "wait_max_s": Param(5.0, 0.01, 30.0, "longest wait for the fingers to stop after a "
+                            "STEP; assumed: a full close (45 mm of tendon, travel_max) at "
+                            "close_rate_m_s (10 mm/s) takes 4.5 s"),
         "angle_eps_rad": Param(0.005, 0.0, 0.5, "'stopped increasing' tolerance; assumed "
                                "(~20 encoder counts at 14 bit)"),
         "tighten_m": tighten_param("final tightening (as §5.4.3: 4 mm)"),
@@ -92,9 +103,26 @@ class SurfaceGrasp(DescendingIhySkill):
             if not finger_in_contact(self.hand, contacts, f, sources=self.src):
                 self.tr.add(f, self.p["close_rate_m_s"] * CONTROL_DT)
 
+    def _fingers_stopped(self, angles: dict[str, float], t: float) -> bool:
+        """Alg. 2 step 8: no base angle gained more than angle_eps_rad over the last wait_s
+        (a finger still closing towards the object or its stop holds the lift)."""
+        self._history.append((t, angles))
+        before = [a for ts, a in self._history if ts <= t - self.p["wait_s"] + 1e-9]
+        if not before:
+            return False
+        self._history = self._history[len(before) - 1:]
+        ref = before[-1]
+        return all(angles[k] - ref.get(k, -np.inf) <= self.p["angle_eps_rad"] for k in angles)
+
+    def goto(self, state: str, t: float) -> None:
+        self._history: list[tuple[float, dict[str, float]]] = []
+        super().goto(state, t)
+
     def _on_lift_step(self, batch, contacts, t):
         self._maintain_contact(contacts)
-        if self.elapsed(t) >= self.p["wait_s"]:
+        stopped = self._fingers_stopped(proximal_angles(batch), t)
+        if self.elapsed(t) >= self.p["wait_s"] and (
+                stopped or self.elapsed(t) >= self.p["wait_max_s"]):
             angles, z = proximal_angles(batch), float(batch.arm_pose[2])
             rose = z - self.z_read >= RISE_FRACTION * self.p["step_m"]
             if self.angles is not None and angles and rose:
