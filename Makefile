@@ -62,7 +62,7 @@ $(STAMPS)/compat-%: $(STAMPS)/requirements $(IFACE_TOOLS) $$(shell find msg_defs
 	fi
 	@touch $@
 
-$(STAMPS)/editable: $(STAMPS)/interfaces $(COMPAT_STAMPS) setup.py setup.cfg package.xml
+$(STAMPS)/editable: $(STAMPS)/interfaces $(COMPAT_STAMPS) setup.py setup.cfg package.xml grasp_nodes/node_catalog.py
 	@echo "[setup] installing grasp_nodes (editable)"
 	@$(PIP) install --no-deps --no-build-isolation -e . > $(STAMPS)/editable.log 2>&1 || { grep -v "is ignored" $(STAMPS)/editable.log | tail -n 30; exit 1; }
 	@cd / && $(CURDIR)/$(PY) -c "import grasp_nodes, sim_bridge"
