@@ -18,6 +18,7 @@ from functools import partial
 
 import rclpy
 import yaml
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -37,7 +38,19 @@ from grasp_nodes.dds import localhost_dds_env
 from grasp_nodes.nodes.bag_node_args import add_record_arguments, bag_node_main
 from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
-SUBSCRIPTION_DEPTH = 1000  # deep reader queue: absorbs write stalls without loss
+# Reader queue per topic. Messages wait here (taken by DDS, not yet by the callback) whenever
+# the recorder's Python thread falls behind; a KEEP_LAST queue that overflows drops its oldest
+# message silently (DDS reports no "message lost": the reader did receive it). Measured
+# (session 6, /tmp reproducer: a 10 s stall of the callback thread while 2,000 JointStates
+# arrived): depth 1000 kept 1,001; KEEP_ALL kept ~5,000 of 8,000 (Fast DDS's default
+# resource limit, as silent); depth 10,000 kept all. The simulator's /hand/joint_states carries
+# two messages per tick, twice any other topic, so it is the first to overflow: the signature
+# of the session-5 lockstep soak, which lost only joint_states. 20,000 absorbs a 100 s stall
+# at the 200 Hz encoder rate in real time; memory is taken only by messages that queue (20
+# readers at this depth cost the same RSS as at 1000).
+SUBSCRIPTION_DEPTH = 20_000
+DRAIN_IDLE_S = 0.2  # at stop: queued messages are written until none came for this long
+DRAIN_MAX_S = 3.0  # ... or for at most this long (a live graph never goes quiet)
 STATS_METADATA_NAME = "grasp_record_stats"
 
 
@@ -79,12 +92,14 @@ class RecorderNode(Node):
     """Subscribe to every selected topic (as it appears) and write what arrives to `writer`."""
 
     def __init__(self, writer: BagWriter, selection: TopicSelection,
-                 discovery_period_s: float = 0.1, node_name: str = "grasp_recorder"):
-        super().__init__(node_name)
+                 discovery_period_s: float = 0.1, node_name: str = "grasp_recorder",
+                 **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
         self.writer = writer
         self.selection = selection
         self.received: dict[str, int] = {}
         self.dropped: dict[str, int] = {}
+        self.lost: dict[str, int] = {}  # DDS "message lost": never delivered to this reader
         self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
         self._subs: dict[str, object] = {}
         self._discover()
@@ -109,9 +124,11 @@ class RecorderNode(Node):
                 continue
             self.received[topic] = 0
             self.dropped[topic] = 0
+            self.lost[topic] = 0
+            events = SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic))
             self._subs[topic] = self.create_subscription(
                 msg_class, topic, partial(self._on_message, topic), adapted_qos(offered),
-                raw=True)
+                event_callbacks=events, raw=True)
             self.get_logger().info(f"recording {topic} [{types[0]}]")
 
     def _skip(self, topic: str, why: str) -> None:
@@ -127,19 +144,45 @@ class RecorderNode(Node):
             if self.dropped[topic] == 1:
                 self.get_logger().error(f"write failed on {topic}: {exc}")
 
+    def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
+        first = self.lost[topic] == 0
+        self.lost[topic] = int(info.total_count)
+        if first:
+            self.get_logger().error(f"DDS lost messages on {topic} before this recorder got "
+                                    f"them ({self.lost[topic]} so far)")
+
     def stats(self) -> dict[str, dict[str, int]]:
-        """Per topic: messages received from DDS and written to the bag."""
-        return {t: {"received": n, "written": self.writer.topics[t].count}
+        """Per topic: messages received from DDS, written to the bag, and reported lost by
+        DDS (published, never delivered to this reader: e.g. its writer's history moved past
+        them before this reader had them)."""
+        return {t: {"received": n, "written": self.writer.topics[t].count,
+                    "lost": self.lost.get(t, 0)}
                 for t, n in self.received.items()}
 
 
+def drain(executor, node: RecorderNode, idle_s: float = DRAIN_IDLE_S,
+          max_s: float = DRAIN_MAX_S) -> None:
+    """Write what DDS already delivered: spin until no message came for `idle_s` (or `max_s`
+    passed). A recorder that stops at once loses its queue, which is the most recent part
+    of the recording, exactly what a stopped soak or trial wants to see."""
+    end = time.monotonic() + max_s
+    last_total, last_change = -1, time.monotonic()
+    while (now := time.monotonic()) < end and now - last_change < idle_s:
+        executor.spin_once(timeout_sec=idle_s / 4)
+        total = sum(node.received.values())
+        if total != last_total:
+            last_total, last_change = total, time.monotonic()
+
+
 def format_stats(stats: dict[str, dict[str, int]], skipped: dict[str, str]) -> str:
-    lines = [f"{'topic':40s} {'received':>9s} {'written':>9s}"]
+    lines = [f"{'topic':40s} {'received':>9s} {'written':>9s} {'lost':>7s}"]
     for t, s in sorted(stats.items()):
-        lines.append(f"{t:40s} {s['received']:9d} {s['written']:9d}")
+        lines.append(f"{t:40s} {s['received']:9d} {s['written']:9d} {s.get('lost', 0):7d}")
     rec = sum(s["received"] for s in stats.values())
     wr = sum(s["written"] for s in stats.values())
-    lines.append(f"{'total':40s} {rec:9d} {wr:9d}" + ("" if rec == wr else "  LOSS"))
+    lost = sum(s.get("lost", 0) for s in stats.values())
+    lines.append(f"{'total':40s} {rec:9d} {wr:9d} {lost:7d}"
+                 + ("" if rec == wr and not lost else "  LOSS"))
     lines += [f"not recorded: {t}: {why}" for t, why in sorted(skipped.items())]
     return "\n".join(lines)
 
@@ -162,6 +205,7 @@ def record(output: str, selection: TopicSelection, options: WriterOptions,
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        drain(executor, node)
     finally:
         stats = node.stats()
         writer.add_metadata(STATS_METADATA_NAME, {
