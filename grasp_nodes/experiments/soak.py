@@ -30,6 +30,7 @@ import psutil
 from rclpy.serialization import deserialize_message
 
 from grasp_nodes.bag.reader import BagReader
+from grasp_nodes.bag.recorder import TopicSelection
 from grasp_nodes.bag.typestore import message_class
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import GraspNodesError
@@ -37,6 +38,7 @@ from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.experiments.sweep import write_atomic
 from grasp_nodes.launch import launch, load_graph
 from grasp_nodes.launch.recording import GraphRecorder
+from grasp_nodes.nodes.recorder_node import STATS_METADATA_NAME
 
 DEFAULT_GRAPH = CONFIG_DIR / "graph.yaml"
 # (skill, object spec, [x, y, yaw] of the object): the demo's surface grasp from perception
@@ -117,6 +119,7 @@ def run_soak(minutes: float, out: str | Path, realtime: bool = False,
         summary["stopped"] = _signal_name(stopped)
     summary["messages"] = lost_messages(out / "bag", [r.shake_ns for r in rounds if r.shake_ns])
     summary["diagnostics"] = node_diagnostics(out / "bag")
+    summary["recorder"] = recorder_report(out / "bag")
     _write(out, summary, rounds, complete=True)
     say(format_summary(summary))
     if stopped is not None:
@@ -280,6 +283,43 @@ def node_diagnostics(bag: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
+LAG_TOPIC = "/diagnostics"  # stamped with its node's wall clock (not sim time)
+
+
+def recorder_report(bag: str | Path) -> dict:
+    """What the recorder itself says about its intake: per topic the messages it took from
+    DDS, wrote, and DDS reported lost to it (its `grasp_record_stats` record; "lost": published
+    but never delivered to its reader, e.g. the writer's history moved past them first), and
+    its intake lag: receive (log) time minus wall-clock stamp of every /diagnostics message,
+    in s (how far behind the recorder's queue ran; its reader queue holds
+    recorder_node.SUBSCRIPTION_DEPTH messages per topic)."""
+    reader = BagReader(bag)
+    stats: dict[str, dict[str, int]] = defaultdict(dict)
+    for name, data in reader.scan()["metadata"]:
+        if name == STATS_METADATA_NAME:
+            for key, value in data.items():
+                topic, _, field = key.rpartition("/")
+                stats[topic][field] = int(value)
+    lags = []
+    for m in reader.messages(TopicSelection((LAG_TOPIC,))):
+        if len(m.data) >= 12:
+            sec, nsec = _STAMP.unpack_from(m.data, 4)
+            lags.append((m.log_time - (sec * 1_000_000_000 + nsec)) / 1e9)
+    lost = {t: s["lost"] for t, s in stats.items() if s.get("lost")}
+    return {"received_total": sum(s.get("received", 0) for s in stats.values()),
+            "written_total": sum(s.get("written", 0) for s in stats.values()),
+            "dds_lost": lost, "dds_lost_total": sum(lost.values()),
+            "lag_s": {"p50": _quantile(lags, 0.5), "p99": _quantile(lags, 0.99),
+                      "max": max(lags, default=None), "n": len(lags)}}
+
+
+def _quantile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
 def _missing_ticks(ticks: dict[tuple[int, int], int], shakes=()) -> int:
     """Tick numbers absent between consecutive recorded ticks of each epoch ({(epoch, tick):
     receive ns}), except in a gap whose receive times straddle one of `shakes` (ns windows)."""
@@ -331,8 +371,15 @@ def format_summary(s: dict) -> str:
         *(f"  {name}: " + ", ".join(f"{k} {v}" for k, v in values.items())
           for name, values in s.get("diagnostics", {}).items()),
     ]
+    rec = s.get("recorder")
+    if rec:
+        lag = rec["lag_s"]
+        lines.append(f"  recorder      : {rec['written_total']} written of "
+                     f"{rec['received_total']} taken, {rec['dds_lost_total']} lost in DDS "
+                     f"{rec['dds_lost'] or ''}; intake lag p50 {_seconds(lag['p50'], 3)}, "
+                     f"p99 {_seconds(lag['p99'], 3)}, max {_seconds(lag['max'], 3)}")
     return "\n".join(lines)
 
 
-def _seconds(value: float | None) -> str:
-    return "-" if value is None else f"{value:.1f} s"
+def _seconds(value: float | None, digits: int = 1) -> str:
+    return "-" if value is None else f"{value:.{digits}f} s"

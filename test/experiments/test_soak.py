@@ -117,6 +117,7 @@ def test_a_stopped_soak_writes_its_report_and_stops(tmp_path, monkeypatch, signa
     monkeypatch.setattr(soak, "_soak_rounds", rounds_then_stop)
     monkeypatch.setattr(soak, "lost_messages", lambda _bag, _shakes: {"lost_total": 0})
     monkeypatch.setattr(soak, "node_diagnostics", lambda _bag: {})
+    monkeypatch.setattr(soak, "recorder_report", lambda _bag: {})
     _FakeRecorder.stopped = False
     with pytest.raises(type(signal_exc)):
         soak.run_soak(1.0, tmp_path / "out", say=lambda *_: None)
@@ -136,3 +137,33 @@ def test_ticks_missing_from_the_bag_are_counted_per_epoch():
                 (1, 300): 400}  # epoch 1: a 3 s shake steps 298 ticks nobody announces
     assert soak._missing_ticks(recorded, shakes=[(75, 390)]) == 2
     assert soak._missing_ticks(recorded) == 2 + 298
+
+
+@pytest.mark.unit
+def test_recorder_report_reads_the_recorders_counts_and_its_intake_lag(tmp_path):
+    """DDS-reported losses come from the recorder's grasp_record_stats record; the intake lag
+    is receive time minus the wall-clock stamp of each /diagnostics message."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import serialize_message
+
+    from grasp_nodes.bag.recorder import BagWriter
+    from grasp_nodes.nodes.recorder_node import STATS_METADATA_NAME
+
+    writer = BagWriter(tmp_path / "bag")
+    writer.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+    for k, lag_ms in enumerate((1, 3, 250)):
+        msg = DiagnosticArray()
+        msg.header.stamp.sec = 100 + k
+        writer.write("/diagnostics", serialize_message(msg), (100 + k) * 10**9 + lag_ms * 10**6)
+    writer.add_metadata(STATS_METADATA_NAME, {
+        "/diagnostics/received": "3", "/diagnostics/written": "3", "/diagnostics/lost": "0",
+        "/hand/joint_states/received": "90", "/hand/joint_states/written": "90",
+        "/hand/joint_states/lost": "10"})
+    writer.close()
+    rep = soak.recorder_report(tmp_path / "bag")
+    assert rep["received_total"] == 93 and rep["written_total"] == 93
+    assert rep["dds_lost"] == {"/hand/joint_states": 10} and rep["dds_lost_total"] == 10
+    assert rep["lag_s"]["p50"] == pytest.approx(0.003)
+    assert rep["lag_s"]["max"] == pytest.approx(0.25) and rep["lag_s"]["n"] == 3
+    assert "10 lost in DDS" in soak.format_summary(
+        {**soak.summarise([], {"start": {}, "end": {}}, 1.0, False), "recorder": rep})
