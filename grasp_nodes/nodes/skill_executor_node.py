@@ -64,12 +64,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_interfaces.msg import ContactState, ControlCommand, SkillFeedback
 from grasp_interfaces.msg import SkillResult as SkillResultMsg
 from grasp_interfaces.srv import RunSkill, SceneChange
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -82,6 +77,7 @@ from grasp_nodes.core.errors import GraspNodesError, SkillError
 from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.perception import ObjectEstimate, PerceptionErrorModel, estimate_object
 from grasp_nodes.core.pinhole import make_pixel_to_world, straight_down_camera_xyz, world_to_pixel
 from grasp_nodes.core.planar_orientation import planar_yaw
@@ -89,6 +85,7 @@ from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skil
 from grasp_nodes.core.skills.gripper_motion import GripperGoal, GripperMotion
 from grasp_nodes.core.skills.safe_stop import SafeStop, safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
+from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main
 from grasp_nodes.nodes.skill_actions import SkillActions
 from grasp_nodes.nodes.static_frames import StaticFrames
@@ -105,6 +102,52 @@ INTAKE_PERIOD_S = 5.0  # /diagnostics period (wall)
 # perception, /skills/cancel and /skills/scene_change each hold one while they wait, and an
 # action cancel must still find a free one (it is acknowledged at once)
 HOST_WORKERS = 8
+
+# The node's parameters (config/skill_executor.yaml documents them; test/test_param_schema.py
+# holds the file to this table). Skill parameters are per skill (core.skills, per request).
+PARAMS = ParamSchema("skill_executor", (
+    ParamSpec("hand", "ihy", "hand the skills drive (as sim_bridge); follows SimTick.hand"),
+    ParamSpec("answer_when_idle", True,
+              "answer ticks with hold commands while no skill runs; false keeps a lockstep "
+              "simulator at its current tick until a skill starts (trial scripts: the skill "
+              "then sees exactly the ticks an in-process run sees)"),
+    ParamSpec("contacts_timeout_s", 2.0, "wall s to wait for /contacts of a tick",
+              lo=0.05, hi=60.0),
+    ParamSpec("tick_timeout_s", 5.0,
+              "watchdog: a running skill that gets no control tick for this many wall s ends "
+              "'stalled' (its own time limit counts sim time, which stops with the ticks)",
+              lo=0.1, hi=600.0),
+    ParamSpec("scene_change_timeout_s", 60.0,
+              "wall s after /skills/scene_change BEGIN without END at which skills are "
+              "accepted again (a simulator that died mid-change must not lock the executor); "
+              "also how long a request waits for the first tick of the current scene",
+              lo=1.0, hi=3600.0),
+    ParamSpec("action_feedback_every", 10,
+              "action feedback (RunSkill, GripperCommand) every this many control ticks of the "
+              "running skill (10 ms ticks: 10 = 10 Hz); /skills/state stays at every tick",
+              lo=1, hi=1000),
+    *(ParamSpec(f"gripper.{key}", spec.default, f"GripperCommand: {spec.doc}", lo=spec.lo,
+                hi=spec.hi, source="core.skills.gripper_motion.GripperMotion.PARAMS")
+      for key, spec in GripperMotion.all_params().items()),
+    ParamSpec("perception.centroid_sigma_m", 0.0, "perception error: centroid sigma",
+              lo=0.0, hi=0.2, source="§6.2 variation budget"),
+    ParamSpec("perception.axis_sigma_rad", 0.0, "perception error: axis sigma",
+              lo=0.0, hi=1.6, source="§6.2 variation budget"),
+    ParamSpec("perception.bias_x_m", 0.0, "perception error: centroid bias x",
+              lo=-0.2, hi=0.2, source="§6.2 variation budget"),
+    ParamSpec("perception.bias_y_m", 0.0, "perception error: centroid bias y",
+              lo=-0.2, hi=0.2, source="§6.2 variation budget"),
+    ParamSpec("perception.bias_yaw_rad", 0.0, "perception error: axis bias",
+              lo=-1.6, hi=1.6, source="§6.2 variation budget"),
+    ParamSpec("perception.self_filter_radius_m", 0.15,
+              "mask this radius around the measured palm position out of the camera image "
+              "(the hand is not the object); 0 = off", lo=0.0, hi=1.0),
+    ParamSpec("perception.seed", 0, "perception error seed"),
+    ParamSpec("perception.image_wait_s", 30.0,
+              "wall s an empty request waits for an overhead image of the current scene (the "
+              "camera runs at a low sim-time rate; the simulator renders one at every scene "
+              "start, which may precede our subscription)", lo=0.0, hi=600.0),
+))
 
 
 class _IntakeStats:
@@ -171,7 +214,7 @@ class SkillExecutorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("skill_executor", **kwargs)
-        self._declare_parameters()
+        declare_schema(self, PARAMS, self._on_set_parameters)
         self._hand_name = ""
         self._hand = None
         self._set_hand(self.get_parameter("hand").value)
@@ -200,7 +243,6 @@ class SkillExecutorNode(Node):
         self.create_timer(0.02, self._on_watchdog, callback_group=ticks)
         self.create_timer(1.0, self._publish_idle_state, callback_group=ticks)
         self.create_timer(INTAKE_PERIOD_S, self._publish_intake, callback_group=ticks)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._service_host = BlockingServiceHost(self, workers=HOST_WORKERS,
                                                  ros_args=kwargs.get("cli_args"))
         self._create_services(self._service_host.node)
@@ -227,48 +269,6 @@ class SkillExecutorNode(Node):
         self._actions.destroy()
         super().destroy_node()
 
-    def _declare_parameters(self) -> None:
-        def rng(desc: str, lo: float, hi: float) -> ParameterDescriptor:
-            return ParameterDescriptor(description=desc, floating_point_range=[
-                FloatingPointRange(from_value=lo, to_value=hi)])
-
-        d = self.declare_parameter
-        d("hand", "ihy", ParameterDescriptor(
-            description="hand the skills drive (as sim_bridge); follows SimTick.hand"))
-        d("answer_when_idle", True, ParameterDescriptor(
-            description="answer ticks with hold commands while no skill runs; false keeps a "
-            "lockstep simulator at its current tick until a skill starts (trial scripts: "
-            "the skill then sees exactly the ticks an in-process run sees)"))
-        d("contacts_timeout_s", 2.0, rng("wall s to wait for /contacts of a tick", 0.05, 60.0))
-        d("tick_timeout_s", 5.0, rng(
-            "watchdog: a running skill that gets no control tick for this many wall s ends "
-            "'stalled' (its own time limit counts sim time, which stops with the ticks)",
-            0.1, 600.0))
-        d("scene_change_timeout_s", 60.0, rng(
-            "wall s after /skills/scene_change BEGIN without END at which skills are accepted "
-            "again (a simulator that died mid-change must not lock the executor); also how "
-            "long a request waits for the first tick of the current scene", 1.0, 3600.0))
-        d("action_feedback_every", 10, ParameterDescriptor(
-            description="action feedback (RunSkill, GripperCommand) every this many control "
-            "ticks of the running skill (10 ms ticks: 10 = 10 Hz); /skills/state stays at every "
-            "tick", integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
-        for key, spec in GripperMotion.all_params().items():
-            d(f"gripper.{key}", spec.default, rng(f"GripperCommand: {spec.doc}", spec.lo,
-                                                  spec.hi))
-        d("perception.centroid_sigma_m", 0.0, rng("perception error: centroid sigma", 0.0, 0.2))
-        d("perception.axis_sigma_rad", 0.0, rng("perception error: axis sigma", 0.0, 1.6))
-        d("perception.bias_x_m", 0.0, rng("perception error: centroid bias x", -0.2, 0.2))
-        d("perception.bias_y_m", 0.0, rng("perception error: centroid bias y", -0.2, 0.2))
-        d("perception.bias_yaw_rad", 0.0, rng("perception error: axis bias", -1.6, 1.6))
-        d("perception.self_filter_radius_m", 0.15, rng(
-            "mask this radius around the measured palm position out of the camera image "
-            "(the hand is not the object); 0 = off", 0.0, 1.0))
-        d("perception.seed", 0, ParameterDescriptor(description="perception error seed"))
-        d("perception.image_wait_s", 30.0, rng(
-            "wall s an empty request waits for an overhead image of the current scene (the "
-            "camera runs at a low sim-time rate; the simulator renders one at every scene "
-            "start, which may precede our subscription)", 0.0, 600.0))
-
     def _subscribe_inputs(self, group) -> None:
         types = rc.message_types()
         for kind, msg_type in types.items():
@@ -288,6 +288,7 @@ class SkillExecutorNode(Node):
         self._hand_name = name
 
     def _on_set_parameters(self, params):
+        """After PARAMS' validator: the rules that need the node's state."""
         for p in params:
             if p.name == "hand":
                 if self._run is not None:
@@ -297,8 +298,6 @@ class SkillExecutorNode(Node):
                     self._set_hand(str(p.value))
                 except GraspNodesError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
-            elif isinstance(p.value, float) and not math.isfinite(p.value):
-                return SetParametersResult(successful=False, reason=f"{p.name} must be finite")
         return SetParametersResult(successful=True)
 
     # ---- inputs and ticks -----------------------------------------------------------------
