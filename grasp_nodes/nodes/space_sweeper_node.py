@@ -38,7 +38,6 @@ import rclpy
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped
 from grasp_interfaces.msg import ContactState, LinkContact, MapSnapshot, SimTick
 from grasp_interfaces.srv import MapFile, SetTargetVolume
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -50,10 +49,12 @@ from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.confined_paths import ConfinedDir
 from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import finger_pose_from_batch, kinematics_for
 from grasp_nodes.core.space_sweeper.map_io import is_map_file, load_map, save_map
 from grasp_nodes.core.space_sweeper.spatial_tree import STATE_NAMES
+from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
 from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
 
@@ -62,8 +63,35 @@ COLOURS = {0: (0.7, 0.7, 0.7, 0.15), 1: (1.0, 1.0, 1.0, 0.05), 2: (0.96, 0.64, 0
            3: (0.84, 0.16, 0.16, 1.0)}
 
 
-def _float_range(lo: float, hi: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+# The node's parameters (config/space_sweeper.yaml documents them; test/test_param_schema.py
+# holds the file to this table).
+PARAMS = ParamSchema("space_sweeper", (
+    ParamSpec("hand", "test_finger", "hand whose first two-link finger is mapped",
+              read_only=True, source="§4.3.4 two-link compliant finger"),
+    ParamSpec("dims", 2, "2 (quadtree) or 3 (octree)", lo=2, hi=3, read_only=True,
+              source="§4.3.4 quadtree"),
+    ParamSpec("volume_min", [-0.1, -0.1, 0.0], "target volume min corner, m (x, y[, z])",
+              length=(2, 3), source="Alg. 1 l.1; z used in 3D only"),
+    ParamSpec("volume_max", [0.1, 0.1, 0.15], "target volume max corner, m", length=(2, 3)),
+    # 3D: >= 1 mm (MIN_NODE_SIZE_M), checked by the sweeper
+    ParamSpec("min_node_size", 0.002, "smallest node edge, m (§4.3.4: 1 mm)", lo=1e-4, hi=0.1,
+              source="§4.3.4 used 1 mm, the tracker resolution"),
+    ParamSpec("contact_extent_threshold", 0.040,
+              "span below which a contact set is a contact location, m (§4.3.4 40 mm)",
+              lo=1e-4, hi=1.0, read_only=True,
+              source="§4.3.4: contact sets thresholded at a span of 40 mm"),
+    ParamSpec("link_radius", 0.0075, "finger link half thickness, m", lo=1e-4, hi=0.05,
+              read_only=True, source="half the 15 mm test-finger link "
+              "(config/hands/test_finger.yaml)"),
+    ParamSpec("publish_rate_hz", 2.0, "rate of /map/snapshot, /map/markers, /map/contacts",
+              lo=0.1, hi=50.0, read_only=True),
+    ParamSpec("contact_wait_ticks", 5,
+              "ticks to wait for a tick's ContactState before mapping it without",
+              lo=0, hi=100, read_only=True),
+    ParamSpec("frame_id", "world", "map frame", read_only=True),
+    ParamSpec("maps_dir", "runs/maps", "directory of the map files save_map/load_map name "
+              "(relative to the working directory; created at start)", read_only=True),
+))
 
 
 class SpaceSweeperNode(Node):
@@ -71,35 +99,7 @@ class SpaceSweeperNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("space_sweeper", **kwargs)
-        d = self.declare_parameter
-        d("hand", "test_finger", ParameterDescriptor(
-            description="hand whose first two-link finger is mapped", read_only=True))
-        d("dims", 2, ParameterDescriptor(description="2 (quadtree) or 3 (octree)",
-                                         integer_range=[IntegerRange(from_value=2, to_value=3,
-                                                                     step=1)], read_only=True))
-        d("volume_min", [-0.1, -0.1, 0.0], ParameterDescriptor(
-            description="target volume min corner, m (x, y[, z])"))
-        d("volume_max", [0.1, 0.1, 0.15], ParameterDescriptor(
-            description="target volume max corner, m"))
-        d("min_node_size", 0.002, ParameterDescriptor(
-            description="smallest node edge, m (§4.3.4: 1 mm)",
-            floating_point_range=_float_range(1e-4, 0.1)))  # 3D: >= 1 mm (MIN_NODE_SIZE_M)
-        d("contact_extent_threshold", 0.040, ParameterDescriptor(
-            description="span below which a contact set is a contact location, m (§4.3.4 40 mm)",
-            floating_point_range=_float_range(1e-4, 1.0), read_only=True))
-        d("link_radius", 0.0075, ParameterDescriptor(
-            description="finger link half thickness, m",
-            floating_point_range=_float_range(1e-4, 0.05), read_only=True))
-        d("publish_rate_hz", 2.0, ParameterDescriptor(
-            description="rate of /map/snapshot, /map/markers, /map/contacts",
-            floating_point_range=_float_range(0.1, 50.0), read_only=True))
-        d("contact_wait_ticks", 5, ParameterDescriptor(
-            description="ticks to wait for a tick's ContactState before mapping it without",
-            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)], read_only=True))
-        d("frame_id", "world", ParameterDescriptor(description="map frame", read_only=True))
-        d("maps_dir", "runs/maps", ParameterDescriptor(
-            description="directory of the map files save_map/load_map name (relative to the "
-            "working directory; created at start)", read_only=True))
+        declare_schema(self, PARAMS)
         g = self.get_parameter
         self.dims = int(g("dims").value)
         self.frame_id = str(g("frame_id").value)
