@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 from grasp_interfaces.msg import ContactState, SimTick, TaxelArray
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
@@ -37,7 +36,9 @@ from grasp_nodes.core.contact_display import (
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_description import hand_info, load_hand_description, split_hand_name
 from grasp_nodes.core.hand_port import HandInfo
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.nodes.contact_msgs import sources_from_mask
+from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
 
 INPUT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -45,9 +46,27 @@ SCALE_PARAMS = ("min_size_m", "max_size_m", "metres_per_newton", "taxel_size_m",
                 "taxel_full_scale_n")
 
 
-def _float(desc: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=desc, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi)])
+_SCALE = DisplayScale()  # the drawing defaults live with the drawing rules
+# The node's parameters (config/contact_markers.yaml documents them; test/test_param_schema.py
+# holds the file to this table).
+PARAMS = ParamSchema("contact_markers", (
+    ParamSpec("hand", "ihy", "hand at start (sdm | ihy | test_finger, + _stiff); then "
+              "SimTick.hand"),
+    ParamSpec("publish_every", 5, "draw every N-th /contacts and /hand/taxels message",
+              lo=1, hi=1000),
+    ParamSpec("min_size_m", _SCALE.min_size_m, "contact sphere at no/unknown force, m",
+              lo=1e-4, hi=1.0, source="core.contact_display.DisplayScale"),
+    ParamSpec("max_size_m", _SCALE.max_size_m, "largest contact sphere, m", lo=1e-4, hi=1.0,
+              source="core.contact_display.DisplayScale"),
+    ParamSpec("metres_per_newton", _SCALE.metres_per_newton,
+              "contact sphere growth per newton of force, m/N", lo=1e-5, hi=1.0,
+              source="core.contact_display.DisplayScale"),
+    ParamSpec("taxel_size_m", _SCALE.taxel_size_m, "taxel sphere, m", lo=1e-4, hi=1.0,
+              source="core.contact_display.DisplayScale"),
+    ParamSpec("taxel_full_scale_n", _SCALE.taxel_full_scale_n, "taxel load drawn fully red, N",
+              lo=1e-3, hi=100.0, source="core.contact_display.DisplayScale; the simulated "
+              "MPL115A2 taxel saturates near 0.9 N"),
+))
 
 
 class ContactMarkersNode(Node):
@@ -55,21 +74,7 @@ class ContactMarkersNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("contact_markers", **kwargs)
-        d = self.declare_parameter
-        d("hand", "ihy", ParameterDescriptor(
-            description="hand at start (sdm | ihy | test_finger, + _stiff); then SimTick.hand"))
-        d("publish_every", 5, ParameterDescriptor(
-            description="draw every N-th /contacts and /hand/taxels message",
-            integer_range=[IntegerRange(from_value=1, to_value=1000)]))
-        defaults = DisplayScale()
-        d("min_size_m", defaults.min_size_m, _float("contact sphere at no/unknown force, m",
-                                                    1e-4, 1.0))
-        d("max_size_m", defaults.max_size_m, _float("largest contact sphere, m", 1e-4, 1.0))
-        d("metres_per_newton", defaults.metres_per_newton, _float(
-            "contact sphere growth per newton of force, m/N", 1e-5, 1.0))
-        d("taxel_size_m", defaults.taxel_size_m, _float("taxel sphere, m", 1e-4, 1.0))
-        d("taxel_full_scale_n", defaults.taxel_full_scale_n, _float(
-            "taxel load drawn fully red, N", 1e-3, 100.0))
+        declare_schema(self, PARAMS)
         self._hand: HandInfo | None = None
         self._model = ""
         self._set_hand(str(self.get_parameter("hand").value))
