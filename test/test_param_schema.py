@@ -1,0 +1,53 @@
+"""config/<node>.yaml cannot drift from the node's parameter table (issue 12 part 4).
+
+Every key of a node's parameter file is a parameter of that node's ParamSchema, its value
+passes the schema's validator and equals the schema's default: the file documents the defaults
+(with their reasons, in comments) and never carries a second set of them. The inline
+parameters of config/graph.yaml (overrides by design, e.g. {hand: ihy}) must be parameters of
+the node they are given to and valid values of it.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import pytest
+import yaml
+
+from grasp_nodes.core.config_files import CONFIG_DIR
+from grasp_nodes.core.param_schema import ParamSchema
+
+# node name -> module holding its PARAMS table (the one source of its parameters)
+SCHEMAS = {
+    "contact_markers": "grasp_nodes.nodes.contact_markers_node",
+    "skill_executor": "grasp_nodes.nodes.skill_executor_node",
+    "space_sweeper": "grasp_nodes.nodes.space_sweeper_node",
+}
+
+
+def _schema(node: str) -> ParamSchema:
+    schema = importlib.import_module(SCHEMAS[node]).PARAMS
+    assert schema.node == node
+    return schema
+
+
+@pytest.mark.parametrize("node", sorted(SCHEMAS))
+def test_config_file_is_the_schema(node):
+    doc = yaml.safe_load((CONFIG_DIR / f"{node}.yaml").read_text())
+    assert _schema(node).yaml_problems(doc) == []
+
+
+def test_graph_overrides_are_valid_parameters():
+    graph = yaml.safe_load((CONFIG_DIR / "graph.yaml").read_text())
+    checked = 0
+    for entry in graph["nodes"]:
+        if entry["name"] not in SCHEMAS:
+            continue
+        schema = _schema(entry["name"])
+        for item in entry.get("parameters", []):
+            if isinstance(item, dict):
+                schema.validate_all(item)  # ConfigError names the key and what it allows
+                checked += 1
+            else:
+                assert item == f"{entry['name']}.yaml", item  # its own file, checked above
+    assert checked >= 1
