@@ -44,7 +44,6 @@ the last sample of every `wrench_stamped_decimation`-th batch.
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import threading
@@ -56,7 +55,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from grasp_interfaces.msg import ControlCommand, SimTick
 from grasp_interfaces.srv import JudgeTrial, LoadScene, ResetScene
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -66,11 +64,13 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from grasp_nodes import ros_conversions as rc
-from grasp_nodes.core.errors import ConfigError, GraspNodesError
+from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SampleBatch, SensorBatch
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.nodes import robot_frames as rf
+from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main, stop_requested
 from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.judge import TrialJudge, shake
@@ -81,36 +81,59 @@ from sim_bridge.world import SimConfig, SimWorld
 SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
 
-# the scene it starts with (load_scene changes scenes), the physics and the pacing it was built
-# with, the camera image size its subscribers expect
-STARTUP_ONLY = ("hand", "object", "mount", "object_pose", "seed", "arm", "arm_start", "pacing",
-                "physics_dt", "control_period", "camera_size", "tf_arm_pose")
 CAMERA_PX = (16, 1920)
 TF_ARM_POSES = ("measured", "true")
 
-
-def check_camera_size(size: list) -> None:
-    """camera_size must be [width, height] within CAMERA_PX (ConfigError otherwise)."""
-    lo, hi = CAMERA_PX
-    if len(size) != 2 or not all(lo <= int(v) <= hi for v in size):
-        raise ConfigError(f"camera_size must be [width, height] with each in [{lo}, {hi}] px, "
-                          f"got {size}")
-
-
-def _float(desc: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=desc, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi)])
-
-
-def _int(desc: str, lo: int, hi: int) -> ParameterDescriptor:
-    return ParameterDescriptor(description=desc, integer_range=[
-        IntegerRange(from_value=lo, to_value=hi)])
-
-
-def check_tf_arm_pose(value: str) -> None:
-    """tf_arm_pose must be one of TF_ARM_POSES (ConfigError otherwise)."""
-    if value not in TF_ARM_POSES:
-        raise ConfigError(f"tf_arm_pose must be one of {TF_ARM_POSES}, got {value!r}")
+# The node's parameters (config/sim_bridge.yaml documents them; test/test_param_schema.py holds
+# the file to this table). Read-only: the scene it starts with (load_scene changes scenes),
+# the physics and the pacing it was built with, the camera image size its subscribers expect:
+# read once at start, a change through the parameter services would do nothing, or harm
+# (camera_size: a render of any size).
+PARAMS = ParamSchema("sim_bridge", (
+    ParamSpec("hand", "ihy", "sdm | ihy | test_finger (+ _stiff)", read_only=True),
+    ParamSpec("object", "allen_wrench",
+              "object spec or config/objects.yaml name; 'none' for no object", read_only=True,
+              source="§6.3.1 template object of the surface grasp"),
+    ParamSpec("mount", "free", "fixed (F/T mount) | free", choices=("fixed", "free"),
+              read_only=True, source="§2.4 F/T mount"),
+    ParamSpec("object_pose", [0.0, 0.0, 0.0], "[x, y, yaw] (m, rad) of the object in the world",
+              length=(3,), read_only=True),
+    ParamSpec("seed", 0, "scene seed (noise, variation)", lo=0, hi=2**31 - 1, read_only=True),
+    ParamSpec("arm", "", "arm profile (config/sim.yaml: wam, baxter, ideal); '' = the hand's",
+              read_only=True),
+    ParamSpec("arm_start", [0.0], "palm start pose [x, y, z, yaw]; [0.0] = the configured "
+              "default", length=(1, 4), read_only=True),
+    ParamSpec("pacing", "lockstep", "lockstep | realtime", choices=("lockstep", "realtime"),
+              read_only=True),
+    ParamSpec("real_time_factor", 1.0, "realtime pacing: sim seconds per wall second",
+              lo=0.01, hi=100.0),
+    ParamSpec("physics_dt", 0.001, "physics step, s (1 kHz default)", lo=1e-4, hi=0.01,
+              read_only=True, source="1/240 s was measured unstable for grasps"),
+    ParamSpec("control_period", 0.01, "control tick, s", lo=1e-3, hi=0.1, read_only=True),
+    ParamSpec("lockstep_resend_s", 0.5, "re-announce a tick after this wall time",
+              lo=0.01, hi=10.0),
+    ParamSpec("camera_rate_hz", 2.0, "overhead camera rate in sim time, 0 = only at load",
+              lo=0.0, hi=30.0, source="perception needs few frames"),
+    ParamSpec("camera_size", [160, 120], "[width, height] px", lo=CAMERA_PX[0],
+              hi=CAMERA_PX[1], length=(2,), read_only=True),
+    ParamSpec("camera_height_m", 1.0, "camera height above the table", lo=0.2, hi=5.0),
+    ParamSpec("scene_change_timeout_s", 60.0,
+              "wall s a scene change waits for the skill executor (its safe stop included)",
+              lo=1.0, hi=3600.0),
+    ParamSpec("tf_arm_pose", "measured",
+              "arm joints on /joint_states and /tf: 'measured' = where the arm believes it is "
+              "(= /arm/pose, what a real arm driver reports; the baxter profile's calibration "
+              "offset differs from the truth, §5.4.1) | 'true' = where it is",
+              choices=TF_ARM_POSES, read_only=True),
+    ParamSpec("robot_state_decimation", 1, "publish /joint_states and /tf every N control ticks",
+              lo=1, hi=1000),
+    ParamSpec("wrench_stamped_decimation", 1,
+              "publish /mount/wrench_stamped (last sample of the batch) every N F/T batches",
+              lo=1, hi=1000),
+    ParamSpec("mesh_dirs", ["runs/meshes"],
+              "directories a scene's mesh:path= / compound:path= names a file in (relative to "
+              "the working directory; catalog objects keep their own files)", read_only=True),
+))
 
 
 def last_wrench_msg(batch: SampleBatch, epoch_start_sec: int,
@@ -133,7 +156,7 @@ class SimBridgeNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("sim_bridge", **kwargs)
-        self._declare_parameters()
+        declare_schema(self, PARAMS)
 
         overrides = {"physics_dt": self.get_parameter("physics_dt").value,
                      "control_period": self.get_parameter("control_period").value}
@@ -183,56 +206,6 @@ class SimBridgeNode(Node):
             f"physics_dt={cfg.physics_dt * 1e3:.1f} ms")
 
     # ---- set-up ---------------------------------------------------------------------------
-    def _declare_parameters(self) -> None:
-        d = self.declare_parameter
-        d("hand", "ihy", ParameterDescriptor(description="sdm | ihy | test_finger (+ _stiff)"))
-        d("object", "allen_wrench", ParameterDescriptor(
-            description="object spec or config/objects.yaml name; 'none' for no object"))
-        d("mount", "free", ParameterDescriptor(description="fixed (F/T mount) | free"))
-        d("object_pose", [0.0, 0.0, 0.0], ParameterDescriptor(
-            description="[x, y, yaw] (m, rad) of the object in the world"))
-        d("seed", 0, ParameterDescriptor(description="scene seed (noise, variation)",
-                                         integer_range=[IntegerRange(from_value=0,
-                                                                     to_value=2**31 - 1)]))
-        d("arm", "", ParameterDescriptor(
-            description="arm profile (config/sim.yaml: wam, baxter, ideal); '' = the hand's"))
-        d("arm_start", [0.0], ParameterDescriptor(
-            description="palm start pose [x, y, z, yaw]; [0.0] = the configured default"))
-        d("pacing", "lockstep", ParameterDescriptor(description="lockstep | realtime"))
-        d("real_time_factor", 1.0, _float("realtime pacing: sim seconds per wall second",
-                                          0.01, 100.0))
-        d("physics_dt", 0.001, _float("physics step, s (1 kHz default)", 1e-4, 0.01))
-        d("control_period", 0.01, _float("control tick, s", 1e-3, 0.1))
-        d("lockstep_resend_s", 0.5, _float("re-announce a tick after this wall time", 0.01, 10.0))
-        d("camera_rate_hz", 2.0, _float("overhead camera rate in sim time, 0 = only at load",
-                                        0.0, 30.0))
-        d("camera_size", [160, 120], ParameterDescriptor(description="[width, height] px"))
-        d("camera_height_m", 1.0, _float("camera height above the table", 0.2, 5.0))
-        d("scene_change_timeout_s", 60.0, _float(
-            "wall s a scene change waits for the skill executor (its safe stop included)",
-            1.0, 3600.0))
-        d("tf_arm_pose", "measured", ParameterDescriptor(
-            description="arm joints on /joint_states and /tf: 'measured' = where the arm "
-            "believes it is (= /arm/pose, what a real arm driver reports; the baxter profile's "
-            "calibration offset differs from the truth, §5.4.1) | 'true' = where it is"))
-        d("robot_state_decimation", 1, _int(
-            "publish /joint_states and /tf every N control ticks", 1, 1000))
-        d("wrench_stamped_decimation", 1, _int(
-            "publish /mount/wrench_stamped (last sample of the batch) every N F/T batches",
-            1, 1000))
-        d("mesh_dirs", ["runs/meshes"], ParameterDescriptor(
-            description="directories a scene's mesh:path= / compound:path= names a file in "
-            "(relative to the working directory; catalog objects keep their own files)",
-            read_only=True))
-        # read once at start: a change through the parameter services would do nothing, or
-        # harm (camera_size: a render of any size), so they are read-only
-        for name in STARTUP_ONLY:
-            desc = copy.copy(self.describe_parameter(name))  # not the node's own descriptor:
-            desc.read_only = True  # set_descriptor refuses once that one says read-only
-            self.set_descriptor(name, desc)
-        check_camera_size(list(self.get_parameter("camera_size").value))
-        check_tf_arm_pose(self.get_parameter("tf_arm_pose").value)
-
     def _make_publishers(self) -> dict:
         types = rc.message_types()
         pubs = {k: self.create_publisher(t, rc.TOPICS[k], SENSOR_QOS) for k, t in types.items()}
