@@ -20,6 +20,7 @@ from grasp_nodes.core.param_schema import ParamSchema
 # node name -> module holding its PARAMS table (the one source of its parameters)
 SCHEMAS = {
     "contact_markers": "grasp_nodes.nodes.contact_markers_node",
+    "sim_bridge": "sim_bridge.node",
     "skill_executor": "grasp_nodes.nodes.skill_executor_node",
     "space_sweeper": "grasp_nodes.nodes.space_sweeper_node",
 }

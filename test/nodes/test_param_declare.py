@@ -48,8 +48,9 @@ def _node_classes():
     from grasp_nodes.nodes.contact_markers_node import ContactMarkersNode
     from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
     from grasp_nodes.nodes.space_sweeper_node import SpaceSweeperNode
+    from sim_bridge.node import SimBridgeNode
     return {"skill_executor": SkillExecutorNode, "space_sweeper": SpaceSweeperNode,
-            "contact_markers": ContactMarkersNode}
+            "contact_markers": ContactMarkersNode, "sim_bridge": SimBridgeNode}
 
 
 # (node, a float parameter with a closed range, a value above it, an open-bound or rule case)
@@ -57,6 +58,7 @@ CASES = [
     ("skill_executor", "contacts_timeout_s", 61.0, ("gripper.rate_m_s", math.nan)),
     ("space_sweeper", "min_node_size", 0.5, ("min_node_size", math.inf)),
     ("contact_markers", "taxel_full_scale_n", 1e3, ("min_size_m", math.nan)),
+    ("sim_bridge", "camera_height_m", 6.0, ("lockstep_resend_s", -math.inf)),
 ]
 
 
@@ -87,6 +89,11 @@ def test_out_of_range_set_is_refused_and_the_node_keeps_running(ros_probe, tmp_p
         result = _set(ros_probe, node_name, _double(bad_name, bad_value))[0]
         assert not result.successful and bad_name in result.reason, result.reason
         assert _get(ros_probe, node_name, name).double_value == before  # value kept
+
+        read_only = [s for s in module.PARAMS if s.read_only and s.type == "float"]
+        for ro in read_only[:1]:  # read-only: refused by rclpy before any validator
+            result = _set(ros_probe, node_name, _double(ro.name, ro.default))[0]
+            assert not result.successful and "read-only" in result.reason, result.reason
 
         ok = (spec.closed_range()[0] + spec.closed_range()[1]) / 2
         result = _set(ros_probe, node_name, _double(name, ok))[0]
