@@ -87,7 +87,7 @@ def test_a_rule_checks_the_typed_value():
 
 
 def test_table_errors_are_found_when_the_table_is_built():
-    with pytest.raises(ConfigError, match="'x' must be a float, finite, in \\[0, 1\\], got 2.0"):
+    with pytest.raises(ConfigError, match=r"'x' must be a float, finite, in \[0, 1\], got 2\.0"):
         ParamSpec("x", 2.0, "out of its own range", lo=0.0, hi=1.0)
     with pytest.raises(ConfigError, match="type 'int'"):
         ParamSpec("x", 2.0, "wrong type", type="int")
