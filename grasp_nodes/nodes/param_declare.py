@@ -61,7 +61,7 @@ def declare_schema(node: Node, schema: ParamSchema, on_set: OnSet | None = None)
             for p in params:
                 if p.name in schema:  # others (use_sim_time) are rclpy's own
                     schema.validate(p.name, _plain(p.value))
-        except ConfigError as exc:
+        except (ConfigError, TypeError) as exc:  # TypeError: a value no table foresaw
             return SetParametersResult(successful=False, reason=str(exc))
         return on_set(params) if on_set is not None else SetParametersResult(successful=True)
 
