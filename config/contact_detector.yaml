@@ -1,6 +1,8 @@
-# Contact detector defaults (grasp_nodes.core.contact_fusion.DEFAULT_PARAMS carries the same
-# values; test/core/test_contact_fusion.py checks they agree). ROS 2 flattens the nesting to
-# dotted names, e.g. "piezo.snr_threshold"; those are the names SetThreshold accepts.
+# Contact detector defaults, with their reasons. The values are those of the one table,
+# grasp_nodes.core.contact_fusion.DETECTOR_PARAMS (+ the node's PARAMS for the section below);
+# test/test_param_schema.py checks every key is a parameter with a valid value equal to the
+# default. ROS 2 flattens the nesting to dotted names, e.g. "piezo.snr_threshold"; those are
+# the names SetThreshold accepts.
 contact_detector:
   ros__parameters:
     piezo:
@@ -40,7 +42,8 @@ contact_detector:
 
 # Node-level parameters of grasp_nodes/nodes/contact_detector_node.py. A separate section (the
 # wildcard matches the node in any namespace; ROS merges both sections) keeps the detector
-# section above identical to contact_fusion.DEFAULT_PARAMS.
+# section above identical to contact_fusion.DETECTOR_PARAMS. `hand` is the one value that is
+# not the node's default (sdm): the default graph simulates the i-HY.
 /**/contact_detector:
   ros__parameters:
     hand: ihy                      # a described hand, config/hands/ (+ "_stiff"); live

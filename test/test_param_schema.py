@@ -19,10 +19,18 @@ from grasp_nodes.core.param_schema import ParamSchema
 
 # node name -> module holding its PARAMS table (the one source of its parameters)
 SCHEMAS = {
+    "contact_detector": "grasp_nodes.nodes.contact_detector_node",
     "contact_markers": "grasp_nodes.nodes.contact_markers_node",
     "sim_bridge": "sim_bridge.node",
     "skill_executor": "grasp_nodes.nodes.skill_executor_node",
     "space_sweeper": "grasp_nodes.nodes.space_sweeper_node",
+}
+
+
+# values a file gives on purpose instead of the default, and why
+OVERRIDES = {
+    "contact_detector": {"hand": "the default graph simulates the i-HY (sim_bridge.yaml); the "
+                                 "node's own default (sdm) is kept as it was"},
 }
 
 
@@ -35,7 +43,7 @@ def _schema(node: str) -> ParamSchema:
 @pytest.mark.parametrize("node", sorted(SCHEMAS))
 def test_config_file_is_the_schema(node):
     doc = yaml.safe_load((CONFIG_DIR / f"{node}.yaml").read_text())
-    assert _schema(node).yaml_problems(doc) == []
+    assert _schema(node).yaml_problems(doc, OVERRIDES.get(node, {})) == []
 
 
 def test_graph_overrides_are_valid_parameters():

@@ -35,11 +35,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_nodes.core import param_schema
 from grasp_nodes.core.contact_truth_table import ContactTruthTable, OnsetWindow, Verdict
 from grasp_nodes.core.deflection_contact import DeflectionContactDetector
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.hand_port import HandInfo, SensorBatch
 from grasp_nodes.core.ihy_deflection import IhyDeflectionEstimator
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.piezo_contact import BASELINE_MODES, PiezoContactDetector
 from grasp_nodes.core.tactile_contact import TactileContactDetector
 
@@ -52,59 +54,66 @@ STREAM_TOPICS = {  # stream -> default topic name reported in stale_inputs (docs
     "flexure": "/hand/flexure",
 }
 
-# Defaults; config/contact_detector.yaml carries the same values with their citations.
-DEFAULT_PARAMS: dict[str, float | bool | str] = {
-    "piezo.snr_threshold": 7.0,
-    "piezo.baseline_cutoff_hz": 0.1,
-    "piezo.signal_cutoff_hz": 500.0,
-    "piezo.release_ratio": 0.5,
-    "piezo.baseline_mode": "literal",
-    "piezo.latch_timeout_s": 0.0,
-    "truth_table.window_s": 0.02,
-    "truth_table.same_finger_sharp": True,
-    "truth_table.dominance_ratio": 0.0,
-    "truth_table.ambiguous_hold_s": 0.5,
-    "tactile.threshold_n": 0.04,
-    "tactile.release_ratio": 0.5,
-    "tactile.drift_tau_s": 5.0,
-    "tactile.newton_per_pa": 0.01 / 150.0,
-    "deflection.angle_threshold_rad": 0.05,
-    "deflection.accel_threshold_rad_s2": 100.0,
-    "deflection.settle_s": 0.05,
-    "deflection.release_ratio": 0.7,
-    "deflection.use_accel_threshold": True,
-    "deflection.snap_velocity_rad_s": 1.0,
-    "stale.piezo_timeout_s": 0.05,
-    "stale.taxels_timeout_s": 0.1,
-    "stale.encoders_timeout_s": 0.05,
-    "stale.servos_timeout_s": 0.25,
-    "stale.flexure_timeout_s": 0.05,
-}
-# numeric parameters: (lower bound, inclusive?, upper bound)
+_WHERE = {"piezo": "§2.2 piezofilm signal/noise detector",
+          "truth_table": "§2.3 contact truth table",
+          "tactile": "§5.3-5.4 barometer taxels",
+          "deflection": "§4.2/§6.3 joint-deflection contact",
+          "stale": "sensor-time silence before sensor_stale"}
+
+
+def _spec(name: str, default, source: str = "", **limits) -> ParamSpec:
+    group, key = name.split(".", 1)
+    return ParamSpec(name, default, f"{_WHERE[group]}: {key} (see config/contact_detector.yaml)",
+                     source=source, **limits)
+
+
+def _dominance_rule(v: float) -> None:
+    if 0.0 < v <= 1.0:
+        raise ConfigError(f"parameter 'truth_table.dominance_ratio' must be 0 (off) or > 1, "
+                          f"got {v!r}")
+
+
+_POS = {"lo": 0.0, "lo_open": True, "hi": np.inf}  # finite, > 0
+_NONNEG = {"lo": 0.0, "hi": np.inf}  # finite, >= 0
+_RATIO = {"lo": 0.0, "lo_open": True, "hi": 1.0}  # (0, 1]
+# The detector's parameters: the one table (the node declares them under these dotted names;
+# config/contact_detector.yaml documents them with their citations, test/test_param_schema.py
+# holds the file to this table).
+DETECTOR_PARAMS = ParamSchema("contact_detector", (
+    _spec("piezo.snr_threshold", 7.0, "no thesis value; from the noise statistics "
+          "(config/contact_detector.yaml)", **_POS),
+    _spec("piezo.baseline_cutoff_hz", 0.1, "§2.2", **_POS),
+    _spec("piezo.signal_cutoff_hz", 500.0, "§2.2", **_POS),
+    _spec("piezo.release_ratio", 0.5, **_RATIO),
+    _spec("piezo.baseline_mode", "literal", "§2.2 literal", choices=BASELINE_MODES),
+    _spec("piezo.latch_timeout_s", 0.0, **_NONNEG),
+    _spec("truth_table.window_s", 0.02, "§2.3 onsets within 20 ms", lo=0.0, hi=1.0),
+    _spec("truth_table.same_finger_sharp", True),
+    _spec("truth_table.dominance_ratio", 0.0, rule=_dominance_rule, rule_text="0 (off) or > 1",
+          **_NONNEG),
+    _spec("truth_table.ambiguous_hold_s", 0.5, **_NONNEG),
+    _spec("tactile.threshold_n", 0.04, "§5.4.1 approximately 40 mN", **_POS),
+    _spec("tactile.release_ratio", 0.5, **_RATIO),
+    _spec("tactile.drift_tau_s", 5.0, "no thesis value", **_POS),
+    _spec("tactile.newton_per_pa", 0.01 / 150.0, "§5.3 0.01 N per 0.15 kPa", **_POS),
+    _spec("deflection.angle_threshold_rad", 0.05, "§4.2; no thesis value", lo=0.0,
+          lo_open=True, hi=np.pi),
+    _spec("deflection.accel_threshold_rad_s2", 100.0, "§4.2 Fig. 4.1b; no thesis value", **_POS),
+    _spec("deflection.settle_s", 0.05, **_POS),
+    _spec("deflection.release_ratio", 0.7, **_RATIO),
+    _spec("deflection.use_accel_threshold", True),
+    _spec("deflection.snap_velocity_rad_s", 1.0, **_POS),
+    _spec("stale.piezo_timeout_s", 0.05, "1 kHz in 10 ms batches", **_POS),
+    _spec("stale.taxels_timeout_s", 0.1, "100 Hz", **_POS),
+    _spec("stale.encoders_timeout_s", 0.05, "200 Hz", **_POS),
+    _spec("stale.servos_timeout_s", 0.25, "20 Hz", **_POS),
+    _spec("stale.flexure_timeout_s", 0.05, **_POS),
+))
+# Views of the table for existing callers: the defaults, and the numeric parameters as
+# (lower bound, inclusive?, upper bound) (what SetThreshold accepts).
+DEFAULT_PARAMS: dict[str, float | bool | str] = DETECTOR_PARAMS.defaults()
 PARAM_LIMITS: dict[str, tuple[float, bool, float]] = {
-    "piezo.snr_threshold": (0.0, False, np.inf),
-    "piezo.baseline_cutoff_hz": (0.0, False, np.inf),
-    "piezo.signal_cutoff_hz": (0.0, False, np.inf),
-    "piezo.release_ratio": (0.0, False, 1.0),
-    "piezo.latch_timeout_s": (0.0, True, np.inf),
-    "truth_table.window_s": (0.0, True, 1.0),
-    "truth_table.dominance_ratio": (0.0, True, np.inf),
-    "truth_table.ambiguous_hold_s": (0.0, True, np.inf),
-    "tactile.threshold_n": (0.0, False, np.inf),
-    "tactile.release_ratio": (0.0, False, 1.0),
-    "tactile.drift_tau_s": (0.0, False, np.inf),
-    "tactile.newton_per_pa": (0.0, False, np.inf),
-    "deflection.angle_threshold_rad": (0.0, False, np.pi),
-    "deflection.accel_threshold_rad_s2": (0.0, False, np.inf),
-    "deflection.settle_s": (0.0, False, np.inf),
-    "deflection.release_ratio": (0.0, False, 1.0),
-    "deflection.snap_velocity_rad_s": (0.0, False, np.inf),
-    "stale.piezo_timeout_s": (0.0, False, np.inf),
-    "stale.taxels_timeout_s": (0.0, False, np.inf),
-    "stale.encoders_timeout_s": (0.0, False, np.inf),
-    "stale.servos_timeout_s": (0.0, False, np.inf),
-    "stale.flexure_timeout_s": (0.0, False, np.inf),
-}
+    s.name: (s.lo, not s.lo_open, s.hi) for s in DETECTOR_PARAMS if s.type == "float"}
 
 # (times [n], names, deflection [n, len(names)]) of compliant joints, keyed by finger name
 DeflectionSource = Callable[[SensorBatch], tuple[np.ndarray, tuple[str, ...], np.ndarray]]
@@ -112,52 +121,14 @@ DeflectionSource = Callable[[SensorBatch], tuple[np.ndarray, tuple[str, ...], np
 
 def flatten_ros_params(doc: Mapping, node: str = "contact_detector") -> dict:
     """{"<node>": {"ros__parameters": {nested}}} (or a plain nested dict) -> dotted flat dict."""
-    if node in doc:
-        doc = doc[node]
-        if not isinstance(doc, Mapping) or "ros__parameters" not in doc:
-            raise ConfigError(f"{node}: expected a 'ros__parameters' mapping")
-        doc = doc["ros__parameters"]
-    out: dict = {}
-
-    def walk(prefix: str, d: Mapping) -> None:
-        for k, v in d.items():
-            key = f"{prefix}{k}"
-            if isinstance(v, Mapping):
-                walk(key + ".", v)
-            else:
-                out[key] = v
-
-    if not isinstance(doc, Mapping):
-        raise ConfigError("contact detector parameters must be a mapping")
-    walk("", doc)
-    return out
+    return param_schema.flatten_ros_params(doc, node)
 
 
 def validate_param(name: str, value) -> float | bool | str:
     """Checked, typed value for parameter `name`; ConfigError on anything bad."""
-    if name not in DEFAULT_PARAMS:
+    if name not in DETECTOR_PARAMS:
         raise ConfigError(f"unknown contact detector parameter {name!r}")
-    default = DEFAULT_PARAMS[name]
-    if isinstance(default, bool):
-        if not isinstance(value, bool | np.bool_):
-            raise ConfigError(f"{name} must be a bool, got {value!r}")
-        return bool(value)
-    if isinstance(default, str):
-        if name == "piezo.baseline_mode" and value not in BASELINE_MODES:
-            raise ConfigError(f"{name} must be one of {BASELINE_MODES}, got {value!r}")
-        return str(value)
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a number, got {value!r}") from exc
-    lo, inclusive, hi = PARAM_LIMITS[name]
-    ok = np.isfinite(v) and (v >= lo if inclusive else v > lo) and v <= hi
-    if name == "truth_table.dominance_ratio" and 0.0 < v <= 1.0:
-        ok = False
-    if not ok:
-        raise ConfigError(f"{name} must be finite and in {'[' if inclusive else '('}{lo}, {hi}],"
-                          f" got {value!r}")
-    return v
+    return DETECTOR_PARAMS.validate(name, value)
 
 
 @dataclass

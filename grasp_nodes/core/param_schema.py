@@ -22,9 +22,12 @@ Every failure is a `ConfigError` naming the parameter and what it allows.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from grasp_nodes.core.errors import ConfigError
 
@@ -135,17 +138,18 @@ class ParamSpec:
 
     def _item(self, value: Any, whole: Any) -> Any:
         kind = self.item_type
+        is_bool = isinstance(value, bool | np.bool_)  # numpy scalars: values from arrays
         if kind == "bool":
-            if not isinstance(value, bool):
+            if not is_bool:
                 raise self._refuse(whole)
-            return value
+            return bool(value)
         if kind == "str":
             if not isinstance(value, str):
                 raise self._refuse(whole)
-        elif isinstance(value, bool) or not isinstance(value, int | float):
+        elif is_bool or not isinstance(value, numbers.Real):  # a bool is not a number here
             raise self._refuse(whole)
         elif kind == "int":
-            if not isinstance(value, int):
+            if not isinstance(value, numbers.Integral):
                 raise self._refuse(whole)
             value = int(value)
         else:
@@ -244,28 +248,32 @@ class ParamSchema:
         """Typed values of a mapping of parameters; the first bad one raises ConfigError."""
         return {name: self.validate(name, value) for name, value in values.items()}
 
-    def yaml_problems(self, doc: Mapping) -> list[str]:
+    def yaml_problems(self, doc: Mapping, overrides: Iterable[str] = ()) -> list[str]:
         """What is wrong with a ROS parameters file of this node (empty list: nothing).
 
-        `doc` is the parsed file, `{node: {ros__parameters: {...}}}`; nested keys are
-        dotted. Every key must be a parameter of this schema, its value must pass the
-        validator and equal the default (the file documents the defaults; it does not
-        carry a second set of them).
+        `doc` is the parsed file; its sections for this node are `<node>:`, `/**/<node>:`
+        (any namespace) and `/**:`, each `{ros__parameters: {...}}`, nested keys dotted.
+        Every key must be a parameter of this schema, its value must pass the validator and
+        equal the default (the file documents the defaults; it does not carry a second set of
+        them), except the names in `overrides` (deliberate, said where they are listed).
         """
-        try:
-            flat = flatten_ros_params(doc, self.node)
-        except ConfigError as exc:
-            return [str(exc)]
-        if self.node not in doc:
+        sections = [k for k in doc if k in (self.node, "/**") or str(k).endswith("/" + self.node)]
+        if not sections:
             return [f"no '{self.node}: ros__parameters:' section"]
         problems = []
-        for name, value in flat.items():
+        for section in sections:
             try:
-                typed = self.validate(name, value)
+                flat = flatten_ros_params({section: doc[section]}, section)
             except ConfigError as exc:
                 problems.append(str(exc))
                 continue
-            if typed != self[name].default:
-                problems.append(f"{name}: the file says {_short(value)}, the schema's default "
-                                f"is {_short(self[name].default)}")
+            for name, value in flat.items():
+                try:
+                    typed = self.validate(name, value)
+                except ConfigError as exc:
+                    problems.append(f"{section}: {exc}")
+                    continue
+                if typed != self[name].default and name not in overrides:
+                    problems.append(f"{section}: {name}: the file says {_short(value)}, the "
+                                    f"schema's default is {_short(self[name].default)}")
         return problems

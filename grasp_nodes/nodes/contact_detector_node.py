@@ -15,11 +15,11 @@ is complete or after `tick_timeout_s` of wall time (a lost or rejected message m
 the node). "timer" (a real driver without /sim/tick) processes whatever arrived every
 `timer_period_s`, with the ROS clock as the tick time.
 
-Parameters: every detector parameter of contact_fusion.DEFAULT_PARAMS under its dotted name
-(config/contact_detector.yaml), changeable at run time and validated (a bad value is rejected
-with the reason, the old one kept); `hand` (a described hand, config/hands/; switching rebuilds
-the detector and keeps the old one on error); node-level ones in the YAML's
-`/**/contact_detector` section.
+Parameters (PARAMS, one table): every detector parameter of contact_fusion.DETECTOR_PARAMS
+under its dotted name (config/contact_detector.yaml), changeable at run time and validated (a
+bad value is rejected with the reason, the old one kept); `hand` (a described hand,
+config/hands/; switching rebuilds the detector and keeps the old one on error); node-level ones
+in the YAML's `/**/contact_detector` section.
 Services: `~/zero_tactile` (std_srvs/Trigger), `~/set_threshold` (grasp_interfaces/SetThreshold,
 sets the ROS parameter through the same validation).
 
@@ -31,19 +31,13 @@ counted, warned about (throttled) and skipped. Buffers are bounded (deques, Tick
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_interfaces.msg import ContactState, SimTick
 from grasp_interfaces.srv import SetThreshold
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -52,6 +46,7 @@ from std_srvs.srv import Trigger
 
 from grasp_nodes.core.contact_fusion import (
     DEFAULT_PARAMS,
+    DETECTOR_PARAMS,
     PARAM_LIMITS,
     STREAM_TOPICS,
     HandContactDetector,
@@ -60,6 +55,7 @@ from grasp_nodes.core.contact_fusion import (
 )
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
 from grasp_nodes.core.hand_port import SensorBatch
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.nodes.contact_detector_tick import (
     DETECTOR_ERRORS,
     INPUT_ERRORS,
@@ -75,6 +71,7 @@ from grasp_nodes.nodes.contact_detector_tick import (
     joint_angles_msg,
     resolve_hand,
 )
+from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
 from grasp_nodes.ros_conversions import (
     TOPICS,
@@ -83,27 +80,36 @@ from grasp_nodes.ros_conversions import (
 TICK_SOURCES = ("sim_tick", "timer")
 TIMER_BUFFER = 200  # messages per kind held between two timer ticks (bounded)
 
-# node-level parameters: name -> (default, description, read_only, (lo, hi) or None)
-NODE_PARAMS: dict[str, tuple] = {
-    "hand": ("sdm", "hand whose HandInfo interprets the sensors: sdm, ihy, test_finger "
-             "(+ '_stiff'); changing it rebuilds the detector", False, None),
-    "tick_source": ("sim_tick", "'sim_tick': assemble ticks from /sim/tick (lockstep); "
-                    "'timer': process what arrived every timer_period_s (hardware)", True, None),
-    "timer_period_s": (0.01, "tick period in timer mode, s (design.md control tick)", True,
-                       (1e-3, 1.0)),
-    "tick_timeout_s": (0.2, "wall time after which an announced but incomplete tick is "
-                       "processed with what arrived, s", False, (1e-3, 10.0)),
-    "stale.wall_timeout_s": (0.5, "wall-time silence of an input before WARN on /diagnostics "
-                             "(and stale in timer mode), s", False, (1e-3, 60.0)),
-    "stale.wall_error_s": (2.0, "wall-time silence of an input before ERROR on /diagnostics, s",
-                           False, (1e-3, 600.0)),
-    "diagnostics_period_s": (0.5, "period of /diagnostics, s", True, (0.01, 10.0)),
-    "frame_id": ("hand", "frame_id of /contacts and /hand/joint_angles", True, None),
-    "flexure_calibration_file": ("", "flexure calibration YAML ('' = config/"
-                                 "flexure_calibration.yaml)", True, None),
-    "qos_depth": (100, "history depth of the sensor subscriptions", True, (1, 10000)),
-    "qos_reliable": (True, "reliable sensor subscriptions (false: best effort)", True, None),
-}
+# The node's parameters: the detector's (contact_fusion.DETECTOR_PARAMS) and the node-level
+# ones (the YAML's `/**/contact_detector` section); test/test_param_schema.py holds
+# config/contact_detector.yaml to this table.
+PARAMS = ParamSchema("contact_detector", (
+    *DETECTOR_PARAMS,
+    ParamSpec("hand", "sdm", "hand whose HandInfo interprets the sensors: sdm, ihy, "
+              "test_finger (+ '_stiff'); changing it rebuilds the detector"),
+    ParamSpec("tick_source", "sim_tick", "'sim_tick': assemble ticks from /sim/tick (lockstep); "
+              "'timer': process what arrived every timer_period_s (hardware)",
+              choices=TICK_SOURCES, read_only=True),
+    ParamSpec("timer_period_s", 0.01, "tick period in timer mode, s (design.md control tick)",
+              lo=1e-3, hi=1.0, read_only=True),
+    ParamSpec("tick_timeout_s", 0.2, "wall time after which an announced but incomplete tick "
+              "is processed with what arrived, s", lo=1e-3, hi=10.0),
+    ParamSpec("stale.wall_timeout_s", 0.5, "wall-time silence of an input before WARN on "
+              "/diagnostics (and stale in timer mode), s", lo=1e-3, hi=60.0),
+    ParamSpec("stale.wall_error_s", 2.0, "wall-time silence of an input before ERROR on "
+              "/diagnostics, s", lo=1e-3, hi=600.0),
+    ParamSpec("diagnostics_period_s", 0.5, "period of /diagnostics, s", lo=0.01, hi=10.0,
+              read_only=True),
+    ParamSpec("frame_id", "hand", "frame_id of /contacts and /hand/joint_angles",
+              read_only=True),
+    ParamSpec("flexure_calibration_file", "", "flexure calibration YAML ('' = config/"
+              "flexure_calibration.yaml)", read_only=True),
+    ParamSpec("qos_depth", 100, "history depth of the sensor subscriptions", lo=1, hi=10000,
+              read_only=True),
+    ParamSpec("qos_reliable", True, "reliable sensor subscriptions (false: best effort)",
+              read_only=True),
+))
+NODE_PARAMS = tuple(n for n in PARAMS.names() if n not in DETECTOR_PARAMS)
 # SetThreshold accepts the numeric detector parameters (contact_fusion.PARAM_LIMITS)
 NUMERIC_PARAMS = tuple(PARAM_LIMITS)
 
@@ -114,11 +120,8 @@ class ContactDetectorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("contact_detector", **kwargs)
-        self._declare_parameters()
+        declare_schema(self, PARAMS, self._on_set_parameters)  # ConfigError: fail at start
         self.tick_source = str(self._p("tick_source"))
-        if self.tick_source not in TICK_SOURCES:
-            raise ConfigError(f"tick_source must be one of {TICK_SOURCES}, "
-                              f"got {self.tick_source!r}")
         self._node_values = {k: self._p(k) for k in NODE_PARAMS}
         params = {k: self._p(k) for k in DEFAULT_PARAMS}
         self._flexure_cache: dict[str, FlexureAngles] = {}
@@ -155,34 +158,10 @@ class ContactDetectorNode(Node):
         self.create_timer(float(self._p("diagnostics_period_s")), self._publish_diagnostics)
         self.create_service(Trigger, "~/zero_tactile", self._on_zero_tactile)
         self.create_service(SetThreshold, "~/set_threshold", self._on_set_threshold)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"contact detector up: hand {self.hand.name}, tick source "
                                f"{self.tick_source}, inputs {list(self.expected)}")
 
     # -- parameters ------------------------------------------------------------------------
-    def _declare_parameters(self) -> None:
-        for name, default in DEFAULT_PARAMS.items():
-            desc = ParameterDescriptor(description=_describe(name))
-            lim = PARAM_LIMITS.get(name)
-            if lim is not None and math.isfinite(lim[2]):
-                desc.floating_point_range = [FloatingPointRange(
-                    from_value=float(lim[0]), to_value=float(lim[2]), step=0.0)]
-            if lim is not None:
-                desc.additional_constraints = (
-                    f"finite, {'>=' if lim[1] else '>'} {lim[0]}"
-                    + (f", <= {lim[2]:g}" if math.isfinite(lim[2]) else ""))
-            if name == "piezo.baseline_mode":
-                desc.additional_constraints = "'literal' or 'gated' (§2.2)"
-            self.declare_parameter(name, default, desc)
-        for name, (default, text, read_only, rng) in NODE_PARAMS.items():
-            desc = ParameterDescriptor(description=text, read_only=read_only)
-            if rng is not None and isinstance(default, float):
-                desc.floating_point_range = [FloatingPointRange(
-                    from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
-            elif rng is not None and isinstance(default, int) and not isinstance(default, bool):
-                desc.integer_range = [IntegerRange(from_value=rng[0], to_value=rng[1], step=1)]
-            self.declare_parameter(name, default, desc)
-
     def _p(self, name: str):
         return self.get_parameter(name).value
 
@@ -211,7 +190,7 @@ class ContactDetectorNode(Node):
                 elif p.name == "hand":
                     new_hand = str(p.value)
                 elif p.name in NODE_PARAMS:
-                    node_updates[p.name] = _check_node_param(p.name, p.value)
+                    node_updates[p.name] = PARAMS.validate(p.name, p.value)
             if new_hand is not None:
                 merged = {**self.detector.get_params(), **updates}
                 self._build_hand(new_hand, merged)
@@ -420,26 +399,6 @@ class ContactDetectorNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = self.input_statuses()
         self._diag_pub.publish(msg)
-
-
-def _describe(name: str) -> str:
-    group = name.split(".")[0]
-    where = {"piezo": "§2.2 piezofilm signal/noise detector",
-             "truth_table": "§2.3 contact truth table",
-             "tactile": "§5.3-5.4 barometer taxels",
-             "deflection": "§4.2/§6.3 joint-deflection contact",
-             "stale": "sensor-time silence before sensor_stale"}.get(group, "contact detector")
-    return f"{where}: {name.split('.', 1)[-1]} (see config/contact_detector.yaml)"
-
-
-def _check_node_param(name: str, value):
-    default, _, _, rng = NODE_PARAMS[name]
-    if isinstance(default, float):
-        v = float(value)
-        if not math.isfinite(v) or (rng is not None and not rng[0] <= v <= rng[1]):
-            raise ConfigError(f"{name} must be finite and in {rng}, got {value!r}")
-        return v
-    return value
 
 
 main = node_main(ContactDetectorNode)
