@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.contact_fusion import HandContactDetector, HandContactState, expected_streams
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
-from grasp_nodes.core.flexure_calibration import joint_calibrations
+from grasp_nodes.core.flexure_calibration import FibreCalibration, joint_calibrations
+from grasp_nodes.core.flexure_kinematics import integrate_joint, matrix_to_euler_xyz
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import HandInfo, SampleBatch, SensorBatch
 from grasp_nodes.nodes.contact_msgs import contact_state_msg
@@ -67,20 +68,41 @@ class FlexureAngles:
                                                hand.flexure_sensor_type)
         n = {c.n_channels for c in self.calibrations.values()}
         self.n_channels = n.pop() if len(n) == 1 else 0
+        # Fibre joints of one length and step count integrate eq. 3.1 together: one
+        # integrate_joint over the stacked end rates instead of one per joint. The per-joint
+        # call was ~40 % of the detector's CPU per i-HY tick (session 6 profile: small-array
+        # numpy overhead, 3 joints x 5 segments x 2 rotations per tick); same arithmetic, so
+        # the same angles (test_contact_detector_node)
+        cals = list(self.calibrations.values())
+        self._stacked = (bool(cals) and all(isinstance(c, FibreCalibration) for c in cals)
+                         and len({(c.joint_length_m, c.n_steps) for c in cals}) == 1)
+        self._columns: tuple[tuple[str, ...], dict[str, list[int]]] | None = None
+
+    def _joint_columns(self, names: tuple[str, ...]) -> dict[str, list[int]]:
+        """Column indices of each joint's channels in a batch with these names (joints without
+        all their channels left out); cached, as every batch of a hand has the same names."""
+        if self._columns is None or self._columns[0] != names:
+            col = {n: i for i, n in enumerate(names)}
+            idx = {j: [col.get(f"{j}/{k}") for k in range(self.n_channels)] for j in self.joints}
+            self._columns = (names, {j: i for j, i in idx.items() if None not in i})
+        return self._columns[1]
 
     def angles(self, batch: SampleBatch) -> tuple[tuple[str, ...], np.ndarray, float]:
         """(joint names, θx flexion per joint in rad, time of the sample)."""
         last = np.asarray(batch.data, dtype=float)[-1]
-        col = {n: i for i, n in enumerate(batch.names)}
-        names, out = [], []
-        for joint in self.joints:
-            idx = [col.get(f"{joint}/{k}") for k in range(self.n_channels)]
-            if any(i is None for i in idx):
-                continue
-            theta = self.calibrations[joint].predict(last[idx])
-            names.append(joint)
-            out.append(float(theta[0]))
-        return tuple(names), np.array(out), batch.t_first + batch.period * (batch.n_samples - 1)
+        columns = self._joint_columns(tuple(batch.names))
+        names = tuple(columns)
+        t = batch.t_first + batch.period * (batch.n_samples - 1)
+        if not names:
+            return names, np.array([]), t
+        if self._stacked:
+            cal = self.calibrations[names[0]]
+            rates = np.array([self.calibrations[j].predict_deformation(last[i])
+                              for j, i in columns.items()])
+            rot, _ = integrate_joint(rates, cal.joint_length_m, cal.n_steps)
+            return names, matrix_to_euler_xyz(rot)[:, 0], t
+        return names, np.array([float(self.calibrations[j].predict(last[i])[0])
+                                for j, i in columns.items()]), t
 
 
 # ------------------------------------------------------------------------ message validation

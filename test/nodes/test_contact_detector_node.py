@@ -224,6 +224,31 @@ def test_flexure_angles_use_the_calibration():
     assert theta[0] == pytest.approx(cal.predict(v[-1])[0])  # flexion of the LAST sample
 
 
+@pytest.mark.unit
+def test_fibre_flexure_angles_integrated_together_equal_each_joints_calibration():
+    """The i-HY's fibre joints go through eq. 3.1 in one stacked integration (session 6, for
+    the detector's CPU per tick): the angles are each joint's own calibration.predict, and a
+    joint whose channels the batch lacks is left out, as before."""
+    from grasp_nodes.nodes.contact_detector_tick import FlexureAngles, resolve_hand
+
+    angles = FlexureAngles(resolve_hand("ihy"))
+    assert angles._stacked and len(angles.joints) == 3
+    names = [f"{j}/{k}" for j in angles.joints for k in range(angles.n_channels)]
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        alpha = rng.uniform(-0.4, 0.4, (4, len(names) // 2))
+        v = np.empty((4, len(names)))
+        v[:, 0::2], v[:, 1::2] = 2.0 * (1 + alpha), 2.0 * (1 - alpha)
+        got_names, theta, _ = angles.angles(SampleBatch(tuple(names), 0.0, 0.001, v))
+        assert got_names == angles.joints
+        want = [angles.calibrations[j].predict(v[-1, 8 * i:8 * i + 8])[0]
+                for i, j in enumerate(angles.joints)]
+        np.testing.assert_allclose(theta, want, rtol=0, atol=1e-12)
+    partial = SampleBatch(tuple(names[:16]), 0.0, 0.001, v[:, :16])  # third joint missing
+    got_names, theta, _ = angles.angles(partial)
+    assert got_names == angles.joints[:2] and len(theta) == 2
+
+
 # ---------------------------------------------------------------------------- integration
 @pytest.mark.integration
 def test_piezo_onset_on_the_right_link_and_tick(start_graph, ros_probe):
