@@ -4,6 +4,12 @@ Subscriptions are generic (`raw=True`): messages stay CDR bytes and are never de
 QoS adapts to the publishers like rosbag2's recorder: reliable only if every publisher is
 reliable, transient_local only if every publisher is; the publishers' offered profiles are
 recorded per topic. Topics without a publisher yet are retried at the next discovery pass.
+
+Loss: every reader has a deep queue (SUBSCRIPTION_DEPTH: a stalled callback thread must not
+drop what DDS already delivered, which no DDS status would report), messages DDS reports lost
+to a reader (its writer moved on first) are counted per topic, and the queue is drained at the
+stop. The table printed at the end has received / written / lost per topic and says LOSS if
+any was lost; the exit code is then 1.
 """
 
 from __future__ import annotations
@@ -236,7 +242,7 @@ def run_record(args) -> int:
     meta.update(dict(args.meta))
     result = record(output, selection, options, meta, args.duration,
                     getattr(args, "ros_args", None))
-    lost = sum(s["received"] - s["written"] for s in result["topics"].values())
+    lost = sum(s["received"] - s["written"] + s["lost"] for s in result["topics"].values())
     return 1 if lost else 0
 
 
