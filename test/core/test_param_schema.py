@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from grasp_nodes.core.errors import ConfigError
@@ -26,6 +27,8 @@ SCHEMA = ParamSchema("demo", (
     ("depth", 1, 1), ("enabled", False, False), ("mode", "realtime", "realtime"),
     ("size", (640, 480), [640, 480]), ("pose", [1, 2.5, 0], [1.0, 2.5, 0.0]),
     ("dirs", ["a", "b"], ["a", "b"]),
+    ("depth", np.int64(3), 3), ("enabled", np.bool_(True), True),  # numpy scalars
+    ("rate_hz", np.float32(2.5), 2.5),
 ])
 def test_accepts_and_types(name, value, expected):
     got = SCHEMA.validate(name, value)

@@ -45,12 +45,14 @@ def _set(probe, node: str, *params: ParameterMsg):
 
 
 def _node_classes():
+    from grasp_nodes.nodes.contact_detector_node import ContactDetectorNode
     from grasp_nodes.nodes.contact_markers_node import ContactMarkersNode
     from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
     from grasp_nodes.nodes.space_sweeper_node import SpaceSweeperNode
     from sim_bridge.node import SimBridgeNode
     return {"skill_executor": SkillExecutorNode, "space_sweeper": SpaceSweeperNode,
-            "contact_markers": ContactMarkersNode, "sim_bridge": SimBridgeNode}
+            "contact_markers": ContactMarkersNode, "sim_bridge": SimBridgeNode,
+            "contact_detector": ContactDetectorNode}
 
 
 # (node, a float parameter with a closed range, a value above it, an open-bound or rule case)
@@ -59,6 +61,8 @@ CASES = [
     ("space_sweeper", "min_node_size", 0.5, ("min_node_size", math.inf)),
     ("contact_markers", "taxel_full_scale_n", 1e3, ("min_size_m", math.nan)),
     ("sim_bridge", "camera_height_m", 6.0, ("lockstep_resend_s", -math.inf)),
+    # a rule ROS ranges cannot say: the dominance ratio is 0 (off) or > 1
+    ("contact_detector", "truth_table.window_s", 2.0, ("truth_table.dominance_ratio", 0.5)),
 ]
 
 
