@@ -78,7 +78,13 @@ from sim_bridge.sim_port import SimHandPort
 from sim_bridge.spec_paths import confine_spec_paths, spec_roots
 from sim_bridge.world import SimConfig, SimWorld
 
-SENSOR_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+# Writer history of the sensor topics: a reliable reader whose process is stalled (descheduled,
+# stopped) gets repairs only of what is still in here; what the writer has dropped is lost to
+# it (DDS reports "message lost"). 2000 is 10 s of the 200 Hz /hand/joint_states, the fastest
+# topic, in real time (200 was 1 s: a 6 s stop of a subscriber lost 990 of 1,200 at 200 Hz,
+# session 6). Acknowledged samples cost no memory here (publisher RSS at depth 200 / 2000:
+# 81.6 / 81.8 MB after 5,000 joint_states).
+SENSOR_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 CAMERA_PX = (16, 1920)
