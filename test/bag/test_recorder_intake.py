@@ -76,3 +76,69 @@ def test_a_burst_that_arrives_while_the_callbacks_wait_is_recorded_whole(ros_dom
     for m in BagReader(tmp_path / "bag").messages():
         stamps.append(int.from_bytes(m.data[8:12], "little"))  # header.stamp.nanosec
     assert stamps == list(range(BURST))  # every message, in order
+
+
+@pytest.mark.integration
+def test_a_stopped_recorder_process_gets_the_simulators_stream_repaired_whole(ros_domain,
+                                                                               tmp_path):
+    """A recorder process stopped for 5 s (all its threads, DDS's too: a descheduled or
+    SIGSTOPped process) while joint states stream at the encoders' 200 Hz: the simulator's
+    sensor writer history (sim_bridge.node.SENSOR_QOS) still holds them, so reliable repair
+    delivers every one. With the depth of 200 it had, 804 of these 1,600 were lost (DDS
+    reported them; a 3 s stop lost only 2: the reader's shared-memory port holds ~500 more)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+
+    from grasp_nodes.dds import localhost_dds_env
+    from sim_bridge.node import SENSOR_QOS
+
+    env = localhost_dds_env(dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
+                                 PYTHONUNBUFFERED="1"))
+    rec = subprocess.Popen([sys.executable, "-m", "grasp_nodes.nodes.recorder_node", "-o",
+                            str(tmp_path / "bag"), TOPIC], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=ros_domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    source = rclpy.create_node("stream_source", context=context)
+    pub = source.create_publisher(JointState, TOPIC, SENSOR_QOS)
+    n, rate_hz, stop_from, stop_s = 1600, 200.0, 200, 5.0
+    try:
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() == 1, "the recorder never subscribed"
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        for k in range(n):
+            if k == stop_from:
+                rec.send_signal(signal.SIGSTOP)
+                stopped_at = time.monotonic()
+            if k > stop_from and time.monotonic() - stopped_at > stop_s and rec.poll() is None:
+                rec.send_signal(signal.SIGCONT)
+                stopped_at = float("inf")
+            while time.monotonic() < t0 + k / rate_hz:
+                time.sleep(0.001)
+            msg = JointState(name=["j"], position=[float(k)])
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 1, k
+            pub.publish(msg)
+        rec.send_signal(signal.SIGCONT)
+        time.sleep(3.0)  # repairs
+        rec.send_signal(signal.SIGINT)
+        out, _ = rec.communicate(timeout=30)
+    finally:
+        if rec.poll() is None:
+            rec.send_signal(signal.SIGCONT)
+            rec.kill()
+            rec.wait()
+        source.destroy_node()
+        context.shutdown()
+    row = next(line.split() for line in out.splitlines() if line.startswith(TOPIC))
+    assert row[1:] == [str(n), str(n), "0"], out[-1500:]  # received, written, lost
+    assert "LOSS" not in out
