@@ -108,6 +108,7 @@ class RecorderNode(Node):
         self.lost: dict[str, int] = {}  # DDS "message lost": never delivered to this reader
         self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
         self._subs: dict[str, object] = {}
+        self._unmatched: dict[str, str] = {}  # subscribed, no publisher matched yet: its type
         self._discover()
         self._timer = self.create_timer(discovery_period_s, self._discover)
 
@@ -135,7 +136,18 @@ class RecorderNode(Node):
             self._subs[topic] = self.create_subscription(
                 msg_class, topic, partial(self._on_message, topic), adapted_qos(offered),
                 event_callbacks=events, raw=True)
-            self.get_logger().info(f"recording {topic} [{types[0]}]")
+            self._unmatched[topic] = types[0]
+        self._announce_matched()
+
+    def _announce_matched(self) -> None:
+        """Say "recording <topic>" once the subscription has matched a publisher, not when it
+        is created: what a publisher sends before the match never reaches this reader, so
+        GraphRecorder.wait_recording (which waits for these lines before a trial starts) must
+        not return earlier (a trial's tick 0 was missed that way under load)."""
+        for topic, msgtype in list(self._unmatched.items()):
+            if self._subs[topic].get_publisher_count() > 0:
+                del self._unmatched[topic]
+                self.get_logger().info(f"recording {topic} [{msgtype}]")
 
     def _skip(self, topic: str, why: str) -> None:
         self.skipped[topic] = why
