@@ -97,12 +97,21 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from grasp_nodes.experiments.presets import reproduce
+    from grasp_nodes.experiments.presets import reproduce, reproduce_all
 
-    report = reproduce(args.name, args.out, workers=args.workers, quick=args.quick,
-                       executor=args.executor, scheduler=args.scheduler,
-                       trial_fn=args.trial_fn, progress=not args.no_progress,
-                       start_method=args.start_method)
+    if args.report_only:  # REPORT.md again from the result files, nothing is run
+        from grasp_nodes.experiments.report import write_report
+
+        if args.name != "all":
+            raise ConfigError("--report-only re-makes REPORT.md of `grasp reproduce all`")
+        print(write_report(args.out))
+        return 0
+    run = reproduce_all if args.name == "all" else reproduce
+    name = () if args.name == "all" else (args.name,)
+    report = run(*name, args.out, workers=args.workers, quick=args.quick,
+                 executor=args.executor, scheduler=args.scheduler,
+                 trial_fn=args.trial_fn, progress=not args.no_progress,
+                 start_method=args.start_method)
     print(f"{report}")
     return 0
 
@@ -195,9 +204,12 @@ def add_experiment_subcommands(subparsers) -> None:
 
     r = subparsers.add_parser("reproduce", help="re-run a thesis experiment (see --help)")
     r.add_argument("name", help="ch2-cylinder | ch2-block | ch5-bottle | ch5-tape | "
-                                "ch5-forces | ch6-wrench")
-    r.add_argument("--out", required=True)
+                                "ch5-forces | ch6-wrench | all (every preset into OUT/<name>, "
+                                "then OUT/REPORT.md)")
+    r.add_argument("--out", required=True, help="output directory (resumed if it exists)")
     r.add_argument("--quick", action="store_true", help="coarse grid (minutes, not hours)")
+    r.add_argument("--report-only", action="store_true",
+                   help="with 'all': rewrite OUT/REPORT.md from the results already in OUT")
     _add_exec_args(r)
     r.set_defaults(func=cmd_reproduce)
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from grasp_nodes.core.errors import ConfigError, SkillError
 from grasp_nodes.core.object_classes import Basin, ClassCatalog, load_object_classes
+from grasp_nodes.core.stats import wilson_interval
 from grasp_nodes.experiments import basin_rules, sweep
 from grasp_nodes.experiments.object_sampler import (
     SampledObject,
@@ -42,7 +43,6 @@ from grasp_nodes.experiments.object_sampler import (
 )
 
 CONDITIONS = ("nominal", "offset")
-CONFIDENCE = 0.95
 N_WORST = 5
 SPEC_FILE, PLOT_FILE, SUMMARY_FILE, OBJECTS_DIR = (
     "generality.json", "generality.png", "summary.md", "objects")
@@ -206,18 +206,6 @@ def execute_task(trial_fn: str | None, task: dict) -> dict:
 
 
 # ----------------------------------------------------------------------------- statistics
-
-
-def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE,
-                    ) -> tuple[float, float] | None:
-    """Wilson score interval of a binomial proportion (scipy); None without trials."""
-    from scipy.stats import binomtest
-
-    if n <= 0:
-        return None
-    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence,
-                                                         method="wilson")
-    return float(ci.low), float(ci.high)
 
 
 def mcnemar_p(only_a: int, only_b: int) -> float:

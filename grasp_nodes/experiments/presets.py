@@ -3,9 +3,11 @@
 Each preset is one or more sweep conditions (skill, hand, object, grid) run with
 grasp_nodes.experiments.sweep, a side-by-side basin figure, and DIR/report.md with the measured
 numbers beside the thesis' published ones and a paragraph, generated from the numbers, on where
-they differ. Grids follow the thesis (10 mm §2.4, 20 mm §5.4.3, 30° §5.4.2); ``--quick`` uses a
-coarse grid so a test finishes in seconds to minutes (its ranges are then only as fine as its
-step).
+they differ. The protocols (grid, spacing, rounds, seeds) are fixed from the thesis, each with
+the sentence it comes from (`Preset.source`) and what had to be derived (`Preset.derived`);
+see "protocols" below. ``--quick`` uses a coarse grid so a test finishes in seconds to minutes
+(its ranges are then only as fine as its step). `grasp reproduce all` runs every preset and
+writes REPORT.md (grasp_nodes.experiments.report).
 
 Ranges are compared as [lo, hi] offsets in metres. §2.4 swept only +x and assumed symmetry, so
 the ch. 2 presets sweep x >= 0 and report the x range as ± the largest successful |x|.
@@ -26,6 +28,7 @@ from grasp_nodes.core import variation_budget as vb
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.hand_description import load_hand_description
+from grasp_nodes.core.stats import wilson_interval
 from grasp_nodes.experiments.grid import parse_grid
 from grasp_nodes.experiments.sweep import SweepSpec, load_results, run_sweep, write_atomic
 
@@ -63,6 +66,40 @@ class Preset:
     claim: str  # the thesis' qualitative finding, quoted or paraphrased with its section
     compare: str = "ranges"  # "ranges" | "yaw" | "area_order" | "force_order" | "wrench"
     protocol_note: str = ""  # a known difference between the simulated and the thesis protocol
+    # the thesis' published numbers, quoted verbatim (REPORT.md prints them beside ours)
+    quote: str = ""
+    # the sentence(s) the protocol (grid, spacing, rounds) comes from, quoted verbatim
+    source: str = ""
+    # what the text does not give and how it was derived, and from what
+    derived: str = ""
+    # the thesis' direction of effect: (better, worse, metric) with metric "success" (higher
+    # success rate) or "force" (lower disturbance force); tested pair by pair in REPORT.md
+    direction: tuple[tuple[str, str, str], ...] = ()
+
+
+# ----------------------------------------------------------------------------- protocols
+#
+# Fixed in advance from the thesis (issue #13 part 1); test_presets.test_protocols_are_the_
+# thesis' asserts every number below against the thesis text, so a grid cannot be moved to
+# make a result appear. Where the thesis gives a region but not the grid's extent, the grid is
+# the published region grown by EDGE_MARGIN_MM plus one grid step on every side, rounded out to
+# the step: an edge within the issue's +-20 mm tolerance of the thesis' edge is then inside
+# the grid with a cell beyond it, so "within 20 mm" or "wider by more" can be decided (a basin
+# that still reaches the grid's edge is reported as "at least").
+EDGE_MARGIN_MM = 20.0
+MIN_SEEDS = 3  # cells the thesis ran once get at least 3 seeds (issue #13)
+
+
+def grid_edge(extent_mm: float, step_mm: float) -> int:
+    """|extent| + EDGE_MARGIN_MM + one step, rounded up to a whole number of steps (mm)."""
+    return int(math.ceil((abs(extent_mm) + EDGE_MARGIN_MM + step_mm) / step_mm - 1e-9)
+               * step_mm)
+
+
+def ch2_grid(x_mm: float, y_mm: tuple[float, float], step_mm: float) -> tuple[str, str, None]:
+    """§2.4: x >= 0 only (symmetry assumed), y both signs, around the region (x_mm, y_mm)."""
+    return (f"0:{grid_edge(x_mm, step_mm)}:{step_mm:g}",
+            f"{-grid_edge(y_mm[0], step_mm)}:{grid_edge(y_mm[1], step_mm)}:{step_mm:g}", None)
 
 
 FF_WHY = {"x_hi": "§2.6: the feed-forward region is bounded on the side by the object slipping "
@@ -77,26 +114,63 @@ IHY_NOTE = ("the i-HY offsets are world x/y from the pre-grasp pose over the obj
             "(grasp_nodes/experiments/trial.py); the thesis does not say how its offsets were "
             "applied on the Baxter, whose own error was several cm (§5.4.1)")
 POWER_GRASP = {"preshape": 0.0}  # §5.4.2 "open-loop power grasps" (ihy_common.PRESHAPE_NAMES)
-CH2_GRID, CH2_QUICK = ("0:140:10", "-60:70:10", None), ("0:120:60", "-40:40:40", None)
+CH2_QUICK = ("0:120:60", "-40:40:40", None)
+# §2.6's regions (m); the figure's two plots share axes, so both conditions of one object are
+# swept over the union of its two published regions (x: the larger, y: the wider)
+CYL_FF, CYL_RE = {"x": (-0.080, 0.080), "y": (-0.030, 0.050)}, {"x": (-0.120, 0.120),
+                                                                 "y": (-0.050, 0.050)}
+BLK_FF, BLK_RE = {"x": (-0.090, 0.090), "y": (-0.030, 0.040)}, {"x": (-0.120, 0.120),
+                                                                 "y": (-0.160, 0.060)}
+
+
+def _union_mm(a: dict, b: dict) -> tuple[float, tuple[float, float]]:
+    return (1e3 * max(a["x"][1], b["x"][1]),
+            (1e3 * min(a["y"][0], b["y"][0]), 1e3 * max(a["y"][1], b["y"][1])))
+
+
+CH2_SOURCE = ("§2.4: \"the robot was positioned at 10mm increments from the zero position in "
+              "the positive x (symmetry in the positive and negative x direction was assumed) "
+              "and positive nd negative y directions (grasping behavior is not symmetric in "
+              "y). Forces on the object and whether the grasp was successful were recorded for "
+              "each of these positions.\" §2.5: \"due to the large successful grasp range for "
+              "the reactive algorithm with the rectangular object, positions were sampled at "
+              "increments of 20mm, but were sampled at every 10mm for the other three cases.\"")
+CH2_DERIVED = ("The text gives the spacing, not the grid's extent (Figs. 2.6/2.7 are not in the "
+               "text): the grid is the union of the two published §2.6 regions of the object, "
+               f"grown by {EDGE_MARGIN_MM:.0f} mm plus one step on each side (x from 0). Each "
+               "position was recorded once in the thesis; here 3 seeds per cell.")
 PRESETS: dict[str, Preset] = {p.name: p for p in (
     Preset("ch2-cylinder", "§2.4-2.6, Fig. 2.6", "SDM hand on the 48 mm PVC tube", (
-        Condition("feed-forward", "feed_forward_grasp", "sdm", "pvc_tube", CH2_GRID, CH2_QUICK,
-                  thesis={"x": (-0.080, 0.080), "y": (-0.030, 0.050)}, mirror_x=True,
-                  why=FF_WHY),
-        Condition("reactive", "reactive_align_grasp", "sdm", "pvc_tube", CH2_GRID, CH2_QUICK,
-                  thesis={"x": (-0.120, 0.120), "y": (-0.050, 0.050), "force": (3.0, 5.0)},
-                  mirror_x=True, why=RE_WHY)),
-        "§2.6: the reactive algorithm enlarges the basin and limits forces to 3-5 N"),
+        Condition("feed-forward", "feed_forward_grasp", "sdm", "pvc_tube",
+                  ch2_grid(*_union_mm(CYL_FF, CYL_RE), 10), CH2_QUICK, seeds=MIN_SEEDS,
+                  thesis=CYL_FF, mirror_x=True, why=FF_WHY),
+        Condition("reactive", "reactive_align_grasp", "sdm", "pvc_tube",
+                  ch2_grid(*_union_mm(CYL_FF, CYL_RE), 10), CH2_QUICK, seeds=MIN_SEEDS,
+                  thesis={**CYL_RE, "force": (3.0, 5.0)}, mirror_x=True, why=RE_WHY)),
+        "§2.6: the reactive algorithm enlarges the basin and limits forces to 3-5 N",
+        quote="§2.6: \"the grasp space for the cylindrical object has been increased from "
+              "approximately ±80mm in x and -30mm to +50mm in y to ±120mm in x and ±50mm in y\"; "
+              "\"unbalanced contact forces on the objects were limited to between 3-5 N for all "
+              "successful grasp locations for the reactive control algorithm, whereas large "
+              "regions of greater than double those values were observed under the feed "
+              "forward control method.\"",
+        source=CH2_SOURCE, derived=CH2_DERIVED,
+        direction=(("reactive", "feed-forward", "success"),)),
     Preset("ch2-block", "§2.4-2.6, Fig. 2.7", "SDM hand on the 38 x 89 mm wood block", (
-        Condition("feed-forward", "feed_forward_grasp", "sdm", "wood_block", CH2_GRID, CH2_QUICK,
-                  thesis={"x": (-0.090, 0.090), "y": (-0.030, 0.040)}, mirror_x=True,
-                  why=FF_WHY),
+        Condition("feed-forward", "feed_forward_grasp", "sdm", "wood_block",
+                  ch2_grid(*_union_mm(BLK_FF, BLK_RE), 10), CH2_QUICK, seeds=MIN_SEEDS,
+                  thesis=BLK_FF, mirror_x=True, why=FF_WHY),
         Condition("reactive", "reactive_align_grasp", "sdm", "wood_block",
-                  ("0:140:20", "-180:80:20", None), ("0:120:60", "-100:50:50", None),
-                  thesis={"x": (-0.120, 0.120), "y": (-0.160, 0.060)}, mirror_x=True,
+                  ch2_grid(*_union_mm(BLK_FF, BLK_RE), 20), ("0:120:60", "-100:50:50", None),
+                  seeds=MIN_SEEDS, thesis=BLK_RE, mirror_x=True,
                   why={**RE_WHY, "y_lo": "§2.6: the block's stronger edge contact gives the "
                        "piezo a clear signal, hence the long lower edge"})),
-        "§2.6: reactive control enlarges the block's basin to -160...+60 mm in y"),
+        "§2.6: reactive control enlarges the block's basin to -160...+60 mm in y",
+        quote="§2.6: \"For the rectangular object, the grasp space was increased from "
+              "approximately ±90mm in x and -30 to +40mm in y to ±120mm in x and -160mm to "
+              "+60mm in y.\"",
+        source=CH2_SOURCE, derived=CH2_DERIVED + " The reactive condition at 20 mm (§2.5).",
+        direction=(("reactive", "feed-forward", "success"),)),
     Preset("ch5-bottle", "§5.4.2, Fig. 5.7", "i-HY power grasp of the 1.5 kg water bottle", (
         Condition("stiff", "open_loop_close", "ihy_stiff", "water_bottle",
                   ("0", None, "-180:150:30"), ("0", None, "-60:60:60"), seeds=3,
@@ -105,33 +179,83 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
                   ("0", None, "-180:150:30"), ("0", None, "-60:60:60"), seeds=3,
                   params=POWER_GRASP, thesis={"yaw_fail": 1})),
         "§5.4.2: stiff fingers handle only ±30°, compliant ones all orientations but one",
-        compare="yaw", protocol_note=IHY_NOTE),
+        compare="yaw", protocol_note=IHY_NOTE,
+        quote="§5.4.2: \"In the control case with stiff fingers, the grasp was able to handle "
+              "only ±30° of orientation error, wheras with compliance the grasp was able to "
+              "handle all orientations except for one that placed the thumb directly over the "
+              "bottle neck\"",
+        source="§5.4.2: \"the hand was rotated in 30 degrees increments around the vertical "
+               "axis and 3 rounds of open-loop power grasps were executed using both the "
+               "compliant fingers with flexure joints, and stiff fingers\"",
+        derived="12 orientations (360°/30°) x 3 rounds (3 seeds) at the nominal position; the "
+                "text gives no position offset.",
+        direction=(("compliant", "stiff", "success"),)),
     Preset("ch5-tape", "§5.4.3, Fig. 5.8", "i-HY fingertip grasp of the tape roll", (
         Condition("stiff open-loop", "open_loop_close", "ihy_stiff", "tape_roll",
-                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None)),
+                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None), seeds=MIN_SEEDS),
         Condition("compliant open-loop", "open_loop_close", "ihy", "tape_roll",
-                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None)),
+                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None), seeds=MIN_SEEDS),
         Condition("compliant contact-relative", "contact_relative_close", "ihy", "tape_roll",
-                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None))),
+                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None),
+                  seeds=MIN_SEEDS)),
         "§5.4.3: contact-relative control admits the largest offsets, compliance alone the "
-        "smallest (stiff open-loop in between)", compare="area_order", protocol_note=IHY_NOTE),
+        "smallest (stiff open-loop in between)", compare="area_order", protocol_note=IHY_NOTE,
+        quote="§5.4.3: \"The admissible offset in the primary grasp was larger than both open "
+              "loop cases because the fingers stopped against the object rather than pushing it "
+              "way.\"; \"The first experimental group shows that compliance alone was unable to "
+              "compensate for positioning errors.\" (Fig. 5.8: no number in the text)",
+        source="§5.4.3: \"systematically offsetting the hand position from the actual object "
+               "location in 2cm increments in both x and y direction until the edges of the "
+               "graspable region were discovered\"",
+        derived="\"Until the edges were discovered\" is adaptive; fixed in advance here as "
+                "±80 mm in x and y at 20 mm (the preset's grid since session 1, set before any "
+                "tape result), and REPORT.md says whether a success lies on the grid's outer "
+                "ring (edge not discovered). Each offset ran once in the thesis; here 3 seeds.",
+        direction=(("compliant contact-relative", "stiff open-loop", "success"),
+                   ("stiff open-loop", "compliant open-loop", "success"))),
     Preset("ch5-forces", "§5.4.4, Fig. 5.10", "disturbance force on the 107 mm cylinder", (
         Condition("PD servo", "open_loop_close", "ihy", "cylinder_107",
-                  ("-40:40:10", None, None), ("-20:20:20", None, None), mount="fixed"),
+                  ("-40:40:10", None, None), ("-20:20:20", None, None), seeds=MIN_SEEDS,
+                  mount="fixed"),
         Condition("tactile force control", "tactile_force_close", "ihy", "cylinder_107",
-                  ("-40:40:10", None, None), ("-20:20:20", None, None), mount="fixed"),
+                  ("-40:40:10", None, None), ("-20:20:20", None, None), seeds=MIN_SEEDS,
+                  mount="fixed"),
         Condition("contact-relative", "contact_relative_close", "ihy", "cylinder_107",
-                  ("-40:40:10", None, None), ("-20:20:20", None, None), mount="fixed")),
+                  ("-40:40:10", None, None), ("-20:20:20", None, None), seeds=MIN_SEEDS,
+                  mount="fixed")),
         "§5.4.4: force control and contact-relative control both cut the disturbance force of "
         "the open-loop grasp; contact-relative exerts the smallest", compare="force_order",
         protocol_note=IHY_NOTE + "; here the cylinder stands in the §2.4 F/T mount (0.1 N, "
-        "1 kHz, 20-sample median) and the force is the largest planar mount force of a trial"),
+        "1 kHz, 20-sample median) and the force is the largest planar mount force of a trial",
+        quote="§5.4.4: \"comparing to open-loop power grasps, both closed-loop force control "
+              "and contact-referenced control significantly reduce the disturbance force "
+              "applied to the object. However, contact-referenced control exerts an even "
+              "smaller force than force feedback control strategy as shown in Fig. 5.10.\"",
+        source="§5.4.4: \"The hand was mounted on a linear stage and and commanded to close on "
+               "a cylinder (diameter 107mm) mounted on a force-torque sensor.\" Fig. 5.10: "
+               "\"A large cylinder was mounted on a force-torque sensor and grasped under a "
+               "range of offsets to compare different controllers.\"",
+        derived="A linear stage: offsets along one axis (x). The range and spacing are not in "
+                "the text: ±40 mm at 10 mm (§2.4's spacing; the preset's grid since session 1, "
+                "set before any force result). Runs per offset not given: 3 seeds.",
+        direction=(("tactile force control", "PD servo", "force"),
+                   ("contact-relative", "PD servo", "force"),
+                   ("contact-relative", "tactile force control", "force"))),
     Preset("ch6-wrench", "§6.3.1, Fig. 6.9", "surface grasp on the allen wrench", (
         Condition("surface grasp", "surface_grasp", "ihy", "allen_wrench",
-                  ("-80:80:10", None, None), ("-80:80:40", None, None), seeds=2,
+                  (f"{-grid_edge(65, 10)}:{grid_edge(65, 10)}:10", None, None),
+                  ("-80:80:40", None, None), seeds=2,
                   thesis={"x": (-0.050, 0.050), "x_computed": (-0.065, 0.065)}),),
         "§6.3.1: computed permissible x-offset ±65 mm, measured ±50 mm", compare="wrench",
-        protocol_note=IHY_NOTE),
+        protocol_note=IHY_NOTE,
+        quote="§6.3.1: \"According to calculations, the permissible x-offset is ±65mm and the "
+              "experimental results closely match this at ±50mm as shown in Fig. 6.9.\"",
+        source="Fig. 6.9: \"An object was placed under a range of positioning offsets to "
+               "demonstrate the accuracy of the basin of attraction calculations. Grasp success "
+               "(out of two trials) is plotted vs. object displacement.\"",
+        derived=f"2 trials per offset (Fig. 6.9), x only (\"x-offset\"). Range and spacing "
+                f"are not in the text: the computed ±65 mm grown by {EDGE_MARGIN_MM:.0f} mm "
+                "plus one step, at 10 mm (§2.4's spacing)."),
 )}
 
 
@@ -254,8 +378,10 @@ def _range_sentence(label: str, axis: str, meas, thesis, spec: SweepSpec,
     close = abs(d_lo) <= step and abs(d_hi) <= step
     diff = ("within one grid step" if close
             else f"lower edge {d_lo:+.0f} mm, upper {d_hi:+.0f} mm")
+    tol = max(abs(d_lo), abs(d_hi)) <= EDGE_MARGIN_MM + 1e-6
     s = (f"{label}: {axis} range {_fmt_range(meas)} vs thesis {_fmt_range(thesis)} "
-         f"({diff}, step {step:.0f} mm)")
+         f"({diff}, step {step:.0f} mm; "
+         f"{'both edges within' if tol else 'an edge outside'} ±{EDGE_MARGIN_MM:.0f} mm)")
     if _grid_edge(spec, axis, raw, mirrored):
         s += "; the basin reaches the edge of the swept grid, so it is at least this large"
     s += "."
@@ -267,6 +393,14 @@ def _range_sentence(label: str, axis: str, meas, thesis, spec: SweepSpec,
     return s
 
 
+def rate_text(k: int, n: int) -> str:
+    """k/n as "k/n = p % [lo-hi %]" with the 95 % Wilson interval."""
+    ci = wilson_interval(k, n)
+    if ci is None:
+        return "0 trials"
+    return f"{k}/{n} = {k / n:.0%} [{ci[0]:.0%}-{ci[1]:.0%}]"
+
+
 def _area_cm2(a) -> str:
     return "n/a" if a is None else f"{a * 1e4:.0f} cm²"
 
@@ -275,28 +409,16 @@ def _force_txt(f) -> str:
     return "n/a" if not f else f"{f['median']:.1f} (max {f['max']:.1f})"
 
 
-def build_report(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]], quick: bool,
-                 figure: str) -> str:
-    lines = [f"# {preset.name}: {preset.title} ({preset.section})", "",
-             f"Thesis: {preset.claim}.", "",
-             f"Grid: {'quick (coarse) grid' if quick else 'thesis grid'}; simulation "
-             "(sim_bridge, pybullet), trial protocol of grasp_nodes/experiments/trial.py.", "",
-             f"![basins]({figure})", "",
-             "| condition | skill / hand | trials | success | x range (sim) | x range (thesis) "
-             "| y range (sim) | y range (thesis) | basin area | max force N, median (max) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+def difference_sentences(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]],
+                         ) -> list[str]:
+    """Where the simulated numbers differ from the thesis', generated from the numbers: range
+    edges against the published ones (with the thesis' reason for an edge that is off), the
+    force band, the failures by outcome, and the preset's own comparison."""
     paragraphs = []
     for c, spec, res in runs:
         s = res["summary"]
         m = _measured(s, c)
         th = c.thesis
-        sim = {a: _fmt_range(m[a]) if getattr(spec.grid, a).size > 1 else "—"
-               for a in ("x", "y")}
-        lines.append(
-            f"| {c.label} | {c.skill} / {c.hand} | {s['n_trials']} | {s['success_fraction']:.0%}"
-            f" | {sim['x']} | {_fmt_range(th['x']) if 'x' in th else '—'}"
-            f" | {sim['y']} | {_fmt_range(th['y']) if 'y' in th else '—'}"
-            f" | {_area_cm2(m['area'])} | {_force_txt(m['force'])} |")
         for axis in ("x", "y"):
             if axis in th and getattr(spec.grid, axis).size > 1:
                 paragraphs.append(_range_sentence(c.label, axis, m[axis], th[axis], spec,
@@ -319,7 +441,33 @@ def build_report(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]], 
         if outcomes:
             paragraphs.append(f"{c.label} failures by outcome: " + ", ".join(
                 f"{k} {v}" for k, v in sorted(outcomes.items(), key=lambda kv: -kv[1])) + ".")
-    paragraphs += _preset_comparison(preset, runs)
+    return paragraphs + _preset_comparison(preset, runs)
+
+
+def build_report(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]], quick: bool,
+                 figure: str) -> str:
+    lines = [f"# {preset.name}: {preset.title} ({preset.section})", "",
+             f"Thesis: {preset.claim}.", "",
+             f"Grid: {'quick (coarse) grid' if quick else 'thesis grid'}; simulation "
+             "(sim_bridge, pybullet), trial protocol of grasp_nodes/experiments/trial.py.", "",
+             f"![basins]({figure})", "",
+             "| condition | skill / hand | trials | success (95 % CI) | x range (sim) "
+             "| x range (thesis) | y range (sim) | y range (thesis) | basin area "
+             "| max force N, median (max) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for c, spec, res in runs:
+        s = res["summary"]
+        m = _measured(s, c)
+        th = c.thesis
+        sim = {a: _fmt_range(m[a]) if getattr(spec.grid, a).size > 1 else "—"
+               for a in ("x", "y")}
+        lines.append(
+            f"| {c.label} | {c.skill} / {c.hand} | {s['n_trials']} "
+            f"| {rate_text(s['n_success'], s['n_trials'])}"
+            f" | {sim['x']} | {_fmt_range(th['x']) if 'x' in th else '—'}"
+            f" | {sim['y']} | {_fmt_range(th['y']) if 'y' in th else '—'}"
+            f" | {_area_cm2(m['area'])} | {_force_txt(m['force'])} |")
+    paragraphs = difference_sentences(preset, runs)
     lines += ["", "## Simulation vs thesis", ""]
     lines += [" ".join(paragraphs) if paragraphs else "No comparable numbers."]
     if preset.protocol_note:
@@ -426,3 +574,36 @@ def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bo
                                                   "conditions": summary}, indent=1))
     write_atomic(out / "report.md", build_report(preset, runs, quick, "comparison.png"))
     return out / "report.md"
+
+
+def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = False,
+                  executor: str = "local", scheduler: str | None = None, trial_fn=None,
+                  progress: bool = True, start_method: str = "spawn",
+                  names: list[str] | None = None) -> Path:
+    """Run every preset into out_dir/<preset> (each resumable: finished trials are read back
+    from their trials.jsonl, not rerun), then write out_dir/REPORT.md from the result files.
+    A preset whose trials raised does not stop the others; the report marks it "not run yet"
+    and SweepError names it after the report is written."""
+    import sys
+
+    from grasp_nodes.experiments.report import write_report
+    from grasp_nodes.experiments.sweep import SweepError
+
+    names = list(PRESETS) if names is None else [get_preset(n).name for n in names]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    failed = []
+    for i, name in enumerate(names, 1):
+        if progress:
+            print(f"[{i}/{len(names)}] {name}", file=sys.stderr, flush=True)
+        try:
+            reproduce(name, out / name, workers=workers, quick=quick, executor=executor,
+                      scheduler=scheduler, trial_fn=trial_fn, progress=progress,
+                      start_method=start_method)
+        except SweepError as exc:  # trials raised: the rest of the presets still run
+            failed.append(f"{name}: {exc}")
+    report = write_report(out, names)
+    if failed:
+        raise SweepError(f"{len(failed)} preset(s) did not finish ({'; '.join(failed)}); "
+                         f"{report} marks them not run; re-run the same command to resume")
+    return report

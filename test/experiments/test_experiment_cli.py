@@ -79,7 +79,7 @@ def test_reproduce_quick_report_beside_thesis(tmp_path, capsys):
     assert "±80 mm" in report and "±120 mm" in report and "-30…+50 mm" in report
     # the fake basin is the thesis' feed-forward region, sampled on a 60 mm / 40 mm grid:
     # x reaches 60 mm (+-60 mirrored), y 0...+40 (-40 fails)
-    assert ("| feed-forward | feed_forward_grasp / sdm | 9 | 44% | ±60 mm | ±80 mm "
+    assert ("| feed-forward | feed_forward_grasp / sdm | 9 | 4/9 = 44% [19%-73%] | ±60 mm | ±80 mm "
             "| +0…+40 mm | -30…+50 mm |") in report
     assert "Quick grid" in report
     assert "lower edge" in report  # generated difference sentence, not canned

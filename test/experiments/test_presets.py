@@ -20,16 +20,72 @@ def test_all_thesis_presets_exist_with_quick_grids():
         presets.get_preset("ch7-anything")
 
 
+def _axis(spec, name):
+    a = getattr(spec.grid, name)
+    return (round(a.values[0] * 1e3), round(a.values[-1] * 1e3), round(a.step * 1e3)) \
+        if name != "yaw" else (round(math.degrees(a.values[0])),
+                               round(math.degrees(a.values[-1])), round(math.degrees(a.step)))
+
+
+# The thesis protocols, written out from the text (not from presets.py), so a preset's grid,
+# rounds or seeds cannot move without this test failing (issue #13 part 1). Extents the text
+# does not give follow the rule stated in presets.py: the published region + 20 mm + one step.
+THESIS_PROTOCOL = {
+    # §2.4 "10mm increments ... in the positive x ... and positive nd negative y directions";
+    # §2.6 cylinder regions: FF +-80, -30...+50; reactive +-120, +-50 -> union x 120, y -50..50
+    # -> x 0..150, y -80..80; recorded once per position -> 3 seeds
+    ("ch2-cylinder", "feed-forward"): {"x": (0, 150, 10), "y": (-80, 80, 10), "seeds": 3},
+    ("ch2-cylinder", "reactive"): {"x": (0, 150, 10), "y": (-80, 80, 10), "seeds": 3},
+    # §2.6 block: FF +-90, -30...+40; reactive +-120, -160...+60 (§2.5: at 20 mm) -> union
+    # x 120, y -160..60: 10 mm grid x 0..150, y -190..90; 20 mm grid x 0..160, y -200..100
+    ("ch2-block", "feed-forward"): {"x": (0, 150, 10), "y": (-190, 90, 10), "seeds": 3},
+    ("ch2-block", "reactive"): {"x": (0, 160, 20), "y": (-200, 100, 20), "seeds": 3},
+    # §5.4.2 "rotated in 30 degrees increments around the vertical axis and 3 rounds"
+    ("ch5-bottle", "stiff"): {"yaw": (-180, 150, 30), "seeds": 3},
+    ("ch5-bottle", "compliant"): {"yaw": (-180, 150, 30), "seeds": 3},
+    # §5.4.3 "in 2cm increments in both x and y direction" (edges: +-80 mm fixed in advance)
+    ("ch5-tape", "stiff open-loop"): {"x": (-80, 80, 20), "y": (-80, 80, 20), "seeds": 3},
+    ("ch5-tape", "compliant open-loop"): {"x": (-80, 80, 20), "y": (-80, 80, 20), "seeds": 3},
+    ("ch5-tape", "compliant contact-relative"): {"x": (-80, 80, 20), "y": (-80, 80, 20),
+                                                 "seeds": 3},
+    # §5.4.4 a linear stage: one axis; range not in the text (+-40 mm at 10 mm)
+    ("ch5-forces", "PD servo"): {"x": (-40, 40, 10), "seeds": 3},
+    ("ch5-forces", "tactile force control"): {"x": (-40, 40, 10), "seeds": 3},
+    ("ch5-forces", "contact-relative"): {"x": (-40, 40, 10), "seeds": 3},
+    # Fig. 6.9 "Grasp success (out of two trials)"; computed +-65 mm + 20 + 10 -> +-100 mm
+    ("ch6-wrench", "surface grasp"): {"x": (-100, 100, 10), "seeds": 2},
+}
+
+
 @pytest.mark.unit
-def test_thesis_grids():
-    cyl = presets.get_preset("ch2-cylinder").conditions[0]
-    assert presets.condition_spec(cyl, False).grid.x.step == pytest.approx(0.010)  # §2.4
-    bottle = presets.get_preset("ch5-bottle").conditions[0]
-    spec = presets.condition_spec(bottle, False)
-    assert spec.grid.yaw.size == 12 and spec.seeds == 3  # §5.4.2: 30° steps, 3 rounds
-    assert spec.grid.yaw.step == pytest.approx(math.radians(30))
-    tape = presets.get_preset("ch5-tape").conditions[0]
-    assert presets.condition_spec(tape, False).grid.x.step == pytest.approx(0.020)  # §5.4.3
+def test_protocols_are_the_thesis():
+    seen = set()
+    for name, p in presets.PRESETS.items():
+        assert p.source.count('"') >= 2, f"{name}: no quoted source sentence"
+        assert p.quote and p.derived, name
+        for c in p.conditions:
+            want = THESIS_PROTOCOL[(name, c.label)]
+            seen.add((name, c.label))
+            spec = presets.condition_spec(c, False)
+            assert spec.seeds == want["seeds"], (name, c.label)
+            for axis in ("x", "y", "yaw"):
+                if axis in want:
+                    assert _axis(spec, axis) == want[axis], (name, c.label, axis)
+                else:
+                    assert getattr(spec.grid, axis).values == (0.0,), (name, c.label, axis)
+            if name.startswith("ch2"):  # §2.4: symmetry in x assumed, +x swept and mirrored
+                assert c.mirror_x and spec.mount is None  # the SDM protocol's F/T mount
+    assert seen == set(THESIS_PROTOCOL)
+    # the bottle: 12 orientations (§5.4.2: 360 / 30); every thesis-once cell has >= 3 seeds
+    bottle = presets.condition_spec(presets.get_preset("ch5-bottle").conditions[0], False)
+    assert bottle.grid.yaw.size == 12
+    assert bottle.params == {"preshape": 0.0}  # "open-loop power grasps"
+
+
+@pytest.mark.unit
+def test_grid_edge_rule():
+    assert presets.grid_edge(120, 10) == 150 and presets.grid_edge(-50, 10) == 80
+    assert presets.grid_edge(160, 20) == 200 and presets.grid_edge(65, 10) == 100
 
 
 @pytest.mark.unit

@@ -1,0 +1,343 @@
+"""DIR/REPORT.md of `grasp reproduce all`: every thesis figure beside our numbers (issue #13).
+
+One section per thesis figure (one per preset, in `presets.PRESETS` order): the thesis' numbers
+quoted, the protocol and the sentence it comes from, ours with 95 % Wilson intervals on every
+rate, the basin plot, a "difference" line generated from the numbers, and the thesis' direction
+of each effect tested pair by pair (same offsets and seeds: exact McNemar on success, Wilcoxon
+signed-rank on the disturbance force), "holds at 95 %" only when the sign matches the thesis
+and p < 0.05.
+
+It reads the result files alone (DIR/<preset>/preset.json and each condition's results.json,
+as `presets.reproduce` writes them), so it can be re-made without re-running anything
+(`write_report(DIR)`); a preset not run (yet) gets a section saying so, and results whose sweep
+differs from the preset's protocol are flagged, never silently compared.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.stats import wilson_interval
+from grasp_nodes.experiments import presets as pr
+from grasp_nodes.experiments.sweep import (
+    RESULTS_FILE,
+    SUCCESS_CELL_FRACTION,
+    SweepSpec,
+    cell_success,
+    write_atomic,
+)
+
+REPORT_FILE = "REPORT.md"
+PRESET_FILE = "preset.json"
+FIGURE_FILE = "comparison.png"
+ALPHA = 0.05  # two-sided; the direction must also match the thesis'
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def load_preset_dir(preset_dir: Path, preset: pr.Preset) -> dict:
+    """What a preset's run left in `preset_dir`: quick flag and, per condition, its results
+    (None: not finished) and whether its sweep is the preset's protocol."""
+    meta_path = preset_dir / PRESET_FILE
+    meta = None
+    if meta_path.exists():
+        try:
+            meta = json.loads(meta_path.read_text())
+        except ValueError as exc:
+            raise ConfigError(f"cannot read {meta_path}: {exc}") from exc
+    quick = bool(meta["quick"]) if meta else None
+    conditions = []
+    for c in preset.conditions:
+        path = preset_dir / pr._slug(c.label) / RESULTS_FILE
+        res = None
+        if path.exists():
+            try:
+                res = json.loads(path.read_text())
+            except ValueError as exc:
+                raise ConfigError(f"cannot read sweep results {path}: {exc}") from exc
+        same = None
+        if res is not None and quick is not None:
+            same = res["sweep"] == pr.condition_spec(c, quick).to_dict()
+        conditions.append({"condition": c, "results": res, "protocol_ok": same})
+    return {"quick": quick, "conditions": conditions}
+
+
+# ----------------------------------------------------------------------------- rates
+
+
+def rate_of(trials: list[dict]) -> dict:
+    n = len(trials)
+    k = sum(bool(t["success"]) for t in trials)
+    return {"k": k, "n": n, "rate": k / n if n else None, "wilson95": wilson_interval(k, n)}
+
+
+def _rate_txt(r: dict) -> str:
+    return pr.rate_text(r["k"], r["n"]) if r["n"] else "no trials"
+
+
+def in_thesis_region(c: pr.Condition, t: dict) -> bool | None:
+    """Is this trial's offset inside the region the thesis reports as successful?
+    None: the thesis gives no region for this condition."""
+    dx, dy, dyaw = (float(v) for v in t["offset"])
+    th, eps = c.thesis, 1e-9
+    if "x" in th or "y" in th:
+        ok = True
+        if "x" in th:
+            x = abs(dx) if c.mirror_x else dx
+            ok &= th["x"][0] - eps <= x <= th["x"][1] + eps
+        if "y" in th:
+            ok &= th["y"][0] - eps <= dy <= th["y"][1] + eps
+        return bool(ok)
+    if "yaw" in th:
+        wrapped = abs((dyaw + math.pi) % (2 * math.pi) - math.pi)
+        return wrapped <= th["yaw"][1] + eps
+    return None
+
+
+def region_rates(c: pr.Condition, trials: list[dict]) -> dict | None:
+    """Success inside / outside the thesis' region (thesis: all inside held, none outside)."""
+    flags = [(in_thesis_region(c, t), t) for t in trials]
+    if all(f is None for f, _ in flags):
+        return None
+    return {"inside": rate_of([t for f, t in flags if f]),
+            "outside": rate_of([t for f, t in flags if f is False])}
+
+
+def force_band_rate(trials: list[dict], band: tuple[float, float]) -> dict:
+    """Successful grasps whose largest planar force lies in the thesis' band (§2.6: all)."""
+    forces = [t.get("max_planar_force_n") for t in trials if t["success"]]
+    forces = [f for f in forces if isinstance(f, int | float) and math.isfinite(f)]
+    k = sum(band[0] <= f <= band[1] for f in forces)
+    return {"k": k, "n": len(forces), "rate": k / len(forces) if forces else None,
+            "wilson95": wilson_interval(k, len(forces))}
+
+
+def outer_ring_successes(spec: SweepSpec, results: dict, mirrored_x: bool) -> int:
+    """Cells in the basin on the grid's outer ring (x = 0 is no edge when x was mirrored):
+    > 0 means the grid did not reach the edge of the graspable region (§5.4.3)."""
+    inside = np.nan_to_num(cell_success(spec.grid, results["trials"]), nan=0.0) \
+        >= SUCCESS_CELL_FRACTION
+    ring = np.zeros(inside.shape, dtype=bool)
+    if spec.grid.x.size > 1:
+        ring[:, :, -1] = True
+        if not mirrored_x:
+            ring[:, :, 0] = True
+    if spec.grid.y.size > 1:
+        ring[:, 0, :] = ring[:, -1, :] = True
+    return int((inside & ring).sum())
+
+
+# ----------------------------------------------------------------------------- direction
+
+
+def _pair_key(t: dict) -> tuple:
+    return (*(round(float(v) * 1e4) for v in t["offset"]), int(t.get("repeat", 0)))
+
+
+def _force(t: dict) -> float | None:
+    f = t.get("max_planar_force_n")
+    return float(f) if isinstance(f, int | float) and math.isfinite(f) else None
+
+
+def paired_direction(better: dict, worse: dict, metric: str) -> dict:
+    """Does `better` beat `worse` (results dicts) on the trials both ran (same offset and
+    repeat, hence the same seed)? metric "success": exact McNemar on the discordant pairs;
+    "force": Wilcoxon signed-rank on the paired disturbance forces (lower is better)."""
+    from scipy.stats import wilcoxon
+
+    from grasp_nodes.experiments.generality import mcnemar_p
+
+    a = {_pair_key(t): t for t in better["trials"]}
+    b = {_pair_key(t): t for t in worse["trials"]}
+    common = sorted(set(a) & set(b))
+    if metric == "success":
+        only_a = sum(bool(a[k]["success"]) and not b[k]["success"] for k in common)
+        only_b = sum(bool(b[k]["success"]) and not a[k]["success"] for k in common)
+        p = mcnemar_p(only_a, only_b)
+        return {"metric": metric, "n": len(common), "only_better": only_a,
+                "only_worse": only_b, "p": p, "sign_ok": only_a > only_b,
+                "holds": only_a > only_b and p < ALPHA}
+    if metric != "force":
+        raise ConfigError(f"unknown direction metric {metric!r} (success, force)")
+    pairs = [(_force(a[k]), _force(b[k])) for k in common]
+    pairs = [(fa, fb) for fa, fb in pairs if fa is not None and fb is not None]
+    d = np.array([fb - fa for fa, fb in pairs])  # > 0: `better` exerted less
+    if len(d) == 0 or not np.any(d != 0):
+        p = 1.0
+    else:
+        p = float(wilcoxon(d, zero_method="wilcox", alternative="two-sided").pvalue)
+    med = float(np.median(d)) if len(d) else None
+    return {"metric": metric, "n": len(d), "median_reduction_n": med, "p": p,
+            "sign_ok": med is not None and med > 0,
+            "holds": med is not None and med > 0 and p < ALPHA}
+
+
+def _direction_txt(better: str, worse: str, r: dict) -> str:
+    verdict = ("holds at 95 %" if r["holds"] else
+               "right sign, not significant at 95 %" if r["sign_ok"] else "does not hold")
+    if r["metric"] == "success":
+        return (f"{better} > {worse} (success, {r['n']} paired trials: only {better} "
+                f"{r['only_better']}, only {worse} {r['only_worse']}, McNemar p = {r['p']:.3g})"
+                f": {verdict}")
+    med = "n/a" if r["median_reduction_n"] is None else f"{r['median_reduction_n']:+.2f} N"
+    return (f"{better} < {worse} (disturbance force, {r['n']} paired trials, median "
+            f"reduction {med}, Wilcoxon p = {r['p']:.3g}): {verdict}")
+
+
+# ----------------------------------------------------------------------------- sections
+
+
+def _protocol_line(c: pr.Condition, spec: SweepSpec, quick: bool) -> str:
+    g = spec.grid
+    axes = []
+    for a in (g.x, g.y, g.yaw):
+        if a.size > 1:
+            scale, unit = (180 / math.pi, "°") if a.name == "yaw" else (1e3, " mm")
+            axes.append(f"{a.name} {a.values[0] * scale:+.0f}…{a.values[-1] * scale:+.0f}"
+                        f"{unit} step {a.step * scale:.0f}{unit}")
+    return (f"{c.label}: {', '.join(axes) or 'one offset'}; {spec.seeds} seed(s) per cell, "
+            f"{g.size * spec.seeds} trials{' (quick grid)' if quick else ''}")
+
+
+def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None) -> str:
+    lines = [f"## {preset.section}: {preset.title} (`{name}`)", "",
+             f"**Thesis.** {preset.quote or preset.claim}", "",
+             f"**Protocol.** {preset.source} {preset.derived}".rstrip()]
+    if loaded["quick"] is None or any(d["results"] is None for d in loaded["conditions"]):
+        missing = [d["condition"].label for d in loaded["conditions"] if d["results"] is None]
+        lines += ["", f"**Ours.** Not run yet (missing: {', '.join(missing) or 'preset.json'}; "
+                  f"`grasp reproduce {name} --out DIR/{name}`)."]
+        return "\n".join(lines) + "\n"
+    quick = loaded["quick"]
+    runs = [(d["condition"], SweepSpec.from_dict(d["results"]["sweep"]), d["results"])
+            for d in loaded["conditions"]]
+    lines += [""] + [f"- {_protocol_line(c, spec, quick)}" for c, spec, _ in runs]
+    bad = [d["condition"].label for d in loaded["conditions"] if not d["protocol_ok"]]
+    if bad:
+        lines += ["", f"**Warning:** the results of {', '.join(bad)} were run with a sweep that "
+                  "is not this preset's protocol (grid, seeds, parameters or mount differ); "
+                  "they are reported, but they are not the thesis protocol."]
+    lines += ["", "**Ours** (95 % Wilson intervals):", "",
+              "| condition | success | in the thesis' region (thesis: all held) "
+              "| outside it (thesis: none held) | x range | y range | force N, median |",
+              "|---|---|---|---|---|---|---|"]
+    extra = []
+    for c, spec, res in runs:
+        s = res["summary"]
+        m = pr._measured(s, c)
+        reg = region_rates(c, res["trials"])
+        xr = pr._fmt_range(m["x"]) if spec.grid.x.size > 1 else "—"
+        yr = pr._fmt_range(m["y"]) if spec.grid.y.size > 1 else "—"
+        f_all = s.get("max_force_all_n") if preset.compare == "force_order" else s["max_force_n"]
+        f_txt = "n/a" if not f_all else f"{f_all['median']:.2f}"
+        lines.append(f"| {c.label} | {_rate_txt(rate_of(res['trials']))} "
+                     f"| {_rate_txt(reg['inside']) if reg else '—'} "
+                     f"| {_rate_txt(reg['outside']) if reg else '—'} | {xr} | {yr} "
+                     f"| {f_txt} |")
+        if "force" in c.thesis:
+            band = force_band_rate(res["trials"], c.thesis["force"])
+            extra.append(f"{c.label}: successful grasps within the thesis' "
+                         f"{c.thesis['force'][0]:.0f}-{c.thesis['force'][1]:.0f} N: "
+                         f"{_rate_txt(band)} (thesis: all).")
+        # a basin's edge only where the thesis looked for one (§2.5 hatched edges, §5.4.3
+        # "until the edges", Fig. 6.9); yaw wraps round and §5.4.4 measures force, not a basin
+        ring = (outer_ring_successes(spec, res, c.mirror_x)
+                if preset.compare in ("ranges", "area_order", "wrench") else 0)
+        if ring:
+            extra.append(f"{c.label}: {ring} cell(s) on the grid's outer ring are in the "
+                         "basin, so the grid did not reach the edge of the graspable region.")
+    if preset.compare in ("yaw", "wrench"):
+        lines += ["", *_per_offset_table(runs)]
+    if extra:
+        lines += ["", *extra]
+    if preset.direction:
+        by_label = {c.label: res for c, _, res in runs}
+        lines += ["", "**Direction of the effect** (paired: same offsets and seeds):", ""]
+        for better, worse, metric in preset.direction:
+            r = paired_direction(by_label[better], by_label[worse], metric)
+            lines.append(f"- {_direction_txt(better, worse, r)}")
+    diff = pr.difference_sentences(preset, runs)
+    lines += ["", f"**Difference.** {' '.join(diff) if diff else 'No comparable numbers.'}"]
+    if preset.protocol_note:
+        lines += ["", f"Protocol difference: {preset.protocol_note}."]
+    if quick:
+        lines += ["", "Quick grid: ranges are resolved only to the coarse step and the "
+                  "intervals are wide; the thesis protocol is the run without --quick."]
+    if figure:
+        lines += ["", f"![{name}]({figure})"]
+    return "\n".join(lines) + "\n"
+
+
+def _per_offset_table(runs) -> list[str]:
+    """Per swept offset (yaw for §5.4.2, x for §6.3.1): successes of each condition, k/n with
+    the Wilson interval (the thesis plots exactly these: Fig. 5.7 per orientation, Fig. 6.9
+    "out of two trials")."""
+    _, spec0, _ = runs[0]
+    axis = spec0.grid.yaw if spec0.grid.yaw.size > 1 else spec0.grid.x
+    scale, unit = (180 / math.pi, "°") if axis.name == "yaw" else (1e3, " mm")
+    col = {"yaw": 2, "x": 0}[axis.name]
+    rows = ["| " + axis.name + " | " + " | ".join(c.label for c, _, _ in runs) + " |",
+            "|---|" + "---|" * len(runs)]
+    for v in axis.values:
+        cells = []
+        for _, _, res in runs:
+            ts = [t for t in res["trials"] if math.isclose(float(t["offset"][col]), v,
+                                                            abs_tol=1e-9)]
+            cells.append(_rate_txt(rate_of(ts)))
+        rows.append(f"| {v * scale:+.0f}{unit} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def _figure(preset_dir: Path, loaded: dict, rel: str) -> str | None:
+    """The preset's side-by-side basin plot; drawn from the results if the run left none."""
+    path = preset_dir / FIGURE_FILE
+    if not path.exists():
+        results = [d["results"] for d in loaded["conditions"]]
+        if any(r is None for r in results):
+            return None
+        from grasp_nodes.experiments.basin_plot import plot_comparison
+
+        tmp = preset_dir / f".{FIGURE_FILE}.tmp{os.getpid()}.png"
+        plot_comparison(results, tmp, [d["condition"].label for d in loaded["conditions"]])
+        os.replace(tmp, path)
+    return f"{rel}/{FIGURE_FILE}"
+
+
+def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
+    out = Path(out_dir)
+    names = list(pr.PRESETS) if names is None else names
+    lines = ["# Reproduction report: the thesis' experiments in simulation", "",
+             "Generated by `grasp reproduce all` (grasp_nodes/experiments/report.py) from the "
+             "result files in this directory alone. Each section: the thesis' numbers quoted, "
+             "the protocol and the sentence it comes from, ours with 95 % Wilson intervals, "
+             "the thesis' direction of effect tested on paired trials, and where the numbers "
+             "differ. The simulation is sim_bridge (pybullet); parameters moved after a result "
+             "was seen are listed in docs/parameters.md.", ""]
+    for name in names:
+        preset = pr.get_preset(name)
+        pdir = out / name
+        loaded = load_preset_dir(pdir, preset)
+        fig = _figure(pdir, loaded, name) if pdir.exists() else None
+        lines.append(section(name, preset, loaded, fig))
+    return "\n".join(lines)
+
+
+def write_report(out_dir: str | os.PathLike, names: list[str] | None = None) -> Path:
+    """(Re)write DIR/REPORT.md from the results under DIR; returns its path."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise ConfigError(f"{out} is not a directory of `grasp reproduce all` results")
+    path = out / REPORT_FILE
+    write_atomic(path, build(out, names))
+    return path
+
+
+__all__ = ["REPORT_FILE", "build", "in_thesis_region", "load_preset_dir", "paired_direction",
+           "region_rates", "write_report"]
