@@ -6,7 +6,10 @@
 #   height = its vertical extent; across_m (hand-frame classes only) = its extent along the
 #   palm's x axis, across the fingers, at the hand's fixed yaw.
 # Every number carries a `source`: a thesis section, a config file it is derived from, or
-# "assumed" (with the reason). Nothing here was tuned to make a trial succeed.
+# "assumed" (with the reason). Some numbers were changed after a trial result was seen: the
+# surface class' length minimum (22 -> 46 mm) and width maximum (100 -> 86 mm), the fingerwalk
+# class and its basin; docs/parameters.md lists each with the result that moved it (and any
+# later one). A number not listed there was set before its results were looked at.
 #
 # `skills` maps a skill to its class and to the offset basin the generality benchmark
 # (`grasp generality`) draws its offset trials from. Skills that share a class and a basin get
