@@ -20,4 +20,6 @@ NODE_EXECUTABLES: dict[str, tuple[str, str]] = {
                    "plays an MCAP rosbag2 back (rate, loop, topics, clock)"),
     "contact_markers": ("grasp_nodes.nodes.contact_markers_node:main",
                         "contacts and taxel loads as MarkerArrays on the URDF links"),
+    "viz_bridge": ("grasp_nodes.nodes.viz_bridge_node:main",
+                   "Foxglove WebSocket server (127.0.0.1:8765) relaying the graph's topics"),
 }

@@ -27,6 +27,7 @@ _SUBCOMMANDS: list[tuple[str, str]] = [
     ("grasp_nodes.cli.soak_cli", "add_soak_subcommands"),
     ("grasp_nodes.cli.bench_cli", "add_bench_subcommands"),
     ("grasp_nodes.cli.urdf_cli", "add_urdf_subcommands"),
+    ("grasp_nodes.cli.viz_cli", "add_viz_subcommands"),
 ]
 
 

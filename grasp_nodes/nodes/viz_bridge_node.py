@@ -1,0 +1,176 @@
+"""`viz_bridge` node: the live graph in Foxglove, over foxglove-sdk's WebSocket server.
+
+Every topic of the graph (as it appears; `exclude_regex` leaves some out) is relayed to the
+viewer as it came off DDS: a `raw=True` subscription hands over the CDR bytes, the channel
+carries the type's `ros2msg` definition (the text the recorder embeds in MCAP), so Foxglove
+decodes /robot_description, /tf, /tf_static, markers, the camera image and every sensor topic
+with its ROS schema. Batch topics (PiezoArray, TaxelArray, WrenchBatch) are also unrolled
+into one JSON plot message per sample (grasp_nodes/viz/unroll.py), while a viewer subscribes
+to them.
+
+Why the graph never waits for a viewer: the relay's readers are best effort (transient local
++ reliable only where the publisher latches: /robot_description, /tf_static), so no graph
+writer keeps history or resends for them; `Channel.log` never blocks (foxglove-sdk keeps at
+most `backlog` messages per viewer and drops the oldest); and the node is its own process.
+A slow viewer therefore loses viewer frames, and the relay at worst loses its own DDS
+samples: the graph's other readers and the lockstep simulation do not see it
+(bench/bench_viz.py measures the tick rate with and without a subscribed viewer).
+
+The server binds `host` (127.0.0.1) : `port` (8765); a non-loopback host is refused unless
+`allow_non_loopback` is true. A bad host/port stops the node at start with ConfigError.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from functools import partial
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from grasp_nodes.bag import typestore
+from grasp_nodes.bag.errors import UnknownTypeError
+from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
+from grasp_nodes.nodes.param_declare import declare_schema
+from grasp_nodes.nodes.runtime import node_main
+from grasp_nodes.viz.server import (
+    DEFAULT_BACKLOG,
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    ServerOptions,
+    VizServer,
+)
+from grasp_nodes.viz.unroll import BATCH_TYPES, plot_prefix, unroll
+
+RELAY_DEPTH = 50  # per topic; a full queue drops the relay's oldest sample, nobody else's
+
+
+def _check_regex(value: str) -> None:
+    try:
+        re.compile(value)
+    except re.error as exc:
+        raise ConfigError(f"not a regular expression: {exc}") from None
+
+
+PARAMS = ParamSchema("viz_bridge", (
+    ParamSpec("host", DEFAULT_HOST, "address the Foxglove WebSocket server binds",
+              read_only=True, source="loopback only unless allow_non_loopback"),
+    ParamSpec("port", DEFAULT_PORT, "its TCP port (0 = any free port)", lo=0, hi=65535,
+              read_only=True, source="Foxglove's default WebSocket port"),
+    ParamSpec("allow_non_loopback", False, "allow a host that is not a loopback address",
+              read_only=True),
+    ParamSpec("backlog", DEFAULT_BACKLOG, "messages queued per viewer before the oldest drop",
+              lo=1, hi=1_000_000, read_only=True, source="foxglove-sdk's default"),
+    ParamSpec("exclude_regex", "^/(rosout|parameter_events)$",
+              "topics matching this are not relayed", read_only=True, rule=_check_regex,
+              rule_text="a Python regular expression"),
+    ParamSpec("unroll", True, "per-sample plot channels for batch topics"),
+    ParamSpec("discovery_period_s", 0.5, "how often new topics are looked for, s",
+              lo=0.05, hi=60.0, read_only=True),
+))
+
+
+def relay_qos(offered: list[QoSProfile]) -> QoSProfile:
+    """Best effort, except latched topics (every publisher transient local), which need
+    reliable + transient local to get their last message."""
+    latched = bool(offered) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    reliable = latched and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RELAY_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+class VizBridgeNode(Node):
+    """Relay the graph's topics to Foxglove (ros2msg/CDR) with per-sample plot channels."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("viz_bridge", **kwargs)
+        declare_schema(self, PARAMS)
+        p = {name: self.get_parameter(name).value for name in PARAMS.names()}
+        self._exclude = re.compile(p["exclude_regex"]) if p["exclude_regex"] else None
+        self.server = VizServer(ServerOptions(
+            host=str(p["host"]), port=int(p["port"]),
+            allow_non_loopback=bool(p["allow_non_loopback"]), backlog=int(p["backlog"])))
+        self.relayed: dict[str, int] = {}
+        self.skipped: dict[str, str] = {}
+        self.unroll_errors = 0
+        self._subs: dict[str, object] = {}
+        self._classes: dict[str, type] = {}
+        self.get_logger().info(f"Foxglove WebSocket server on {self.server.url}")
+        self._discover()
+        self.create_timer(float(p["discovery_period_s"]), self._discover)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self.skipped:
+                continue
+            if self._exclude is not None and self._exclude.search(topic):
+                self.skipped[topic] = "excluded"
+                continue
+            if len(types) != 1:
+                self._skip(topic, f"has several types {types}")
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # QoS unknown until someone publishes
+            msgtype = types[0]
+            try:
+                msg_class = typestore.message_class(msgtype)
+                channel = self.server.ros_channel(topic, msgtype)
+            except UnknownTypeError as exc:
+                self._skip(topic, str(exc))
+                continue
+            batch = msgtype in BATCH_TYPES
+            if batch:
+                self._classes[topic] = msg_class
+            self.relayed[topic] = 0
+            qos = relay_qos([i.qos_profile for i in publishers])
+            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                callback = partial(self._on_latched, topic)
+            else:
+                callback = partial(self._on_message, topic, msgtype, channel, batch)
+            self._subs[topic] = self.create_subscription(msg_class, topic, callback, qos,
+                                                         raw=True)
+
+    def _skip(self, topic: str, why: str) -> None:
+        self.skipped[topic] = why  # e.g. action feedback: typestore knows messages only
+        self.get_logger().info(f"not relaying {topic}: {why}")
+
+    def _on_latched(self, topic: str, data: bytes) -> None:
+        self.relayed[topic] += 1
+        self.server.log_latched(topic, data, time.time_ns())
+
+    def _on_message(self, topic: str, msgtype: str, channel, batch: bool, data: bytes) -> None:
+        now = time.time_ns()
+        self.relayed[topic] += 1
+        channel.log(data, log_time=now)
+        if not batch or not self.get_parameter("unroll").value \
+                or not self.server.plot_wanted(plot_prefix(topic)):
+            return
+        try:
+            msg = deserialize_message(data, self._classes[topic])
+            for plot_topic, log_time, body in unroll(msgtype, topic, msg, now):
+                self.server.plot_channel(plot_topic).log(body, log_time=log_time)
+        except Exception as exc:  # one bad batch never stops the relay
+            self.unroll_errors += 1
+            self.get_logger().warning(f"cannot unroll {topic}: {exc}",
+                                      throttle_duration_sec=5.0)
+
+    def destroy_node(self) -> None:
+        self.server.close()
+        super().destroy_node()
+
+
+main = node_main(VizBridgeNode)
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""viz_bridge (issue #15 part 1): a Foxglove WebSocket viewer on the running graph.
+
+The graph of config/graph.yaml (i-HY over the allen wrench, lockstep) plus the viz_bridge
+node; the viewer is `websockets` speaking the Foxglove WebSocket protocol (test/viz/foxglove_ws.py).
+It must see the ROS channels with their ros2msg schemas (decoded here by mcap-ros2-support
+from the advertised schema alone), /tf and the latched /tf_static and /robot_description among
+them, per-sample plot channels of the taxel batches (one message per sample), and the server
+must listen on 127.0.0.1 only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import socket
+import subprocess
+import sys
+import time
+
+import launch_fixtures
+import psutil
+import pytest
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.launch import NodeSpec, load_graph
+from grasp_nodes.viz.server import ServerOptions
+from viz.foxglove_ws import watch
+
+ros_domain = launch_fixtures.ros_domain
+start_graph = launch_fixtures.start_graph
+
+GRAPH = launch_fixtures.TEST_DIR.parent / "config" / "graph.yaml"
+WATCH_S = 12.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def viz_node(port: int) -> NodeSpec:
+    return NodeSpec("viz_bridge", "grasp_nodes.nodes.viz_bridge_node:main",
+                    parameters={"port": port}, required=True)
+
+
+def decode(channel: dict, payload: bytes):
+    schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
+                    data=channel["schema"].encode())
+    return DecoderFactory().decoder_for("cdr", schema)(payload)
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(420)
+def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(start_graph):
+    port = free_port()
+    graph = load_graph(GRAPH)
+    graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node(port)))
+    running = start_graph(graph)
+    running.wait_ready(240)
+    time.sleep(2.0)  # discovery of every topic (0.5 s period) and a few ticks
+    got = watch(f"ws://127.0.0.1:{port}", WATCH_S,
+                r"^/(tf|tf_static|robot_description|contacts|hand/taxels|"
+                r"viz/.*)$")
+    assert got.subprotocol == "foxglove.sdk.v1"  # the protocol's current name
+    for topic in ("/tf", "/tf_static", "/robot_description", "/contacts", "/hand/taxels"):
+        ch = got.channels[topic]
+        assert (ch["encoding"], ch["schemaEncoding"]) == ("cdr", "ros2msg"), ch
+        assert got.counts.get(topic, 0) > 0, (topic, got.counts)
+    tf = decode(got.channels["/tf"], got.first["/tf"])
+    assert tf.transforms and all(t.header.frame_id for t in tf.transforms)
+    urdf = decode(got.channels["/robot_description"], got.first["/robot_description"])
+    assert "<robot" in urdf.data
+    static = decode(got.channels["/tf_static"], got.first["/tf_static"])
+    assert {t.child_frame_id for t in static.transforms} >= {"table", "overhead_camera"}
+    contacts = decode(got.channels["/contacts"], got.first["/contacts"])
+    assert len(contacts.links) > 0
+
+    taxel_plots = [t for t in got.channels if t.startswith("/viz/hand/taxels/")]
+    assert taxel_plots, sorted(got.channels)
+    batches = got.counts["/hand/taxels"]
+    per_batch = decode(got.channels["/hand/taxels"], got.first["/hand/taxels"]).n_samples
+    for topic in taxel_plots:
+        assert got.channels[topic]["encoding"] == "json"
+        # one message per sample; the window's edges may cut a batch either way
+        assert abs(got.counts.get(topic, 0) - per_batch * batches) <= 2 * per_batch, \
+            (topic, got.counts)
+        body = json.loads(got.first[topic])
+        assert set(body["header"]["stamp"]) == {"sec", "nsec"}
+        assert any(k != "header" for k in body)
+    stamps = [json.loads(got.first[t]) for t in taxel_plots]
+    assert all(isinstance(v, float) for s in stamps for k, v in s.items() if k != "header")
+    # (this scene's object is free: no F/T mount, no /mount/wrench; test_unroll.py covers it)
+
+    listening = [c for c in psutil.net_connections(kind="inet")
+                 if c.status == psutil.CONN_LISTEN and c.laddr.port == port]
+    assert listening and {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
+    assert running.returncode is None  # every node still up
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("kwargs, words", [
+    ({"host": "0.0.0.0"}, "not a loopback address"),
+    ({"host": "no-such-host.invalid"}, "does not resolve"),
+    ({"port": 70000}, "0..65535"),
+    ({"port": -1}, "0..65535"),
+    ({"backlog": 0}, "backlog"),
+])
+def test_bad_host_or_port_is_a_clear_error(kwargs, words):
+    with pytest.raises(ConfigError, match=words):
+        ServerOptions(**kwargs)
+
+
+@pytest.mark.unit
+def test_a_taken_port_is_a_clear_error():
+    from grasp_nodes.viz.server import VizServer
+
+    first = VizServer(ServerOptions(port=0))
+    try:
+        with pytest.raises(ConfigError, match=r"cannot listen on 127\.0\.0\.1"):
+            VizServer(ServerOptions(port=first.port))
+    finally:
+        first.close()
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("args, words", [
+    (["--host", "0.0.0.0"], "not a loopback address"),
+    (["--port", "70000"], "0..65535"),
+])
+def test_grasp_viz_refuses_bad_host_or_port(ros_domain, args, words):
+    out = subprocess.run([sys.executable, "-m", "grasp_nodes.cli.main", "viz", *args],
+                         capture_output=True, text=True, timeout=100)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert words in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
