@@ -97,11 +97,10 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from grasp_nodes.experiments.presets import reproduce, reproduce_all
+    from grasp_nodes.experiments.presets import reproduce
+    from grasp_nodes.experiments.report import reproduce_all, write_report
 
     if args.report_only:  # REPORT.md again from the result files, nothing is run
-        from grasp_nodes.experiments.report import write_report
-
         if args.name != "all":
             raise ConfigError("--report-only re-makes REPORT.md of `grasp reproduce all`")
         print(write_report(args.out))

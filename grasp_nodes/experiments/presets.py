@@ -575,35 +575,3 @@ def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bo
     write_atomic(out / "report.md", build_report(preset, runs, quick, "comparison.png"))
     return out / "report.md"
 
-
-def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = False,
-                  executor: str = "local", scheduler: str | None = None, trial_fn=None,
-                  progress: bool = True, start_method: str = "spawn",
-                  names: list[str] | None = None) -> Path:
-    """Run every preset into out_dir/<preset> (each resumable: finished trials are read back
-    from their trials.jsonl, not rerun), then write out_dir/REPORT.md from the result files.
-    A preset whose trials raised does not stop the others; the report marks it "not run yet"
-    and SweepError names it after the report is written."""
-    import sys
-
-    from grasp_nodes.experiments.report import write_report
-    from grasp_nodes.experiments.sweep import SweepError
-
-    names = list(PRESETS) if names is None else [get_preset(n).name for n in names]
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    failed = []
-    for i, name in enumerate(names, 1):
-        if progress:
-            print(f"[{i}/{len(names)}] {name}", file=sys.stderr, flush=True)
-        try:
-            reproduce(name, out / name, workers=workers, quick=quick, executor=executor,
-                      scheduler=scheduler, trial_fn=trial_fn, progress=progress,
-                      start_method=start_method)
-        except SweepError as exc:  # trials raised: the rest of the presets still run
-            failed.append(f"{name}: {exc}")
-    report = write_report(out, names)
-    if failed:
-        raise SweepError(f"{len(failed)} preset(s) did not finish ({'; '.join(failed)}); "
-                         f"{report} marks them not run; re-run the same command to resume")
-    return report

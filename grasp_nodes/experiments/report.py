@@ -1,4 +1,4 @@
-"""DIR/REPORT.md of `grasp reproduce all`: every thesis figure beside our numbers (issue #13).
+"""`grasp reproduce all`: every preset, then DIR/REPORT.md, each thesis figure beside ours (#13).
 
 One section per thesis figure (one per preset, in `presets.PRESETS` order): the thesis' numbers
 quoted, the protocol and the sentence it comes from, ours with 95 % Wilson intervals on every
@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from grasp_nodes.experiments import presets as pr
 from grasp_nodes.experiments.sweep import (
     RESULTS_FILE,
     SUCCESS_CELL_FRACTION,
+    SweepError,
     SweepSpec,
     cell_success,
     write_atomic,
@@ -339,5 +341,33 @@ def write_report(out_dir: str | os.PathLike, names: list[str] | None = None) -> 
     return path
 
 
+def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = False,
+                  executor: str = "local", scheduler: str | None = None, trial_fn=None,
+                  progress: bool = True, start_method: str = "spawn",
+                  names: list[str] | None = None) -> Path:
+    """Run every preset into out_dir/<preset> (each resumable: finished trials are read back
+    from their trials.jsonl, not rerun), then write out_dir/REPORT.md from the result files.
+    A preset whose trials raised does not stop the others; the report marks it "not run yet"
+    and SweepError names it after the report is written."""
+    names = list(pr.PRESETS) if names is None else [pr.get_preset(n).name for n in names]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    failed = []
+    for i, name in enumerate(names, 1):
+        if progress:
+            print(f"[{i}/{len(names)}] {name}", file=sys.stderr, flush=True)
+        try:
+            pr.reproduce(name, out / name, workers=workers, quick=quick, executor=executor,
+                         scheduler=scheduler, trial_fn=trial_fn, progress=progress,
+                         start_method=start_method)
+        except SweepError as exc:  # trials raised: the rest of the presets still run
+            failed.append(f"{name}: {exc}")
+    report = write_report(out, names)
+    if failed:
+        raise SweepError(f"{len(failed)} preset(s) did not finish ({'; '.join(failed)}); "
+                         f"{report} marks them not run; re-run the same command to resume")
+    return report
+
+
 __all__ = ["REPORT_FILE", "build", "in_thesis_region", "load_preset_dir", "paired_direction",
-           "region_rates", "write_report"]
+           "region_rates", "reproduce_all", "write_report"]
