@@ -13,8 +13,11 @@ Why the graph never waits for a viewer: the relay's readers are best effort (tra
 writer keeps history or resends for them; `Channel.log` never blocks (foxglove-sdk keeps at
 most `backlog` messages per viewer and drops the oldest); and the node is its own process.
 A slow viewer therefore loses viewer frames, and the relay at worst loses its own DDS
-samples: the graph's other readers and the lockstep simulation do not see it
-(bench/bench_viz.py measures the tick rate with and without a subscribed viewer).
+samples: the graph's other readers and the lockstep simulation do not see it. What remains is
+CPU: on a machine with few cores the relay's work (and the viewer's) competes with the
+simulation, so the node lowers its own priority (`nice`, default +10) and, being best effort,
+drops rather than falls behind (bench/bench_viz.py measures the tick rate with and without a
+subscribed viewer).
 
 The server binds `host` (127.0.0.1) : `port` (8765); a non-loopback host is refused unless
 `allow_non_loopback` is true. A bad host/port stops the node at start with ConfigError.
@@ -22,6 +25,7 @@ The server binds `host` (127.0.0.1) : `port` (8765); a non-loopback host is refu
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from functools import partial
@@ -68,6 +72,10 @@ PARAMS = ParamSchema("viz_bridge", (
               "topics matching this are not relayed", read_only=True, rule=_check_regex,
               rule_text="a Python regular expression"),
     ParamSpec("unroll", True, "per-sample plot channels for batch topics"),
+    ParamSpec("nice", 10, "niceness added to this process at start (0 = none): the relay "
+              "yields the CPU to the graph and drops for the viewer when short of it; set 0 "
+              "when composing it into one process with other nodes", lo=0, hi=19,
+              read_only=True, source="bench/bench_viz.py (2 shared cores)"),
     ParamSpec("discovery_period_s", 0.5, "how often new topics are looked for, s",
               lo=0.05, hi=60.0, read_only=True),
 ))
@@ -93,6 +101,8 @@ class VizBridgeNode(Node):
         super().__init__("viz_bridge", **kwargs)
         declare_schema(self, PARAMS)
         p = {name: self.get_parameter(name).value for name in PARAMS.names()}
+        if int(p["nice"]):
+            os.nice(int(p["nice"]))  # before any work: the server threads inherit it
         self._exclude = re.compile(p["exclude_regex"]) if p["exclude_regex"] else None
         self.server = VizServer(ServerOptions(
             host=str(p["host"]), port=int(p["port"]),
