@@ -3,6 +3,12 @@
 # the two in step. Shape and validation: grasp_nodes/launch/graph.py (unknown keys are errors).
 # Parameter files are relative to this file, in ROS params format (`<node>: ros__parameters:`
 # or `/**: ros__parameters:`).
+# viz (off by default): `grasp launch --viz[=PORT]` (launch_ros: viz:=true) appends the
+# Foxglove server node, not required (grasp_nodes/cli/viz_cli.py viz_node_spec):
+#   - name: viz_bridge
+#     entry: grasp_nodes.nodes.viz_bridge_node:main
+#     parameters: [{host: 127.0.0.1, port: 8765}]
+#     required: false
 domain_id: null          # null: $ROS_DOMAIN_ID if set, else a free id in 101..232
 env: {}
 nodes:

@@ -10,9 +10,11 @@ your robot network's profile.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import EmitEvent, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
@@ -57,4 +59,17 @@ def generate_launch_description():
         )
         for node in nodes
     ]
-    return LaunchDescription([*nodes, *on_exit])
+    # viz:=true adds the Foxglove WebSocket server (127.0.0.1:8765), not required: the
+    # viewer's server never stops the graph (`grasp launch --viz` on machines without launch_ros)
+    viz = Node(
+        package="grasp_nodes",
+        executable="viz_bridge",
+        name="viz_bridge",
+        output="screen",
+        condition=IfCondition(LaunchConfiguration("viz")),
+    )
+    return LaunchDescription([
+        DeclareLaunchArgument("viz", default_value="false",
+                              description="also serve the graph to Foxglove (viz_bridge)"),
+        *nodes, *on_exit, viz,
+    ])

@@ -20,6 +20,9 @@ def add_graph_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ready-timeout", type=float, default=60.0, metavar="S")
     p.add_argument("--record", metavar="DIR", default=None,
                    help="also record every topic to an MCAP rosbag2 directory DIR")
+    p.add_argument("--viz", nargs="?", const=8765, type=int, default=None, metavar="PORT",
+                   help="also run viz_bridge: Foxglove on ws://127.0.0.1:PORT (8765); "
+                   "the launch_ros file's viz:=true")
     p.set_defaults(func=_launch)
 
     d = sub.add_parser("demo", help="the main job: the simulated graph grasps an object",
@@ -43,6 +46,14 @@ def _launch(args: argparse.Namespace) -> int:
     from grasp_nodes.launch.graph import load_graph
 
     graph = load_graph(args.graph) if args.graph else None
+    if args.viz is not None:
+        import dataclasses
+
+        from grasp_nodes.cli.viz_cli import viz_node_spec
+        from grasp_nodes.dds import PROJECT_ROOT
+
+        graph = graph or load_graph(PROJECT_ROOT / "config" / "graph.yaml")
+        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node_spec(port=args.viz)))
     on_ready = None
     if args.record:
         from grasp_nodes.launch.recording import recorder_on_ready

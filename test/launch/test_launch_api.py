@@ -389,13 +389,15 @@ def test_default_graph_and_launch_ros_file_describe_the_same_four_nodes():
     names = [n.name for n in graph.nodes]
     assert names == ["sim_bridge", "contact_detector", "space_sweeper", "skill_executor"]
     tree = ast.parse((ROOT / "launch" / "grasp_graph.launch.py").read_text())
-    launched = {}
+    launched, optional = {}, {}
     for call in ast.walk(tree):
         if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
             kw = {k.arg: k.value for k in call.keywords}
-            launched[ast.literal_eval(kw["name"])] = ast.literal_eval(kw["executable"])
+            into = optional if "condition" in kw else launched  # viz:=true (grasp launch --viz)
+            into[ast.literal_eval(kw["name"])] = ast.literal_eval(kw["executable"])
             assert ast.literal_eval(kw["package"]) == "grasp_nodes"
     assert launched == {n: n for n in names}
+    assert optional == {"viz_bridge": "viz_bridge"}
     for node in graph.nodes:
         assert [p.name for p in node.param_files] == [f"{node.name}.yaml"]
     assert graph_from_dict(graph.to_dict(), check_files=False) == graph  # lossless round trip

@@ -136,3 +136,16 @@ def test_grasp_viz_refuses_bad_host_or_port(ros_domain, args, words):
                          capture_output=True, text=True, timeout=100)
     assert out.returncode == 2, out.stderr[-2000:]
     assert words in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
+
+
+@pytest.mark.unit
+def test_launch_viz_adds_a_not_required_viz_bridge():
+    from grasp_nodes.cli.main import build_parser
+    from grasp_nodes.cli.viz_cli import viz_node_spec
+
+    args = build_parser().parse_args(["launch", "--viz"])
+    assert args.viz == 8765
+    spec = viz_node_spec(port=args.viz)
+    assert spec.required is False and spec.parameters == {"host": "127.0.0.1", "port": 8765}
+    with pytest.raises(ConfigError, match="0..65535"):
+        viz_node_spec(port=99999)
