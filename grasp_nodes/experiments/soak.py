@@ -228,9 +228,10 @@ EDGE_NS = 2_000_000_000  # recorder receive time left out at the end (its queue 
 def lost_messages(bag: str | Path, shakes=()) -> dict:
     """Announced (SimTick counts) against recorded distinct messages per tick window.
 
-    Left out: the first recorded tick (the recording began inside it) and the ticks the
-    recorder received in its last EDGE_NS (their messages may still have been queued when it
-    stopped). A message is told apart from a lockstep re-send by its stamp.
+    Left out: the first recorded tick (the recording began inside it), per topic the ticks
+    before its first recorded message (the recorder subscribes topic by topic as it discovers
+    them), and the ticks the recorder received in its last EDGE_NS (their messages may still
+    have been queued when it stopped). A message is told apart from a lockstep re-send by its stamp.
 
     Also: `ticks_missing`, tick numbers absent between consecutive recorded ticks of an epoch
     (SimTicks the recorder lost: their messages are in no count), except across a judge's
@@ -343,6 +344,8 @@ def _compare(ticks: list, stamps: dict[str, list[int]]) -> dict:
         start = end - round(tm.period_s * 1e9)
         for topic, n in zip(tm.topics, tm.message_counts, strict=False):
             got = stamps.get(topic, [])
+            if got and end + 1000 < got[0]:
+                continue  # before the recorder's subscription to this topic matched
             # (start, end] with TickAssembler's 1 us tolerance; a batch is stamped at its first
             # sample, inside the window like the rest
             k = bisect.bisect_right(got, end + 1000) - bisect.bisect_right(got, start + 1000)

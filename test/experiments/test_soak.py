@@ -44,6 +44,12 @@ def test_lost_messages_count_missing_stamps_per_tick_window():
     # an epoch's stamps never count for another epoch's tick of the same number
     only_new = soak._compare([_tick(1, epoch=1, start=5)], {"/hand/taxels": [_ns(0.01)]})
     assert only_new["lost"]["/hand/taxels"] == 1
+    # a topic the recorder subscribed later than /sim/tick: its earlier ticks are not losses
+    late = soak._compare([_tick(k) for k in range(1, 4)],
+                         {"/hand/taxels": [_ns(0.02), _ns(0.03)],
+                          "/hand/joint_states": [_ns(0.015), _ns(0.02), _ns(0.025), _ns(0.03)]})
+    assert late["lost"] == {"/hand/taxels": 0, "/hand/joint_states": 0}
+    assert late["announced"] == {"/hand/taxels": 2, "/hand/joint_states": 4}
 
 
 @pytest.mark.unit
