@@ -55,6 +55,11 @@ class BagView:
         self._channels = {
             topic: self.server.ros_channel(topic, info.msgtype, scan["schemas"].get(info.msgtype))
             for topic, info in scan["topics"].items() if info.msgtype}
+        # recorded as latched (/robot_description, /tf_static): a viewer connecting later still
+        # gets the last one played, as a live transient-local subscriber would
+        self._latched = {topic for topic, info in scan["topics"].items()
+                         if info.qos and all(str(q.get("durability", "")).lower()
+                                             == "transient_local" for q in info.qos)}
 
     # ---- viewer requests (server thread) ---------------------------------------------------
     def _on_request(self, request) -> PlaybackState:
@@ -94,7 +99,10 @@ class BagView:
         channel = self._channels.get(topic)
         if channel is None or msg is None:
             return
-        channel.log(data, log_time=msg.log_time)
+        if topic in self._latched:
+            self.server.log_latched(topic, data, msg.log_time)
+        else:
+            channel.log(data, log_time=msg.log_time)
         self.published += 1
         if msg.msgtype in BATCH_TYPES and self.server.plot_wanted(plot_prefix(topic)):
             for plot_topic, log_time, body in unroll(msg.msgtype, topic, self._decode(msg),

@@ -47,8 +47,10 @@ async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float)
             except TimeoutError:
                 break
             if isinstance(raw, bytes):
-                op, sub_id, log_time = _HEAD.unpack_from(raw)
-                if op == MESSAGE_DATA and sub_id in subscribed:
+                if raw[0] != MESSAGE_DATA:  # time, playback state: not counted
+                    continue
+                _op, sub_id, log_time = _HEAD.unpack_from(raw)
+                if sub_id in subscribed:
                     topic = subscribed[sub_id]
                     out.counts[topic] = out.counts.get(topic, 0) + 1
                     out.first.setdefault(topic, raw[_HEAD.size:])
