@@ -105,6 +105,9 @@ class Result:
     late_fraction: float  # answered after the next tick was published
     wall_s: float
     executor_cpu_s: float
+    # time the node's threads were runnable but waited for a CPU (/proc/<pid>/task/*/schedstat):
+    # large next to executor_cpu_s = the machine, not the node, sets the pace
+    executor_runqueue_wait_s: float
     load_average: list
 
 
@@ -145,6 +148,7 @@ def replay(ticks: list[dict], domain_id: int, rate_factor: float, executor_pid: 
     try:
         _wait_matched(node, pubs, executor)
         cpu0 = sum(proc.cpu_times()[:2])
+        wait0 = _runqueue_wait_s(executor_pid)
         t0 = time.monotonic()
         for i, tick in enumerate(ticks):
             due = t0 + i * tick["period"] / rate_factor
@@ -161,6 +165,7 @@ def replay(ticks: list[dict], domain_id: int, rate_factor: float, executor_pid: 
             executor.spin_once(timeout_sec=0.01)
         wall = time.monotonic() - t0
         cpu = sum(proc.cpu_times()[:2]) - cpu0
+        waited = _runqueue_wait_s(executor_pid) - wait0
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
@@ -171,8 +176,19 @@ def replay(ticks: list[dict], domain_id: int, rate_factor: float, executor_pid: 
     return Result(n, len(lat), len(lat) / max(n, 1),
                   1000 * lat[len(lat) // 2] if lat else float("nan"),
                   1000 * lat[int(0.95 * (len(lat) - 1))] if lat else float("nan"),
-                  sum(x > period for x in lat) / max(len(lat), 1), wall, cpu,
+                  sum(x > period for x in lat) / max(len(lat), 1), wall, cpu, waited,
                   list(os.getloadavg()))
+
+
+def _runqueue_wait_s(pid: int) -> float:
+    """Seconds the process' threads (alive now) have spent runnable on a run queue."""
+    total = 0
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            total += int((task / "schedstat").read_text().split()[1])
+        except (OSError, IndexError, ValueError):
+            continue  # a thread that ended meanwhile
+    return total / 1e9
 
 
 def _wait_matched(node, pubs, executor, timeout_s: float = 30.0) -> None:
