@@ -19,20 +19,30 @@ simulation, so the node lowers its own priority (`nice`, default +10) and, being
 drops rather than falls behind (bench/bench_viz.py measures the tick rate with and without a
 subscribed viewer).
 
+Services: the skills' ROS services (/skills/<name>, /skills/cancel; `services_regex`) are
+offered as Foxglove services (the app's "Service Call" panel): request and response schemas
+are the .srv halves as ros2msg (viz/services.py), the viewer's CDR request is passed to the
+ROS service and its CDR answer back. foxglove-sdk runs each call on a thread of its own, so a
+skill call that lasts minutes holds neither the relay nor other viewers. Actions are not
+offered: the Foxglove protocol has no actions (a viewer runs a skill through its service and
+watches /skills/state).
+
 The server binds `host` (127.0.0.1) : `port` (8765); a non-loopback host is refused unless
 `allow_non_loopback` is true. A bad host/port stops the node at start with ConfigError.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
+import threading
 import time
 from functools import partial
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import UnknownTypeError
@@ -47,6 +57,7 @@ from grasp_nodes.viz.server import (
     ServerOptions,
     VizServer,
 )
+from grasp_nodes.viz.services import srv_schemas
 from grasp_nodes.viz.unroll import BATCH_TYPES, plot_prefix, unroll
 
 RELAY_DEPTH = 50  # per topic; a full queue drops the relay's oldest sample, nobody else's
@@ -71,6 +82,13 @@ PARAMS = ParamSchema("viz_bridge", (
     ParamSpec("exclude_regex", "^/(rosout|parameter_events)$",
               "topics matching this are not relayed", read_only=True, rule=_check_regex,
               rule_text="a Python regular expression"),
+    ParamSpec("services_regex", r"^/skills/(?!scene_change$)[a-z_]+$",
+              "ROS services offered to viewers as Foxglove services (default: the skills and "
+              "/skills/cancel; never the simulator's /skills/scene_change handshake)",
+              read_only=True, rule=_check_regex, rule_text="a Python regular expression"),
+    ParamSpec("service_timeout_s", 900.0, "longest wait for a relayed service's answer, s "
+              "(a skill call answers when the skill has ended)", lo=1.0, hi=86_400.0,
+              read_only=True),
     ParamSpec("unroll", True, "per-sample plot channels for batch topics"),
     ParamSpec("nice", 10, "niceness added to this process at start (0 = none): the relay "
               "yields the CPU to the graph and drops for the viewer when short of it; set 0 "
@@ -79,6 +97,14 @@ PARAMS = ParamSchema("viz_bridge", (
     ParamSpec("discovery_period_s", 0.5, "how often new topics are looked for, s",
               lo=0.05, hi=60.0, read_only=True),
 ))
+
+
+def _service_class(srvtype: str) -> type:
+    pkg, sub, name = srvtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise UnknownTypeError(f"no Python class for service type {srvtype}: {exc}") from None
 
 
 def relay_qos(offered: list[QoSProfile]) -> QoSProfile:
@@ -104,9 +130,13 @@ class VizBridgeNode(Node):
         if int(p["nice"]):
             os.nice(int(p["nice"]))  # before any work: the server threads inherit it
         self._exclude = re.compile(p["exclude_regex"]) if p["exclude_regex"] else None
+        self._services_re = re.compile(p["services_regex"]) if p["services_regex"] else None
+        self._service_timeout_s = float(p["service_timeout_s"])
         self.server = VizServer(ServerOptions(
             host=str(p["host"]), port=int(p["port"]),
-            allow_non_loopback=bool(p["allow_non_loopback"]), backlog=int(p["backlog"])))
+            allow_non_loopback=bool(p["allow_non_loopback"]), backlog=int(p["backlog"])),
+            serve_services=self._services_re is not None)
+        self.offered: dict[str, str] = {}  # services offered to viewers: name -> type
         self.relayed: dict[str, int] = {}
         self.skipped: dict[str, str] = {}
         self.unroll_errors = 0
@@ -117,6 +147,7 @@ class VizBridgeNode(Node):
         self.create_timer(float(p["discovery_period_s"]), self._discover)
 
     def _discover(self) -> None:
+        self._discover_services()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self.skipped:
                 continue
@@ -147,6 +178,39 @@ class VizBridgeNode(Node):
                 callback = partial(self._on_message, topic, msgtype, channel, batch)
             self._subs[topic] = self.create_subscription(msg_class, topic, callback, qos,
                                                          raw=True)
+
+    def _discover_services(self) -> None:
+        if self._services_re is None:
+            return
+        for name, types in self.get_service_names_and_types():
+            if name in self.offered or name in self.skipped or len(types) != 1 \
+                    or not self._services_re.search(name):
+                continue
+            try:
+                srv_class = _service_class(types[0])
+                request_schema, response_schema = srv_schemas(types[0])
+                client = self.create_client(srv_class, name)
+                self.server.add_service(name, types[0],
+                                        request_schema, response_schema,
+                                        partial(self._call, name, client, srv_class))
+            except (UnknownTypeError, RuntimeError) as exc:
+                self._skip(name, str(exc))
+                continue
+            self.offered[name] = types[0]
+
+    def _call(self, name: str, client, srv_class, request) -> bytes:
+        """A viewer's call (on a foxglove-sdk thread): CDR in, the ROS call, CDR out."""
+        msg = deserialize_message(request.payload, srv_class.Request)
+        if not client.service_is_ready():
+            raise RuntimeError(f"{name} is not being served")
+        future = client.call_async(msg)
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(self._service_timeout_s):
+            client.remove_pending_request(future)
+            raise TimeoutError(f"{name} gave no answer within {self._service_timeout_s:.0f} s")
+        self.get_logger().info(f"viewer called {name}")
+        return serialize_message(future.result())
 
     def _skip(self, topic: str, why: str) -> None:
         self.skipped[topic] = why  # e.g. action feedback: typestore knows messages only

@@ -89,7 +89,7 @@ class VizServer:
     """A running Foxglove WebSocket server with ROS and JSON plot channels."""
 
     def __init__(self, options: ServerOptions, *, playback: PlaybackHandler | None = None,
-                 services: Iterable[foxglove.Service] = (),
+                 services: Iterable[foxglove.Service] = (), serve_services: bool = False,
                  playback_time_range: tuple[int, int] | None = None) -> None:
         self.options = options
         self.context = Context()
@@ -100,13 +100,14 @@ class VizServer:
         listener = _Listener(self, playback)
         capabilities = [Capability.Time]
         services = list(services)
-        if services:
+        if services or serve_services:  # services can only be added later if announced now
             capabilities.append(Capability.Services)
         try:
             self._server = foxglove.start_server(
                 name=SERVER_NAME, host=options.host, port=options.port, context=self.context,
                 capabilities=capabilities, server_listener=listener,
-                supported_encodings=["json"] if services else None,
+                supported_encodings=["cdr", "json"] if Capability.Services in capabilities
+                else None,
                 services=services or None, playback_time_range=playback_time_range,
                 message_backlog_size=options.backlog)
         except RuntimeError as exc:  # FoxgloveError: address in use, cannot bind
@@ -159,6 +160,19 @@ class VizServer:
         (so the first batch creates and advertises them)."""
         chans = [c for t, c in self._plots.items() if t.startswith(prefix)]
         return not chans or any(c.has_sinks() for c in chans)
+
+    def add_service(self, name: str, srvtype: str, request_schema: str,
+                    response_schema: str, handler: Callable[[Any], bytes]) -> None:
+        """Offer a ROS service (CDR both ways, ros2msg schemas) as a Foxglove service; the
+        SDK calls `handler(request)` on a thread of its own, and a raised exception goes back to
+        the viewer as the call's failure."""
+        def half(suffix: str, text: str) -> foxglove.MessageSchema:
+            return foxglove.MessageSchema(encoding="cdr", schema=Schema(
+                name=f"{srvtype}_{suffix}", encoding="ros2msg", data=text.encode()))
+
+        self._server.add_services([foxglove.Service(name, schema=foxglove.ServiceSchema(
+            srvtype, request=half("Request", request_schema),
+            response=half("Response", response_schema)), handler=handler)])
 
     def broadcast_time(self, ns: int) -> None:
         self._server.broadcast_time(ns)

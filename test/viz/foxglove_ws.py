@@ -29,6 +29,7 @@ class Watch:
     counts: dict[str, int] = field(default_factory=dict)  # topic -> messages received
     first: dict[str, bytes] = field(default_factory=dict)  # topic -> first payload
     log_times: dict[str, list[int]] = field(default_factory=dict)
+    services: dict[str, dict] = field(default_factory=dict)  # name -> advertised service
     subprotocol: str | None = None
 
 
@@ -61,6 +62,8 @@ async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float)
             msg = json.loads(raw)
             if msg.get("op") == "serverInfo":
                 out.server_info = msg
+            elif msg.get("op") == "advertiseServices":
+                out.services.update({sv["name"]: sv for sv in msg["services"]})
             elif msg.get("op") == "advertise":
                 subs = []
                 for ch in msg["channels"]:
@@ -79,3 +82,36 @@ def watch(url: str, seconds: float, subscribe: str | None = ".*", *,
     """Listen to a Foxglove server for `seconds`, subscribing to every advertised channel whose
     topic matches `subscribe` (None: none); `slow_s` sleeps after each message received."""
     return asyncio.run(_watch(url, seconds, subscribe, slow_s))
+
+
+CALL_SERVICE = 0x02  # client binary opcode: uint32 service id, uint32 call id, encoding, payload
+SERVICE_RESPONSE = 0x03
+
+
+async def _call(url: str, name: str, payload: bytes, timeout_s: float) -> tuple[str, object]:
+    async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None,
+                                  open_timeout=10) as ws:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            raw = await asyncio.wait_for(ws.recv(), timeout=max(0.01, end - time.monotonic()))
+            if isinstance(raw, bytes):
+                if raw[0] == SERVICE_RESPONSE:
+                    _op, _sid, _call_id, n = struct.unpack_from("<BIII", raw)
+                    return "response", raw[13 + n:]
+                continue
+            msg = json.loads(raw)
+            if msg.get("op") == "advertiseServices":
+                for sv in msg["services"]:
+                    if sv["name"] == name:
+                        enc = b"cdr"
+                        await ws.send(struct.pack("<BIII", CALL_SERVICE, sv["id"], 1, len(enc))
+                                      + enc + payload)
+            elif msg.get("op") == "serviceCallFailure":
+                return "failure", msg.get("message", "")
+    raise TimeoutError(f"no answer from {name} within {timeout_s} s")
+
+
+def call_service(url: str, name: str, payload: bytes, timeout_s: float = 30.0
+                 ) -> tuple[str, object]:
+    """Call a Foxglove service with a CDR payload: ("response", CDR bytes) or ("failure", why)."""
+    return asyncio.run(_call(url, name, payload, timeout_s))

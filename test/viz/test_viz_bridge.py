@@ -22,11 +22,13 @@ import psutil
 import pytest
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message, serialize_message
+from std_srvs.srv import Trigger
 
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.launch import NodeSpec, load_graph
 from grasp_nodes.viz.server import ServerOptions
-from viz.foxglove_ws import watch
+from viz.foxglove_ws import call_service, watch
 
 ros_domain = launch_fixtures.ros_domain
 start_graph = launch_fixtures.start_graph
@@ -94,6 +96,21 @@ def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(start_graph
     assert all(isinstance(v, float) for s in stamps for k, v in s.items() if k != "header")
     # (this scene's object is free: no F/T mount, no /mount/wrench; test_unroll.py covers it)
 
+    # the skills' services, as Foxglove services with the .srv halves as ros2msg schemas
+    assert got.server_info["capabilities"].count("services") == 1, got.server_info
+    run = got.services["/skills/surface_grasp"]
+    assert run["type"] == "grasp_interfaces/srv/RunSkill"
+    assert run["request"]["schemaEncoding"] == "ros2msg"
+    assert "timeout_s" in run["request"]["schema"]
+    assert "/skills/scene_change" not in got.services  # the simulator's handshake, not offered
+    kind, body = call_service(f"ws://127.0.0.1:{port}", "/skills/cancel",
+                              serialize_message(Trigger.Request()))
+    assert kind == "response", body
+    answer = deserialize_message(body, Trigger.Response)
+    assert isinstance(answer.success, bool) and answer.message, answer
+    kind, why = call_service(f"ws://127.0.0.1:{port}", "/skills/surface_grasp", b"\x00\x01")
+    assert kind == "failure" and why  # a malformed request is refused, the bridge lives on
+
     listening = [c for c in psutil.net_connections(kind="inet")
                  if c.status == psutil.CONN_LISTEN and c.laddr.port == port]
     assert listening and {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
@@ -147,5 +164,5 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
     assert args.viz == 8765
     spec = viz_node_spec(port=args.viz)
     assert spec.required is False and spec.parameters == {"host": "127.0.0.1", "port": 8765}
-    with pytest.raises(ConfigError, match="0..65535"):
+    with pytest.raises(ConfigError, match=r"0\.\.65535"):
         viz_node_spec(port=99999)
