@@ -12,14 +12,18 @@ per-sample plot topic); a slow viewer (the same, sleeping SLOW_S after every mes
 reads far less than is sent and the server's per-viewer queue overflows). Interleaved and
 medians, because the load of a shared machine drifts by more than the effect. Baseline = the
 no-viewer median; target ratio >= 0.95. Also reported: viz_bridge's CPU per window.
-First run (2026-12-23, load 5-6 on 2 cores): viewer 0.94, slow viewer 1.02; the windows
-themselves spread 34-43 ticks/s.
+Runs (2026-12-23, load 5-6 on 2 cores shared with other work): 3 rounds: viewer 0.94, slow
+viewer 1.02; 6 rounds: 0.92 and 0.99; 4 rounds: 0.92 and 0.97 (viz_bridge 0.07 -> 0.10 core,
+the viewer process 0.09 core); single windows spread +-15 %. So a viewer costs the saturated
+machine ~0.12 core of CPU, and that (not backpressure: the slow viewer, which the server drops
+for, costs nothing measurable) is the ~8 % of ticks.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import socket
 import statistics
 import subprocess
@@ -34,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "test"))
 
 WINDOW_S = 10.0
-ROUNDS = 3
+ROUNDS = int(os.environ.get("BENCH_VIZ_ROUNDS", "3"))  # interleaved window triples
 SLOW_S = 0.005  # s per message: ~200 messages/s, far below what the graph sends
 READY_TIMEOUT_S = 240.0
 
@@ -92,8 +96,10 @@ def _window(counter: _TickCounter, url: str | None, slow_s: float, viz_pid: int)
     if proc is not None:
         time.sleep(2.0)  # connected and subscribed before the window opens
     cpu0 = _cpu(viz_pid)
+    view0 = _cpu(proc.pid) if proc is not None else 0.0
     rate = counter.rate(WINDOW_S)
-    out = {"rate": rate, "viz_cpu": (_cpu(viz_pid) - cpu0) / WINDOW_S}
+    out = {"rate": rate, "viz_cpu": (_cpu(viz_pid) - cpu0) / WINDOW_S,
+           "viewer_cpu": (_cpu(proc.pid) - view0) / WINDOW_S if proc is not None else 0.0}
     if proc is not None:
         text, _ = proc.communicate(timeout=60)
         out.update(json.loads(text.strip().splitlines()[-1]))
@@ -145,7 +151,8 @@ def run() -> dict:
             "value": rate, "unit": "ticks/s", "baseline": base, "ratio": rate / base,
             "note": f"{note}; {what}: {med(kind, 'channels'):.0f} channels, "
                     f"{med(kind, 'messages'):.0f} messages received per window, viz_bridge "
-                    f"CPU {med(kind, 'viz_cpu'):.2f} core; rates "
+                    f"CPU {med(kind, 'viz_cpu'):.2f} core, the viewer's own "
+                    f"{med(kind, 'viewer_cpu'):.2f} core; rates "
                     f"{[round(w['rate'], 1) for w in windows[kind]]} vs "
                     f"{[round(w['rate'], 1) for w in windows['none']]}; target ratio >= 0.95"}
     return out
