@@ -166,3 +166,39 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
     assert spec.required is False and spec.parameters == {"host": "127.0.0.1", "port": 8765}
     with pytest.raises(ConfigError, match=r"0\.\.65535"):
         viz_node_spec(port=99999)
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(600)
+def test_a_skill_called_through_foxglove_runs_through_a_viewer_dropping_out(start_graph):
+    """surface_grasp started from the viewer's side (the Foxglove service, empty request =
+    perception) while another viewer subscribes to everything and then vanishes mid-run: the
+    skill ends as it would without viewers (not aborted / stalled) and the answer comes back."""
+    import threading
+
+    from grasp_interfaces.srv import RunSkill
+
+    port = free_port()
+    graph = load_graph(GRAPH)
+    graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node(port)))
+    running = start_graph(graph)
+    running.wait_ready(240)
+    time.sleep(2.0)
+    url = f"ws://127.0.0.1:{port}"
+    answer: dict = {}
+
+    def run_skill() -> None:
+        answer["call"] = call_service(url, "/skills/surface_grasp",
+                                      serialize_message(RunSkill.Request()), timeout_s=480)
+
+    caller = threading.Thread(target=run_skill, daemon=True)
+    caller.start()
+    dropped = watch(url, 4.0)  # subscribes to every channel, then closes mid-skill
+    assert sum(dropped.counts.values()) > 0
+    caller.join(timeout=500)
+    kind, body = answer["call"]
+    assert kind == "response", body
+    response = deserialize_message(body, RunSkill.Response)
+    assert response.accepted, response
+    assert response.result.outcome not in ("aborted", "stalled", "timeout"), response.result
+    assert running.returncode is None
