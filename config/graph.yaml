@@ -1,38 +1,61 @@
 # The default grasp_nodes graph (docs/design.md "Topics"), started by `grasp launch` /
-# grasp_nodes.launch.run(). launch/grasp_graph.launch.py is the launch_ros equivalent: keep
-# the two in step. Shape and validation: grasp_nodes/launch/graph.py (unknown keys are errors).
+# grasp_nodes.launch.run(), and by launch/grasp_graph.launch.py (`ros2 launch`), which reads this
+# file through the same reader (grasp_nodes.launch.load_graph): one description, two launchers.
+# Shape and validation: grasp_nodes/launch/graph.py (unknown keys are errors).
 # Parameter files are relative to this file, in ROS params format (`<node>: ros__parameters:`
-# or `/**: ros__parameters:`).
-# viz (off by default): `grasp launch --viz[=PORT]` (launch_ros: viz:=true) appends the
-# Foxglove server node, not required (grasp_nodes/cli/viz_cli.py viz_node_spec):
-#   - name: viz_bridge
-#     entry: grasp_nodes.nodes.viz_bridge_node:main
-#     parameters: [{host: 127.0.0.1, port: 8765}]
-#     required: false
+# or `/**: ros__parameters:`); inline parameters are applied after them.
+# Launch arguments (grasp_nodes/launch/arguments.py): `grasp launch hand:=sdm object:=pvc_tube`
+# or `ros2 launch grasp_nodes grasp_graph.launch.py hand:=sdm`; `$(var NAME)` below is the
+# argument's value, typed like `-p name:=value`. Both launchers also take record:=DIR (record
+# every topic) and viz:=true (the Foxglove server node viz_bridge, not required; grasp
+# launch --viz[=PORT] too; grasp_nodes/cli/viz_cli.py viz_node_spec).
 domain_id: null          # null: $ROS_DOMAIN_ID if set, else a free id in 101..232
 env: {}
+arguments:
+  hand:
+    default: ihy
+    choices: [ihy, sdm, test_finger, ihy_stiff, sdm_stiff, test_finger_stiff]
+    description: the simulated hand (config/hands/), given to every node that models it
+  object:
+    default: allen_wrench
+    description: "object spec or config/objects.yaml name (e.g. pvc_tube); 'none' = no object"
+  mount:
+    default: free
+    choices: [free, fixed]
+    description: "fixed: the object on the F/T mount (thesis 2.4); free: on the table"
+  pacing:
+    default: lockstep
+    choices: [lockstep, realtime]
+    description: "lockstep: the simulator waits for every tick's command (deterministic)"
+  use_sim_time:
+    default: false
+    choices: [true, false]
+    description: every node's ROS clock follows the simulator's /clock
 nodes:
   - name: sim_bridge
     entry: sim_bridge.node:main
-    parameters: [sim_bridge.yaml]
+    parameters:
+      - sim_bridge.yaml
+      - {hand: $(var hand), object: $(var object), mount: $(var mount), pacing: $(var pacing),
+         use_sim_time: $(var use_sim_time)}
     required: true
     wait_for:
       topics: [/sim/tick, /clock, /hand/piezo, /hand/taxels]
   - name: contact_detector
     entry: grasp_nodes.nodes.contact_detector_node:main
-    parameters: [contact_detector.yaml, {hand: ihy}]   # the hand sim_bridge.yaml loads
+    parameters: [contact_detector.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
     required: true
     wait_for:
       topics: [/contacts]
   - name: space_sweeper
     entry: grasp_nodes.nodes.space_sweeper_node:main
-    parameters: [space_sweeper.yaml, {hand: ihy}]   # the hand sim_bridge.yaml loads
+    parameters: [space_sweeper.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
     required: true
     wait_for:
       topics: [/map/snapshot]
   - name: skill_executor
     entry: grasp_nodes.nodes.skill_executor_node:main
-    parameters: [skill_executor.yaml, {hand: ihy}]   # the hand sim_bridge.yaml loads
+    parameters: [skill_executor.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
     required: true
     wait_for:
       topics: [/skills/state, /control/command]

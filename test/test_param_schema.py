@@ -3,8 +3,9 @@
 Every key of a node's parameter file is a parameter of that node's ParamSchema, its value
 passes the schema's validator and equals the schema's default: the file documents the defaults
 (with their reasons, in comments) and never carries a second set of them. The inline
-parameters of config/graph.yaml (overrides by design, e.g. {hand: ihy}) must be parameters of
-the node they are given to and valid values of it.
+parameters of config/graph.yaml (overrides by design, e.g. {hand: $(var hand)}) must be parameters
+of the node they are given to and valid values of it, for every declared choice of the launch
+arguments.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import yaml
 
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.param_schema import ParamSchema
+from grasp_nodes.launch import load_graph
 
 # node name -> module holding its PARAMS table (the one source of its parameters)
 SCHEMAS = {
@@ -46,17 +48,28 @@ def test_config_file_is_the_schema(node):
     assert _schema(node).yaml_problems(doc, OVERRIDES.get(node, {})) == []
 
 
+# rclpy's own parameters, declared by every node (not in a node's table)
+RCLPY_PARAMETERS = {"use_sim_time"}
+
+
+def _every_argument_choice(graph) -> list[dict[str, str]]:
+    """The defaults, then each declared choice of each argument ($(var x) values)."""
+    out: list[dict[str, str]] = [{}]
+    for arg in graph.arguments:
+        out += [{arg.name: choice} for choice in arg.choices]
+    return out
+
+
 def test_graph_overrides_are_valid_parameters():
-    graph = yaml.safe_load((CONFIG_DIR / "graph.yaml").read_text())
+    declared = load_graph(CONFIG_DIR / "graph.yaml")
     checked = 0
-    for entry in graph["nodes"]:
-        if entry["name"] not in SCHEMAS:
-            continue
-        schema = _schema(entry["name"])
-        for item in entry.get("parameters", []):
-            if isinstance(item, dict):
-                schema.validate_all(item)  # ConfigError names the key and what it allows
-                checked += 1
-            else:
-                assert item == f"{entry['name']}.yaml", item  # its own file, checked above
-    assert checked >= 1
+    for values in _every_argument_choice(declared):
+        graph = load_graph(CONFIG_DIR / "graph.yaml", arguments=values)
+        for node in graph.nodes:
+            if node.name not in SCHEMAS:
+                continue
+            assert [p.name for p in node.param_files] == [f"{node.name}.yaml"]  # checked above
+            inline = {k: v for k, v in node.parameters.items() if k not in RCLPY_PARAMETERS}
+            _schema(node.name).validate_all(inline)  # ConfigError names the key and its range
+            checked += 1
+    assert checked >= 4

@@ -13,8 +13,13 @@ def add_graph_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("launch", help="start a node graph and serve until Ctrl-C",
                        description="Start the nodes of GRAPH (default: config/graph.yaml, the "
                        "default simulated graph) as processes, wait until every node is up, "
-                       "serve until Ctrl-C; exit non-zero if a required node dies.")
-    p.add_argument("graph", nargs="?", default=None, help="graph YAML (see config/graph.yaml)")
+                       "serve until Ctrl-C; exit non-zero if a required node dies. "
+                       "NAME:=VALUE sets a launch argument the graph declares (the default "
+                       "graph: hand, object, mount, pacing, use_sim_time), or record:=DIR, "
+                       "viz:=true, as `ros2 launch grasp_nodes grasp_graph.launch.py` takes "
+                       "them. Example: grasp launch hand:=sdm object:=pvc_tube")
+    p.add_argument("items", nargs="*", metavar="[GRAPH] [NAME:=VALUE ...]",
+                   help="graph YAML (see config/graph.yaml) and launch arguments")
     p.add_argument("--composed", action="store_true",
                    help="all nodes in one process on one executor")
     p.add_argument("--ready-timeout", type=float, default=60.0, metavar="S")
@@ -41,24 +46,52 @@ def add_graph_subcommands(sub: argparse._SubParsersAction) -> None:
     n.set_defaults(func=_nodes)
 
 
-def _launch(args: argparse.Namespace) -> int:
-    from grasp_nodes.launch import run
+def launch_request(items: list[str], record: str | None = None, viz_port: int | None = None):
+    """(graph, record dir or None, viz port or None) from `grasp launch`'s positional items
+    (one graph file at most, NAME:=VALUE launch arguments) and its --record/--viz options.
+    Unknown arguments, bad values and a thing given twice are ConfigErrors (exit 2)."""
+    import dataclasses
+
+    from grasp_nodes.core.errors import ConfigError
+    from grasp_nodes.dds import PROJECT_ROOT
+    from grasp_nodes.launch.arguments import (
+        LAUNCHER_ARGUMENTS,
+        parse_cli_arguments,
+        resolve_values,
+    )
     from grasp_nodes.launch.graph import load_graph
 
-    graph = load_graph(args.graph) if args.graph else None
-    if args.viz is not None:
-        import dataclasses
-
+    paths = [item for item in items if ":=" not in item]
+    if len(paths) > 1:
+        raise ConfigError(f"one graph file at most, got {', '.join(paths)}")
+    given = parse_cli_arguments(item for item in items if ":=" in item)
+    mine = {a.name for a in LAUNCHER_ARGUMENTS}
+    own = resolve_values(LAUNCHER_ARGUMENTS, {k: v for k, v in given.items() if k in mine})
+    graph = load_graph(paths[0] if paths else PROJECT_ROOT / "config" / "graph.yaml",
+                       arguments={k: v for k, v in given.items() if k not in mine})
+    if record and "record" in given:
+        raise ConfigError("give the bag directory once: --record DIR or record:=DIR")
+    record = record or own["record"] or None
+    if viz_port is not None and "viz" in given:
+        raise ConfigError("give viz once: --viz[=PORT] or viz:=true")
+    if viz_port is None and own["viz"] == "true":
+        viz_port = 8765
+    if viz_port is not None:
         from grasp_nodes.cli.viz_cli import viz_node_spec
-        from grasp_nodes.dds import PROJECT_ROOT
 
-        graph = graph or load_graph(PROJECT_ROOT / "config" / "graph.yaml")
-        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node_spec(port=args.viz)))
+        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node_spec(port=viz_port)))
+    return graph, record, viz_port
+
+
+def _launch(args: argparse.Namespace) -> int:
+    from grasp_nodes.launch import run
+
+    graph, record, _ = launch_request(args.items, args.record, args.viz)
     on_ready = None
-    if args.record:
+    if record:
         from grasp_nodes.launch.recording import recorder_on_ready
 
-        on_ready = recorder_on_ready(args.record, {"command": "grasp launch"})
+        on_ready = recorder_on_ready(record, {"command": "grasp launch"})
     return run(graph, composed=args.composed, ready_timeout=args.ready_timeout,
                on_ready=on_ready)
 

@@ -4,6 +4,8 @@ A graph file (`config/graph.yaml`) has this shape; every key except `nodes` and 
 `name`/`entry` is optional, and any other key is a ConfigError:
 
     domain_id: 42             # int 0..232, or null: $ROS_DOMAIN_ID if set, else a free one
+    arguments:                # launch arguments (grasp_nodes/launch/arguments.py): `name:=value`
+      hand: {default: ihy, choices: [sdm, ihy], description: the hand}
     env: {NAME: value}        # extra environment for every node process
     nodes:
       - name: contact_detector                    # ROS node name (remaps __node)
@@ -11,7 +13,7 @@ A graph file (`config/graph.yaml`) has this shape; every key except `nodes` and 
         namespace: ""                             # "" or "/a/b" (remaps __ns)
         parameters:                               # param files (relative to this file) and/or
           - contact_detector.yaml                 # inline dicts; applied in order, later wins
-          - {piezo_threshold_v: 0.2}
+          - {piezo_threshold_v: 0.2, hand: $(var hand)}   # $(var x): argument x's value
         remaps: {from: to}                        # ROS name remaps
         required: true                            # its exit stops the whole graph
         respawn: false                            # restart it when it exits (process mode)
@@ -38,12 +40,18 @@ from typing import Any
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.launch.arguments import (
+    LaunchArgument,
+    arguments_from_dict,
+    resolve_values,
+    substitute,
+)
 
 MAX_DOMAIN_ID = 232  # Fast DDS: highest domain whose RTPS ports fit below 65535
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _MODULE_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
-_GRAPH_KEYS = {"domain_id", "env", "nodes"}
+_GRAPH_KEYS = {"arguments", "domain_id", "env", "nodes"}
 _NODE_KEYS = {
     "name", "entry", "namespace", "parameters", "remaps", "required", "respawn",
     "respawn_delay", "wait_for",
@@ -130,9 +138,14 @@ class GraphSpec:
     nodes: tuple[NodeSpec, ...]
     domain_id: int | None = None
     env: dict[str, str] = field(default_factory=dict)
+    arguments: tuple[LaunchArgument, ...] = ()  # declared launch arguments
+    # the values this graph was resolved with (informational: the nodes carry them already,
+    # so a graph rebuilt from to_dict(), which resolves the defaults, is still equal)
+    argument_values: dict[str, str] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", tuple(self.nodes))
+        object.__setattr__(self, "arguments", tuple(self.arguments))
         if not self.nodes:
             raise ConfigError("graph has no nodes")
         seen: set[str] = set()
@@ -157,15 +170,19 @@ class GraphSpec:
         raise ConfigError(f"graph has no node {name!r}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The YAML form: nodes as resolved, the argument declarations as declared."""
         return {
+            "arguments": {a.name: a.to_dict() for a in self.arguments},
             "domain_id": self.domain_id,
             "env": dict(self.env),
             "nodes": [n.to_dict() for n in self.nodes],
         }
 
 
-def load_graph(path: str | Path, *, check_files: bool = True) -> GraphSpec:
-    """Read and strictly validate a graph YAML file (ConfigError on anything malformed)."""
+def load_graph(path: str | Path, *, check_files: bool = True,
+               arguments: Mapping[str, str] | None = None) -> GraphSpec:
+    """Read and strictly validate a graph YAML file (ConfigError on anything malformed);
+    `arguments` (name -> value text) override the declared defaults (unknown -> ConfigError)."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -176,15 +193,18 @@ def load_graph(path: str | Path, *, check_files: bool = True) -> GraphSpec:
     except yaml.YAMLError as exc:
         raise ConfigError(f"graph file {path} is not valid YAML: {exc}") from exc
     try:
-        return graph_from_dict(data, base_dir=path.parent, check_files=check_files)
+        return graph_from_dict(data, base_dir=path.parent, check_files=check_files,
+                               arguments=arguments)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 
 
 def graph_from_dict(
-    data: Any, *, base_dir: str | Path = ".", check_files: bool = True
+    data: Any, *, base_dir: str | Path = ".", check_files: bool = True,
+    arguments: Mapping[str, str] | None = None,
 ) -> GraphSpec:
-    """Build a GraphSpec from the YAML structure; relative param files join `base_dir`."""
+    """Build a GraphSpec from the YAML structure; relative param files join `base_dir`,
+    `$(var name)` parameter values take the argument's value (given, else its default)."""
     if not isinstance(data, Mapping):
         raise ConfigError("graph must be a mapping with a 'nodes' list")
     _reject_unknown(data, _GRAPH_KEYS, "graph")
@@ -195,13 +215,18 @@ def graph_from_dict(
     if not isinstance(env, Mapping):
         raise ConfigError("graph 'env' must be a mapping NAME: value")
     env = {str(k): _env_value(k, v) for k, v in env.items()}
+    declared = arguments_from_dict(data.get("arguments"))
+    values = resolve_values(declared, arguments)
     specs = tuple(
-        _node_from_dict(item, i, Path(base_dir), check_files) for i, item in enumerate(nodes)
+        _node_from_dict(item, i, Path(base_dir), check_files, values)
+        for i, item in enumerate(nodes)
     )
-    return GraphSpec(nodes=specs, domain_id=data.get("domain_id"), env=env)
+    return GraphSpec(nodes=specs, domain_id=data.get("domain_id"), env=env,
+                     arguments=declared, argument_values=values)
 
 
-def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool) -> NodeSpec:
+def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
+                    values: Mapping[str, str]) -> NodeSpec:
     where = f"nodes[{index}]"
     if not isinstance(item, Mapping):
         raise ConfigError(f"{where} must be a mapping, got {type(item).__name__}")
@@ -215,6 +240,7 @@ def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool) ->
     if not isinstance(namespace, str):
         raise ConfigError(f"{where}: namespace must be a string")
     inline, files = _parse_parameters(item.get("parameters"), where, base_dir, check_files)
+    inline = substitute(inline, values, f"{where}: parameters")
     remaps = item.get("remaps") or {}
     if not isinstance(remaps, Mapping) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in remaps.items()

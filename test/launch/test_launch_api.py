@@ -3,22 +3,25 @@ service, readiness, death of a required node, respawn, strict graph files, child
 
 from __future__ import annotations
 
-import ast
+import importlib.util
 import io
 import math
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
 import textwrap
 import threading
 import time
+import types
 from pathlib import Path
 
 import launch_fixtures
 import psutil
 import pytest
+import yaml
 from grasp_interfaces.msg import SkillFeedback
 from grasp_interfaces.srv import SetThreshold
 
@@ -33,6 +36,7 @@ from grasp_nodes.launch import (
     load_graph,
 )
 from grasp_nodes.launch.environment import BOOTSTRAP_GUARD, PROFILE_VARS, default_profile
+from grasp_nodes.launch.process_launcher import ros_args, write_inline_params
 
 pytestmark = pytest.mark.integration
 TEST_DIR = launch_fixtures.TEST_DIR
@@ -384,23 +388,177 @@ def test_malformed_graph_yaml_raises_config_error(tmp_path, text, needle):
     assert needle in str(info.value) and str(path) in str(info.value)
 
 
-def test_default_graph_and_launch_ros_file_describe_the_same_four_nodes():
-    graph = load_graph(ROOT / "config" / "graph.yaml", check_files=False)
-    names = [n.name for n in graph.nodes]
-    assert names == ["sim_bridge", "contact_detector", "space_sweeper", "skill_executor"]
-    tree = ast.parse((ROOT / "launch" / "grasp_graph.launch.py").read_text())
-    launched, optional = {}, {}
-    for call in ast.walk(tree):
-        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
-            kw = {k.arg: k.value for k in call.keywords}
-            into = optional if "condition" in kw else launched  # viz:=true (grasp launch --viz)
-            into[ast.literal_eval(kw["name"])] = ast.literal_eval(kw["executable"])
-            assert ast.literal_eval(kw["package"]) == "grasp_nodes"
-    assert launched == {n: n for n in names}
-    assert optional == {"viz_bridge": "viz_bridge"}
-    for node in graph.nodes:
-        assert [p.name for p in node.param_files] == [f"{node.name}.yaml"]
-    assert graph_from_dict(graph.to_dict(), check_files=False) == graph  # lossless round trip
+class _Recorded:
+    """Stand-in for a launch / launch_ros action class (not installable here): keeps its
+    arguments so the test can read what the launch file asked for."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+class _LaunchConfiguration(_Recorded):
+    def perform(self, context) -> str:
+        return context.launch_configurations[self.args[0]]
+
+
+def _stub_launch_modules(monkeypatch) -> None:
+    """Just enough of launch, launch_ros and ament_index_python for the launch file to run:
+    every action class records its arguments; the package share directory is the checkout
+    (its layout is the install's: config/graph.yaml, config/<node>.yaml)."""
+    names = {
+        "launch": ["LaunchDescription"],
+        "launch.actions": ["DeclareLaunchArgument", "EmitEvent", "OpaqueFunction",
+                           "RegisterEventHandler"],
+        "launch.event_handlers": ["OnProcessExit"],
+        "launch.events": ["Shutdown"],
+        "launch_ros": [],
+        "launch_ros.actions": ["Node"],
+    }
+    for module, classes in names.items():
+        mod = types.ModuleType(module)
+        for cls in classes:
+            setattr(mod, cls, type(cls, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, module, mod)
+    subs = types.ModuleType("launch.substitutions")
+    subs.LaunchConfiguration = _LaunchConfiguration
+    monkeypatch.setitem(sys.modules, "launch.substitutions", subs)
+    ament = types.ModuleType("ament_index_python")
+    packages = types.ModuleType("ament_index_python.packages")
+    packages.get_package_share_directory = lambda name: str(ROOT)
+    monkeypatch.setitem(sys.modules, "ament_index_python", ament)
+    monkeypatch.setitem(sys.modules, "ament_index_python.packages", packages)
+
+
+def _launch_ros_nodes(monkeypatch, values: dict[str, str]) -> tuple[list, list]:
+    """(declared arguments, Node actions) of launch/grasp_graph.launch.py for `values`
+    (`ros2 launch ... name:=value`; the rest at the declared defaults)."""
+    _stub_launch_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location(
+        "grasp_graph_launch", ROOT / "launch" / "grasp_graph.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    (actions,) = description.args
+    declared = [a for a in actions if type(a).__name__ == "DeclareLaunchArgument"]
+    (opaque,) = [a for a in actions if type(a).__name__ == "OpaqueFunction"]
+    config = {a.args[0]: a.kwargs["default_value"] for a in declared}
+    config.update(values)
+    context = types.SimpleNamespace(launch_configurations=config)
+    launched = opaque.kwargs["function"](context)
+    nodes = [a for a in launched if type(a).__name__ == "Node"]
+    handlers = [a for a in launched if type(a).__name__ == "RegisterEventHandler"]
+    assert len(handlers) == sum(1 for n in nodes if n.kwargs["name"] not in
+                                ("viz_bridge", "bag_recorder"))  # required -> shutdown
+    return declared, nodes
+
+
+def _section_applies(key: str, fqn: str) -> bool:
+    """A ROS params file section key that matches node `fqn` (rcl's wildcards)."""
+    pattern = re.escape(key if key.startswith("/") else "/" + key)
+    pattern = pattern.replace(r"/\*\*", "(/[^/]+)*").replace(r"\*", "[^/]+")
+    return re.fullmatch(pattern, fqn) is not None
+
+
+def _flatten(params: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _effective(fqn: str, sources: list) -> dict:
+    """The parameters a node ends up with: params files (path) and dicts, later wins."""
+    out: dict = {}
+    for source in sources:
+        if isinstance(source, dict):
+            out.update(_flatten(source))
+            continue
+        for key, section in (yaml.safe_load(Path(source).read_text()) or {}).items():
+            if _section_applies(key, fqn):
+                out.update(_flatten(section["ros__parameters"]))
+    return out
+
+
+def _grasp_launch_parameters(node, tmp_path: Path) -> dict:
+    """What `grasp launch` passes a node: the --params-file list of its command line."""
+    args = ros_args(node, write_inline_params(node, tmp_path))
+    files = [args[i + 1] for i, a in enumerate(args) if a == "--params-file"]
+    return _effective(node.fqn, files)
+
+
+@pytest.mark.parametrize("values", [{}, {"hand": "sdm", "object": "pvc_tube",
+                                         "mount": "fixed", "pacing": "realtime",
+                                         "use_sim_time": "true"}])
+def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
+        monkeypatch, tmp_path, values):
+    graph = load_graph(ROOT / "config" / "graph.yaml", arguments=values)
+    declared, nodes = _launch_ros_nodes(monkeypatch, values)
+    assert {a.args[0] for a in declared} == {"hand", "object", "mount", "pacing",
+                                            "use_sim_time", "record", "viz"}
+    assert {a.args[0]: a.kwargs.get("choices") for a in declared}["hand"] == [
+        "ihy", "sdm", "test_finger", "ihy_stiff", "sdm_stiff", "test_finger_stiff"]
+    assert [n.kwargs["name"] for n in nodes] == [n.name for n in graph.nodes] == [
+        "sim_bridge", "contact_detector", "space_sweeper", "skill_executor"]
+    for launched, node in zip(nodes, graph.nodes, strict=True):
+        kw = launched.kwargs
+        assert kw["package"] == "grasp_nodes" and kw["executable"] == node.name
+        assert kw.get("namespace", "") == node.namespace and dict(kw["remappings"]) == node.remaps
+        ros2_launch = _effective(f"/{kw['name']}", kw["parameters"])
+        grasp_launch = _grasp_launch_parameters(node, tmp_path)
+        assert ros2_launch == grasp_launch, node.name  # every parameter and value, not names
+        assert len(grasp_launch) >= 2
+        assert grasp_launch["hand"] == values.get("hand", "ihy")
+        assert grasp_launch["use_sim_time"] is (values.get("use_sim_time") == "true")
+    sim = _grasp_launch_parameters(graph.node("sim_bridge"), tmp_path)
+    assert (sim["object"], sim["mount"], sim["pacing"]) == (
+        values.get("object", "allen_wrench"), values.get("mount", "free"),
+        values.get("pacing", "lockstep"))
+    assert len(sim) > 10  # sim_bridge.yaml's parameters came along too
+
+
+def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_path):
+    _, nodes = _launch_ros_nodes(monkeypatch, {"viz": "true", "record": str(tmp_path / "b")})
+    extra = {n.kwargs["name"]: n.kwargs for n in nodes[4:]}
+    assert set(extra) == {"viz_bridge", "bag_recorder"}
+    assert extra["viz_bridge"]["parameters"] == [{"host": "127.0.0.1", "port": 8765}]
+    assert extra["bag_recorder"]["arguments"] == ["-o", str(tmp_path / "b")]
+
+
+@pytest.mark.parametrize(
+    ("items", "needle"),
+    [
+        (["foo:=1"], "unknown launch argument(s) foo"),
+        (["hand:=robot"], "hand:='robot' is not one of ihy, sdm"),
+        (["mount:=glued"], "mount:='glued' is not one of free, fixed"),
+        (["viz:=maybe"], "viz:='maybe' is not one of true, false"),
+        (["hand:=sdm", "hand:=ihy"], "hand given twice"),
+        ([":=x"], "is not name:=value"),
+        (["a.yaml", "b.yaml"], "one graph file at most"),
+    ],
+)
+def test_grasp_launch_refuses_bad_arguments_with_exit_2(items, needle):
+    proc = subprocess.run([sys.executable, "-m", "grasp_nodes.cli.main", "launch", *items],
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_grasp_launch_arguments_reach_the_graph_like_the_launch_ros_ones():
+    from grasp_nodes.cli.graph_cli import launch_request
+
+    graph, record, viz = launch_request(["hand:=sdm", "object:=pvc_tube", "record:=/tmp/x",
+                                         "viz:=true"])
+    assert {n.name: n.parameters["hand"] for n in graph.nodes if n.name != "viz_bridge"} == \
+        dict.fromkeys(["sim_bridge", "contact_detector", "space_sweeper", "skill_executor"],
+                      "sdm")
+    assert graph.node("sim_bridge").parameters["object"] == "pvc_tube"
+    assert (record, viz, graph.nodes[-1].name) == ("/tmp/x", 8765, "viz_bridge")
+    assert graph.argument_values["hand"] == "sdm"
+    default = load_graph(ROOT / "config" / "graph.yaml", check_files=False)
+    assert graph_from_dict(default.to_dict(), check_files=False) == default  # round trip
 
 
 def test_child_env_gives_children_of_a_bootstrapped_python_a_working_ros(ros_domain):
