@@ -74,7 +74,6 @@ from std_srvs.srv import Trigger
 
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError, SkillError
-from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
@@ -83,7 +82,8 @@ from grasp_nodes.core.pinhole import make_pixel_to_world, straight_down_camera_x
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
 from grasp_nodes.core.skills.gripper_motion import GripperGoal, GripperMotion
-from grasp_nodes.core.skills.safe_stop import SafeStop, safe_stop_cmd
+from grasp_nodes.core.skills.runner import RunnerCancel, SkillRun
+from grasp_nodes.core.skills.safe_stop import safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main
@@ -193,11 +193,11 @@ class _Run:
         self.min_epoch = min_epoch  # starts on a tick of this epoch or later
         self.epoch: int | None = None  # the epoch it started in
         self.started = False
-        self.forces = PlanarForceMonitor()
-        self.safe_stop: SafeStop | None = None
+        # the runner's per-tick step (core.skills.runner): abort rules, skill tick, safe stop
+        self.cancel = RunnerCancel()  # set by abort() from a service thread (tick lock held)
+        self.steps = SkillRun(skill, self.cancel)
         self.done = threading.Event()
         self.result: SkillResult | None = None
-        self.cancel_reason = ""
         self.started_wall = time.monotonic()
         self.last_tick_wall = self.started_wall  # watchdog: wall time of its latest tick
         self.last_t = 0.0  # sim time of its latest tick
@@ -411,7 +411,7 @@ class SkillExecutorNode(Node):
         with self._tick_lock:
             run = self._run
             if (run is None or batch.epoch != self._asm.epoch or batch.epoch < run.min_epoch
-                    or run.skill.done or run.cancel_reason
+                    or run.skill.done or run.cancel.requested
                     or time.monotonic() - run.last_contacts_wall > limit):
                 return False
             cmd = (dataclasses.replace(run.last_cmd, tick=batch.tick) if run.last_cmd
@@ -494,44 +494,26 @@ class SkillExecutorNode(Node):
         self._intake.answered += 1
 
     def _tick_skill(self, run: _Run, batch: SensorBatch, contacts) -> ControlCmd:
+        """One control tick of the running skill: the runner's step (the same abort rules
+        and safe stop as run_skill), then, once the run is over, its last tick (_end)."""
         skill = run.skill
         run.last_tick_wall, run.last_t = time.monotonic(), float(batch.t)
-        run.forces.update(batch.wrench)
         if not run.started:
             run.started, run.epoch = True, batch.epoch
             try:
-                skill.start(run.request, self._hand, batch.t)
+                run.steps.begin(run.request, self._hand, self._asm.period_s, batch.t)
             except GraspNodesError as exc:
                 skill.result = SkillResult(skill.name, False, "rejected", str(exc))
                 return self._end(run, batch)
-        if not skill.done:
-            reason = self._abort_reason(run, batch, contacts)
-            if not reason:
-                try:
-                    cmd = skill.tick(batch, contacts, batch.t)
-                    run.last_cmd, run.last_contacts_wall = cmd, run.last_tick_wall
-                    self._feedback(run, self._publish_state(skill, batch.t, busy=True))
-                    return cmd
-                except Exception as exc:  # a skill bug must still leave the robot safe
-                    self.get_logger().error(f"skill {skill.name} raised: {exc!r}")
-                    reason = f"skill raised {type(exc).__name__}: {exc}"
-            skill.cancel(reason, batch.t)
-            run.safe_stop = SafeStop(self._hand, self._asm.period_s)
-        if run.safe_stop is not None and not run.safe_stop.done:
-            return run.safe_stop.next_cmd(batch.tick)
+        wait = self.get_parameter("contacts_timeout_s").value
+        cmd = run.steps.step(batch, contacts, missing_contacts=(
+            f"contact_detector silent: no /contacts for tick {batch.tick} within {wait} s"))
+        if run.steps.ticked:
+            run.last_cmd, run.last_contacts_wall = cmd, run.last_tick_wall
+            self._feedback(run, self._publish_state(skill, batch.t, busy=True))
+        if cmd is not None:
+            return cmd
         return self._end(run, batch)
-
-    def _abort_reason(self, run: _Run, batch: SensorBatch, contacts) -> str:
-        """Why the running skill must abort on this tick ("" = it goes on)."""
-        if run.cancel_reason:
-            return run.cancel_reason
-        if contacts is None:
-            wait = self.get_parameter("contacts_timeout_s").value
-            return (f"contact_detector silent: no /contacts for tick {batch.tick} within "
-                    f"{wait} s")
-        if contacts.error_state == "sensor_stale":
-            return f"sensor stale: {contacts.error_detail}"
-        return ""
 
     def _end(self, run: _Run, batch: SensorBatch) -> ControlCmd:
         """The run's last tick: finish it and answer the tick."""
@@ -541,9 +523,7 @@ class SkillExecutorNode(Node):
         return ControlCmd(batch.tick, ArmCmd("hold"), HandCmd("hold"))
 
     def _finish(self, run: _Run, t: float) -> None:
-        result = run.skill.result
-        result.max_planar_force_n = (run.forces.max_n if run.forces.n_samples
-                                     else float("nan"))
+        result = run.steps.finish_result()
         if run.passed_over:
             result.extra["ticks_passed_over"] = run.passed_over  # see _pass_over
         run.result = result
@@ -804,7 +784,7 @@ class SkillExecutorNode(Node):
             if run.done.is_set():
                 return run
             if run.started:
-                run.cancel_reason = run.cancel_reason or reason
+                run.cancel.cancel(reason)  # its next tick's step aborts it (the first reason)
             else:
                 self._end_without_ticks(run, "aborted", f"{reason} (before its first tick)")
         return run

@@ -94,7 +94,7 @@ def test_no_pass_over_when_idle_cancelled_or_without_contacts_too_long(node):
     run = _running(node, last_contacts_age_s=10.0)  # contacts_timeout_s is 2 s
     assert not node._pass_over(batch)  # silent for too long: the skill aborts
     run.last_contacts_wall = time.monotonic()
-    run.cancel_reason = "cancelled by /skills/cancel"
+    run.cancel.cancel("cancelled by /skills/cancel")
     assert not node._pass_over(batch)  # cancelled: its safe stop takes the tick
     assert not node._cmd_pub.msgs and run.passed_over == 0
 

@@ -1,10 +1,10 @@
 """The safe stop that ends every aborted skill: the arm stops where it is and the hand opens.
 
 Aborts are cancel, an exception inside the skill, a silent sensor, a rejected command, a time
-limit, and a scene change that was asked to abort the running skill. The in-process runner
-(`runner.run_skill`, a loop on the port) and the skill_executor node (one ROS tick at a time)
-both drive this one `SafeStop`, so the two paths stop a skill with the same commands for the
-same number of ticks.
+limit, and a scene change that was asked to abort the running skill. The runner's per-tick
+step (`runner.SkillRun`) drives this `SafeStop`; the in-process loop (`runner.run_skill`) and
+the skill_executor node (one ROS tick at a time) both call that step, so the two paths stop a
+skill with the same commands for the same number of ticks.
 """
 
 from __future__ import annotations
