@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from grasp_nodes.core.errors import SpecError
+from sim_bridge.object_spec import mesh_vertices
 
 MIN_EXTENT_M = 0.001
 MAX_EXTENT_M = 0.5
@@ -66,9 +67,7 @@ def _part_box(shape: str, dims: dict, pos, rpy) -> tuple[np.ndarray, np.ndarray]
 def bounding_box(spec) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) corners of an ObjectSpec's geometry in its own frame (m)."""
     if spec.shape == "mesh":
-        from sim_bridge.objects import _mesh_vertices
-
-        verts = _mesh_vertices(spec.mesh_path) * spec.mesh_scale
+        verts = mesh_vertices(spec.mesh_path) * spec.mesh_scale
         return verts.min(axis=0), verts.max(axis=0)
     parts = spec.parts or ()
     if not parts:

@@ -1,12 +1,12 @@
 """The true surface of a test object as trimesh meshes, and its signed distance (ground truth).
 
 For reports only (map error, §4.3.4; exploration extent): what the simulator collides with, in
-the object frame (`sim_bridge.objects` docstring), built with trimesh:
+the object frame (`sim_bridge.object_spec` docstring), built with trimesh:
 
 - box / cylinder / sphere: `trimesh.creation` primitives. Round ones are faceted with their
   vertices on the true surface, finely enough that no face lies more than `tol_m` inside it.
 - compound: one watertight mesh per part, placed with the part's pos/rpy; a ring part is its
-  `segments` boxes, exactly the collision geometry pybullet gets (`objects._ring_boxes`).
+  `segments` boxes, exactly the collision geometry pybullet gets (`object_spec.ring_boxes`).
 - mesh: the file loaded by trimesh (vertices merged, so an STL triangle soup closes), scaled.
 
 Signed distance (negative inside, the opposite of trimesh's sign) is
@@ -24,7 +24,7 @@ import pybullet as p
 import trimesh
 
 from grasp_nodes.core.errors import SpecError
-from sim_bridge.objects import ObjectSpec, Part, _ring_boxes
+from sim_bridge.object_spec import ObjectSpec, Part, ring_boxes
 
 FACET_TOL_M = 5e-5  # faceting of round primitives: 5 % of the thesis' 1 mm node (§4.3.4)
 MAX_ICOSPHERE_SUBDIVISIONS = 5  # 20480 faces; trimesh's inside test (no embree) slows ~15x
@@ -70,7 +70,7 @@ def _part_meshes(part: Part, tol_m: float) -> list[trimesh.Trimesh]:
         return [m.apply_transform(T)]
     if part.shape == "ring":  # the boxes pybullet collides with, not an ideal annulus
         return [trimesh.creation.box(extents=2 * np.asarray(half), transform=_frame(pos, q))
-                for half, pos, q in _ring_boxes(part)]
+                for half, pos, q in ring_boxes(part)]
     raise SpecError(f"no surface for part shape {part.shape!r}")
 
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from grasp_nodes.core.confined_paths import ConfinedDir, first_inside
 from grasp_nodes.core.errors import PathError, SpecError
-from sim_bridge.objects import _split_keys
+from sim_bridge.object_spec import split_keys
 
 FILE_KEYS = {"mesh": (".obj", ".stl"), "compound": (".yaml", ".yml")}  # shape -> suffixes
 MAX_FILE_BYTES = 64 * 1024 * 1024  # a request-named mesh is read whole: bound the memory
@@ -32,7 +32,7 @@ def confine_spec_paths(spec: str, roots: Sequence[ConfinedDir]) -> str:
     suffixes = FILE_KEYS.get(head.strip())
     if suffixes is None or not colon:
         return spec
-    keys = _split_keys(body, spec)
+    keys = split_keys(body, spec)
     if "path" not in keys:
         return spec  # the parser names what is missing
     try:
