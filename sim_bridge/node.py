@@ -71,7 +71,7 @@ from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
 from grasp_nodes.core.planar_orientation import planar_yaw
 from grasp_nodes.nodes import robot_frames as rf
 from grasp_nodes.nodes.param_declare import declare_schema
-from grasp_nodes.nodes.runtime import node_main, stop_requested
+from grasp_nodes.nodes.runtime import node_main, stop_requested, wall_timer
 from grasp_nodes.nodes.scene_change import SceneChangeClient
 from sim_bridge.judge import TrialJudge, shake
 from sim_bridge.sim_port import SimHandPort
@@ -203,8 +203,10 @@ class SimBridgeNode(Node):
                           list(p("object_pose").value), int(p("seed").value),
                           p("arm").value or None, tuple(start) if len(start) == 4 else None)
         self._begin_epoch()
-        self._timer = self.create_timer(self._timer_period(), self._on_timer,
-                                        callback_group=world)
+        # steady clock: this node *is* the ROS time source (/clock); with use_sim_time:=true
+        # a timer on its own ROS clock would wait for a /clock only it publishes
+        self._timer = wall_timer(self, self._timer_period(), self._on_timer,
+                                 callback_group=world)
         self.get_logger().info(
             f"sim_bridge up: hand={p('hand').value} object={p('object').value!r} "
             f"mount={p('mount').value} pacing={p('pacing').value} "

@@ -72,7 +72,7 @@ from grasp_nodes.nodes.contact_detector_tick import (
     resolve_hand,
 )
 from grasp_nodes.nodes.param_declare import declare_schema
-from grasp_nodes.nodes.runtime import node_main
+from grasp_nodes.nodes.runtime import node_main, wall_timer
 from grasp_nodes.ros_conversions import (
     TOPICS,
 )
@@ -152,10 +152,13 @@ class ContactDetectorNode(Node):
                                      lambda msg, k=kind: self._on_sensor(k, msg), qos)
         if self.tick_source == "sim_tick":
             self.create_subscription(SimTick, TOPICS["tick"], self._on_tick, qos)
-            self.create_timer(0.05, self._release_overdue)
-        else:
+            # steady clock (tick_timeout_s is wall time): releases a tick a stalled simulator
+            # left incomplete, also with use_sim_time:=true and /clock stopped (issue #16)
+            wall_timer(self, 0.05, self._release_overdue)
+        else:  # the hardware control tick: ROS time (follows /clock under use_sim_time)
             self.create_timer(float(self._p("timer_period_s")), self._on_timer_tick)
-        self.create_timer(float(self._p("diagnostics_period_s")), self._publish_diagnostics)
+        # steady clock: the wall-time staleness report must go on when /clock stops
+        wall_timer(self, float(self._p("diagnostics_period_s")), self._publish_diagnostics)
         self.create_service(Trigger, "~/zero_tactile", self._on_zero_tactile)
         self.create_service(SetThreshold, "~/set_threshold", self._on_set_threshold)
         self.get_logger().info(f"contact detector up: hand {self.hand.name}, tick source "

@@ -54,6 +54,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -187,6 +188,19 @@ class BlockingServiceHost:
                          DRAIN_TIMEOUT_S)
         self._executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
+
+
+def wall_timer(node: Node, period_s: float, callback: Callable[[], Any], **kwargs: Any) -> Any:
+    """A timer on the steady clock, for what must run whether or not ROS time moves.
+
+    A node's own timers follow its ROS clock: with use_sim_time:=true that is the simulator's
+    /clock, which stops when the simulator stalls (or has not started), and so would they.
+    Watchdogs that must notice a stalled simulator (issue #16: the skill executor's tick
+    watchdog, the contact detector's wall-time staleness) and the simulator's own stepping
+    therefore run on this clock; timers that pace work in ROS time stay on the node's clock.
+    """
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME),
+                             **kwargs)
 
 
 def spin_until(executor: Any, done: Callable[[], bool], timeout_s: float | None = None) -> bool:

@@ -86,7 +86,7 @@ from grasp_nodes.core.skills.runner import RunnerCancel, SkillRun
 from grasp_nodes.core.skills.safe_stop import safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 from grasp_nodes.nodes.param_declare import declare_schema
-from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main
+from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main, wall_timer
 from grasp_nodes.nodes.skill_actions import SkillActions
 from grasp_nodes.nodes.static_frames import StaticFrames
 
@@ -240,9 +240,12 @@ class SkillExecutorNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._intake = _IntakeStats()
         self._subscribe_inputs(ticks)
-        self.create_timer(0.02, self._on_watchdog, callback_group=ticks)
-        self.create_timer(1.0, self._publish_idle_state, callback_group=ticks)
-        self.create_timer(INTAKE_PERIOD_S, self._publish_intake, callback_group=ticks)
+        # steady clock, not the node's ROS clock: with use_sim_time:=true that stops with the
+        # simulator, and the watchdog exists to see it stop (issue #16); the idle heartbeat
+        # and the intake report go on too
+        wall_timer(self, 0.02, self._on_watchdog, callback_group=ticks)
+        wall_timer(self, 1.0, self._publish_idle_state, callback_group=ticks)
+        wall_timer(self, INTAKE_PERIOD_S, self._publish_intake, callback_group=ticks)
         self._service_host = BlockingServiceHost(self, workers=HOST_WORKERS,
                                                  ros_args=kwargs.get("cli_args"))
         self._create_services(self._service_host.node)
@@ -562,7 +565,9 @@ class SkillExecutorNode(Node):
 
     def _publish_idle_state(self) -> None:
         if self._run is None:
-            self._state_pub.publish(SkillFeedback(skill="", state="idle", busy=False))
+            msg = SkillFeedback(skill="", state="idle", busy=False)
+            msg.header.stamp = self.get_clock().now().to_msg()  # ROS time: /clock if sim time
+            self._state_pub.publish(msg)
 
     # ---- services -------------------------------------------------------------------------
     def _on_run(self, name: str, request: RunSkill.Request, response: RunSkill.Response):
