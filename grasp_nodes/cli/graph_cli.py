@@ -69,6 +69,7 @@ def launch_request(items: list[str], record: str | None = None, viz_port: int | 
     own = resolve_values(LAUNCHER_ARGUMENTS, {k: v for k, v in given.items() if k in mine})
     graph = load_graph(paths[0] if paths else PROJECT_ROOT / "config" / "graph.yaml",
                        arguments={k: v for k, v in given.items() if k not in mine})
+    _check_object_specs(graph)
     if record and "record" in given:
         raise ConfigError("give the bag directory once: --record DIR or record:=DIR")
     record = record or own["record"] or None
@@ -81,6 +82,17 @@ def launch_request(items: list[str], record: str | None = None, viz_port: int | 
 
         graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node_spec(port=viz_port)))
     return graph, record, viz_port
+
+
+def _check_object_specs(graph) -> None:
+    """The simulator's object spec refused here (SpecError: one line, exit 2), not by a
+    sim_bridge process dying at start (exit 1) after the other nodes came up."""
+    for node in graph.nodes:
+        spec = node.parameters.get("object") if node.entry == "sim_bridge.node:main" else None
+        if isinstance(spec, str) and spec.strip().lower() != "none":
+            from sim_bridge.object_spec import parse_object_spec
+
+            parse_object_spec(spec)
 
 
 def _launch(args: argparse.Namespace) -> int:

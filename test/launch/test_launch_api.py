@@ -534,6 +534,8 @@ def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_pa
         (["hand:=robot"], "hand:='robot' is not one of ihy, sdm"),
         (["mount:=glued"], "mount:='glued' is not one of free, fixed"),
         (["viz:=maybe"], "viz:='maybe' is not one of true, false"),
+        (["object:=banana"], "unknown object 'banana'"),
+        (["object:=box:x=-1"], "box:x=-1"),
         (["hand:=sdm", "hand:=ihy"], "hand given twice"),
         ([":=x"], "is not name:=value"),
         (["a.yaml", "b.yaml"], "one graph file at most"),
