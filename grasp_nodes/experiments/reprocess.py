@@ -10,7 +10,7 @@ reprocess -> write to a new bag.
 `reprocess_bag` runs the contact detector and the space sweeper over a bag's sensor topics with
 no simulator and no ROS graph: ticks are rebuilt with the nodes' own TickAssembler and the
 per-tick code is the nodes' own (contact_detector_tick.check_input/detect_tick/joint_angles_msg,
-space_sweeper_node.ready_ticks/map_tick/snapshot_msg). Differences from a live node, all
+space_sweeper_tick.ready_ticks/map_tick/snapshot_msg). Differences from a live node, all
 because a bag has no wall clock: an announced tick that never completes is released only when a
 newer tick completes or at the end of the bag (never by `tick_timeout_s`); /map/snapshot is
 written once, at the end, stamped with the last tick's sim time (the node publishes at
@@ -40,7 +40,7 @@ from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.nodes import contact_detector_tick as cd
-from grasp_nodes.nodes import space_sweeper_node as ss
+from grasp_nodes.nodes import space_sweeper_tick as ss
 from grasp_nodes.ros_conversions import TOPICS, TickAssembler, joint_sample_from_msg, to_time
 
 CONFIG = CONFIG_DIR

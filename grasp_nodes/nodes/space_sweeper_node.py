@@ -33,10 +33,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import rclpy
-from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped
-from grasp_interfaces.msg import ContactState, LinkContact, MapSnapshot, SimTick
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from grasp_interfaces.msg import ContactState, MapSnapshot, SimTick
 from grasp_interfaces.srv import MapFile, SetTargetVolume
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -51,11 +50,12 @@ from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.space_sweeper import SpaceSweeper
-from grasp_nodes.core.space_sweeper.finger_state import finger_pose_from_batch, kinematics_for
+from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.core.space_sweeper.map_io import is_map_file, load_map, save_map
 from grasp_nodes.core.space_sweeper.spatial_tree import STATE_NAMES
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
+from grasp_nodes.nodes.space_sweeper_tick import map_tick, point_msg, ready_ticks, snapshot_msg
 from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
 
 CONFIG = CONFIG_DIR / "space_sweeper.yaml"
@@ -219,7 +219,7 @@ class SpaceSweeperNode(Node):
             m.scale.x = m.scale.y = m.scale.z = size
             m.color = ColorRGBA(r=COLOURS[st][0], g=COLOURS[st][1], b=COLOURS[st][2],
                                 a=COLOURS[st][3])
-            m.points = [_point(c) for c in centres[sel]]
+            m.points = [point_msg(c) for c in centres[sel]]
             out.markers.append(m)
         return out
 
@@ -229,7 +229,7 @@ class SpaceSweeperNode(Node):
         msg.header.frame_id = self.frame_id
         for loc in self.sweeper.contact_locations():
             pose = Pose()
-            pose.position = _point(loc.centroid)
+            pose.position = point_msg(loc.centroid)
             pose.orientation.w = 1.0
             msg.poses.append(pose)
         return msg
@@ -294,67 +294,6 @@ class SpaceSweeperNode(Node):
         self.sweeper = candidate
         response.success, response.message = True, f"loaded {candidate.n_nodes()} nodes"
         return response
-
-
-def _point(v) -> Point:
-    v = [float(x) for x in v] + [0.0] * (3 - len(v))
-    return Point(x=v[0], y=v[1], z=v[2])
-
-
-# ------------------------------------------------------------------ per-tick processing
-# Shared by the node and offline reprocessing (grasp_nodes.experiments.reprocess): same pairing of a
-# tick with its ContactState, same finger pose, same map update, same snapshot message.
-
-def ready_ticks(batches: dict, contacts: dict, wait_ticks: int) -> list[tuple[object, object]]:
-    """Pop the assembled ticks that can be mapped now, oldest first, with their ContactState
-    (None once `wait_ticks` newer ticks came without it); stale ContactStates are dropped."""
-    newest = max([*batches, *contacts], default=-1)
-    out = []
-    for tick in sorted(batches):
-        contact = contacts.pop(tick, None)
-        if contact is None and newest - tick < wait_ticks:
-            break
-        out.append((batches.pop(tick), contact))
-    for tick in [k for k in contacts if k < newest - 10 * max(wait_ticks, 1)]:
-        del contacts[tick]
-    return out
-
-
-def map_tick(sweeper: SpaceSweeper, kin, dims: int, q, batch, contact: ContactState | None,
-             angles: list[tuple[float, object]]):
-    """Map one tick (Alg. 1: sweep, a distal onset opens a contact set); the new joint angles.
-
-    `angles` are recent calibrated (t, JointSample) from /hand/joint_angles; those of this tick
-    are preferred over the encoders. Raises GraspNodesError (map unchanged) if unmappable."""
-    cal = [s for t, s in angles if abs(t - batch.t) <= 0.0101]
-    if cal:
-        batch.encoders = [*batch.encoders, *cal]
-    pose, q = finger_pose_from_batch(batch, kin, dims, q)
-    onset = contact is not None and any(
-        lc.link_name == kin.distal and lc.in_contact
-        and lc.event == LinkContact.EVENT_ONSET for lc in contact.links)
-    sweeper.update(pose, {kin.distal: True} if onset else False)
-    return q
-
-
-def snapshot_msg(sw: SpaceSweeper, frame_id: str, stamp) -> MapSnapshot:
-    """/map/snapshot of the current map (leaves, counts, open contact sets)."""
-    centres, sizes, states = sw.leaves()
-    msg = MapSnapshot()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.dims = sw.dims
-    msg.volume_min, msg.volume_max = _point(sw.tree.volume_min), _point(sw.tree.volume_max)
-    msg.min_node_size_m = float(sw.min_node_size)
-    msg.n_nodes = len(states)
-    c3 = np.zeros((len(states), 3), np.float32)
-    c3[:, : sw.dims] = centres
-    msg.centers = c3.ravel().tolist()
-    msg.sizes = sizes.astype(np.float32).tolist()
-    msg.states = states.astype(np.uint8).tobytes()
-    msg.count_per_state = [int(v) for v in sw.counts()]
-    msg.open_contact_sets = sum(s.status == "open" for s in sw.contact_sets())
-    return msg
 
 
 main = node_main(SpaceSweeperNode)
