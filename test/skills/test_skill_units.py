@@ -13,7 +13,7 @@ from grasp_nodes.core.force_metrics import PlanarForceMonitor
 from grasp_nodes.core.hand_port import HandInfo, LinkInfo, SampleBatch, SensorBatch
 from grasp_nodes.core.skills import SKILLS, SkillRequest, make_skill
 from grasp_nodes.core.skills.ihy_common import ContactRelativeClose, Travel
-from grasp_nodes.core.skills.runner import run_skill
+from grasp_nodes.core.skills.runner import SAFE_OPEN_S, RunnerCancel, SkillRun, run_skill
 
 pytestmark = pytest.mark.unit
 
@@ -171,6 +171,56 @@ def test_exception_in_skill_aborts_safely():
     res = run_skill(sk, port, ScriptedDetector(IHY), SkillRequest(target=(0, -0.05, 0.1, 0)))
     assert res.outcome == "aborted" and "ZeroDivisionError" in res.reason
     assert port.sent[-1].arm.mode == "stop"
+
+
+def _stepped(run: SkillRun, det, port: FakePort, ticks: int, **step_kw) -> list:
+    """Step `run` like the executor does, one tick per call, until it is over: (ticked, cmd)
+    per tick. `det` None: no contact state for any tick."""
+    out = []
+    for _ in range(ticks):
+        batch = port.read()
+        cmd = run.step(batch, det.update(batch) if det is not None else None, **step_kw)
+        if cmd is None:
+            break
+        out.append((run.ticked, cmd))
+        port.send(cmd)
+        port.advance()
+    return out
+
+
+def test_skill_run_step_cancel_then_the_safe_stop_then_over():
+    """The per-tick step the executor node calls: a cancel is seen on the next tick, which the
+    safe stop already answers (arm stop, hand open) for SAFE_OPEN_S of ticks; then None."""
+    port, det, cancel = FakePort(IHY), ScriptedDetector(IHY), RunnerCancel()
+    run = SkillRun(make_skill("contact_relative_close"), cancel)
+    run.begin(SkillRequest(target=(0.0, -0.05, 0.1, 0.0)), IHY, port.control_period, port.now())
+    steps = _stepped(run, det, port, 10)
+    assert len(steps) == 10 and all(ticked for ticked, _ in steps) and not run.skill.done
+    cancel.cancel("stop now")
+    cancel.cancel("a second reason")  # the first reason stands
+    steps = _stepped(run, det, port, 1000)
+    assert len(steps) == math.ceil(SAFE_OPEN_S / port.control_period)
+    assert not any(ticked for ticked, _ in steps)
+    assert all(c.arm.mode == "stop" and set(c.hand.setpoints.values()) == {0.0}
+               for _, c in steps)
+    assert run.over and run.step(port.read(), None) is None
+    res = run.finish_result()
+    assert (res.outcome, res.reason) == ("aborted", "stop now")
+
+
+def test_skill_run_step_missing_contacts_and_time_limit():
+    port = FakePort(IHY)
+    run = SkillRun(make_skill("contact_relative_close"))
+    run.begin(SkillRequest(target=(0.0, -0.05, 0.1, 0.0)), IHY, port.control_period, 0.0)
+    assert run.step(port.read(), None) is not None and run.ticked  # None contacts may tick
+    steps = _stepped(run, None, port, 1000, missing_contacts="contact_detector silent: test")
+    assert steps and not steps[0][0] and run.skill.result.reason == "contact_detector silent: test"
+    port = FakePort(IHY)
+    run = SkillRun(make_skill("contact_relative_close"), limit_s=0.2)
+    run.begin(SkillRequest(target=(0.0, -0.05, 0.1, 0.0)), IHY, port.control_period, 0.0)
+    _stepped(run, ScriptedDetector(IHY), port, 1000)
+    assert run.skill.result.reason == "runner time limit 0.2 s exceeded"
+    assert run.skill.result.duration_s == pytest.approx(0.21)
 
 
 def test_fingerwalk_stops_on_palm_contact_or_times_out():
