@@ -26,7 +26,7 @@ import rclpy
 import yaml
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from grasp_nodes.bag import typestore
@@ -42,7 +42,7 @@ from grasp_nodes.bag.recorder import (
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.dds import localhost_dds_env
 from grasp_nodes.nodes.bag_node_args import add_record_arguments, bag_node_main
-from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
+from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor, matching_qos
 
 # Reader queue per topic. Messages wait here (taken by DDS, not yet by the callback) whenever
 # the recorder's Python thread falls behind; a KEEP_LAST queue that overflows drops its oldest
@@ -84,14 +84,7 @@ def qos_to_dict(qos: QoSProfile) -> dict:
 
 def adapted_qos(offered: list[QoSProfile]) -> QoSProfile:
     """Subscription QoS compatible with every publisher (rosbag2's adaptive QoS rule)."""
-    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-    latched = bool(offered) and all(
-        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable
-                      else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                      else DurabilityPolicy.VOLATILE)
+    return matching_qos(offered, SUBSCRIPTION_DEPTH)
 
 
 class RecorderNode(Node):

@@ -57,6 +57,7 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
@@ -292,3 +293,21 @@ def node_main(node_class: type) -> Callable[[list[str] | None], int]:
     main.node_class = node_class  # type: ignore[attr-defined]
     main.__doc__ = f"Run {node_class.__name__} until SIGINT/SIGTERM."
     return main
+
+
+def matching_qos(offered: Sequence[QoSProfile], depth: int, *,
+                 best_effort_unless_latched: bool = False) -> QoSProfile:
+    """A subscription QoS compatible with every publisher (rosbag2's adaptive rule): reliable
+    only if every publisher is, transient local only if every publisher is. A relay that must
+    never hold the graph back (`best_effort_unless_latched`) is best effort except on latched
+    topics, which need reliable + transient local to get their last message."""
+    latched = bool(offered) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    if best_effort_unless_latched:
+        reliable = reliable and latched
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)

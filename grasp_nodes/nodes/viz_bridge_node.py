@@ -41,7 +41,7 @@ import time
 from functools import partial
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
 from grasp_nodes.bag import typestore
@@ -49,7 +49,7 @@ from grasp_nodes.bag.errors import UnknownTypeError
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.nodes.param_declare import declare_schema
-from grasp_nodes.nodes.runtime import node_main
+from grasp_nodes.nodes.runtime import matching_qos, node_main
 from grasp_nodes.viz.server import (
     DEFAULT_BACKLOG,
     DEFAULT_HOST,
@@ -108,16 +108,8 @@ def _service_class(srvtype: str) -> type:
 
 
 def relay_qos(offered: list[QoSProfile]) -> QoSProfile:
-    """Best effort, except latched topics (every publisher transient local), which need
-    reliable + transient local to get their last message."""
-    latched = bool(offered) and all(
-        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    reliable = latched and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RELAY_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable
-                      else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                      else DurabilityPolicy.VOLATILE)
+    """Best effort, except latched topics (reliable + transient local: their last message)."""
+    return matching_qos(offered, RELAY_DEPTH, best_effort_unless_latched=True)
 
 
 class VizBridgeNode(Node):
