@@ -247,7 +247,7 @@ def test_the_gripper_action_name_is_remappable(ros_domain):
     try:
         host = node._service_host.node
         names: set[str] = set()
-        deadline = time.monotonic() + 10.0
+        deadline = time.monotonic() + 30.0  # discovery under load (10 s ran out at load 11)
         while "/left_hand/gripper_cmd" not in names and time.monotonic() < deadline:
             names = {n for n, _ in get_action_server_names_and_types_by_node(
                 host, host.get_name(), host.get_namespace())}
