@@ -73,7 +73,12 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
     paired = [(ticks[(c.epoch, c.tick)], _ns(c.header.stamp)) for c in got["contacts"]
               if (c.epoch, c.tick) in ticks]
     assert len(paired) > 10 and all(t == c for t, c in paired)
-    assert {c for _, c in paired} <= clock
+    # a /clock value the probe saw, or one published before it subscribed: lockstep re-announces
+    # tick 0 until the graph answers, so its /contacts (stamp 0) can follow the probe's
+    # subscription while /clock 0 preceded it (seen in a clean-clone CI run)
+    assert all(c in clock or c < min(clock) for _, c in paired), sorted(c for _, c in paired)[:5]
+    stamps = {c for _, c in paired}
+    assert len(stamps & clock) >= len(stamps) - 1  # only the tick from before the probe
 
     # the nodes' own clocks: /clock time with use_sim_time, wall time without
     idle = [_ns(m.header.stamp) for m in got["state"] if m.state == "idle"]
