@@ -19,8 +19,9 @@ COMPAT_PKGS := tf2_msgs control_msgs
 COMPAT_STAMPS := $(COMPAT_PKGS:%=$(STAMPS)/compat-%)
 PYTEST_ARGS ?=
 # Two workers (each claims its own ROS domain in test/conftest.py; loadfile keeps a module's
-# shared graph on one worker). Measured on a clean clone, load ~3 (session 5): 27.3 min for the
-# whole suite, serially 58 min (CI of stop 20). `make test PYTEST_XDIST=` runs it serially.
+# shared graph on one worker). Measured on a clean clone, load ~3: 27.3 min for the whole suite
+# (session 5), 15.3 min (927 tests, session 6); serially 58 min (CI of stop 20).
+# `make test PYTEST_XDIST=` runs it serially.
 PYTEST_XDIST ?= -n 2 --dist loadfile
 # This machine's environment sets PYTHONDONTWRITEBYTECODE=1: then every test process and every
 # node a test launches recompiles the package from source and pytest re-rewrites every test
