@@ -32,6 +32,7 @@ from grasp_nodes.experiments.sweep import (
     SweepError,
     SweepSpec,
     cell_success,
+    load_results,
     write_atomic,
 )
 
@@ -58,12 +59,7 @@ def load_preset_dir(preset_dir: Path, preset: pr.Preset) -> dict:
     conditions = []
     for c in preset.conditions:
         path = preset_dir / pr._slug(c.label) / RESULTS_FILE
-        res = None
-        if path.exists():
-            try:
-                res = json.loads(path.read_text())
-            except ValueError as exc:
-                raise ConfigError(f"cannot read sweep results {path}: {exc}") from exc
+        res = load_results(path) if path.exists() else None
         same = None
         if res is not None and quick is not None:
             same = res["sweep"] == pr.condition_spec(c, quick).to_dict()

@@ -37,6 +37,7 @@ from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS, HandContactDetector
 from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
+from grasp_nodes.core.param_schema import flatten_ros_params
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.nodes import contact_detector_tick as cd
@@ -254,16 +255,9 @@ def _yaml_params(path: Path, node: str) -> dict:
     """A node's ros__parameters from a config YAML, nested keys joined with dots."""
     doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
     flat: dict = {}
-
-    def walk(prefix: str, d: dict) -> None:
-        for k, v in d.items():
-            if isinstance(v, dict):
-                walk(f"{prefix}{k}.", v)
-            else:
-                flat[f"{prefix}{k}"] = v
-
     for key in (node, f"/**/{node}"):
-        walk("", (doc.get(key) or {}).get("ros__parameters", {}))
+        if doc.get(key):
+            flat.update(flatten_ros_params({key: doc[key]}, key))
     return flat
 
 
