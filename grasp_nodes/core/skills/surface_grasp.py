@@ -120,10 +120,11 @@ class SurfaceGrasp(DescendingIhySkill):
 
     def _on_lift_step(self, batch, contacts, t):
         self._maintain_contact(contacts)
-        stopped = self._fingers_stopped(proximal_angles(batch), t)
+        angles = proximal_angles(batch)
+        stopped = self._fingers_stopped(angles, t)
         if self.elapsed(t) >= self.p["wait_s"] and (
                 stopped or self.elapsed(t) >= self.p["wait_max_s"]):
-            angles, z = proximal_angles(batch), float(batch.arm_pose[2])
+            z = float(batch.arm_pose[2])
             rose = z - self.z_read >= RISE_FRACTION * self.p["step_m"]
             if self.angles is not None and angles and rose:
                 gain = [angles[k] - self.angles.get(k, -np.inf) for k in angles]
