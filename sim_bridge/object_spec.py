@@ -31,6 +31,7 @@ import numpy as np
 import pybullet as p  # its rotation maths only: the same matrices as the bodies it builds
 import yaml
 
+from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError, SpecError
 from grasp_nodes.core.yaml_load import safe_load
 
@@ -42,7 +43,7 @@ COMMON_KEYS = ("mass", "mu", *POSE_KEYS)
 DEFAULT_MASS = {"box": 0.2, "cylinder": 0.2, "sphere": 0.1, "mesh": 0.2}  # kg, when not given
 DEFAULT_MU = 0.5
 DEFAULT_RGBA = (0.90, 0.45, 0.10, 1.0)  # orange: far from the table colour (segmentation)
-DEFAULT_CATALOG = Path(__file__).resolve().parent.parent / "config" / "objects.yaml"
+DEFAULT_CATALOG = CONFIG_DIR / "objects.yaml"  # the source tree's, else the installed one
 
 @dataclass(frozen=True)
 class Part:
