@@ -172,7 +172,10 @@ class SimBridgeNode(Node):
         for note in skipped:
             self.get_logger().info(f"mesh_dirs entry skipped: {note}")
         self._pubs = self._make_publishers()
-        self._latest_cmd: ControlCmd | None = None
+        self._latest_cmd: tuple[int, ControlCmd] | None = None  # realtime: (epoch, command)
+        # realtime commands only swap _latest_cmd: under the world lock, which the stepping
+        # timer re-takes at once (Python locks are not fair), they arrived ~25 a second
+        self._cmd_lock = threading.Lock()
         self._waiting_tick: int | None = None
         self._last_tick_msg: SimTick | None = None
         self._last_sent: list = []
@@ -187,15 +190,18 @@ class SimBridgeNode(Node):
         self._wrench_batches = 0
         self._robot_state: rf.RobotState | None = None  # /joint_states + /tf messages
         self._world_lock = threading.RLock()  # ticks and judge vs a scene change's thread
-        world = MutuallyExclusiveCallbackGroup()
+        # one group per source, serialised by _world_lock (lockstep) or _cmd_lock (realtime):
+        # in one mutually exclusive group a timer that is always due (real-time pacing on a
+        # machine slower than real time) starved the command subscription
+        commands, ticks, judge = (MutuallyExclusiveCallbackGroup() for _ in range(3))
         scenes = MutuallyExclusiveCallbackGroup()  # one scene change at a time
         self._executor_gate = SceneChangeClient(self, ReentrantCallbackGroup(), stop_requested)
         self.create_subscription(ControlCommand, rc.TOPICS["command"], self._on_command,
-                                 SENSOR_QOS, callback_group=world)
+                                 SENSOR_QOS, callback_group=commands)
         self.create_service(LoadScene, "/sim/load_scene", self._on_load_scene,
                             callback_group=scenes)
         self.create_service(ResetScene, "/sim/reset", self._on_reset, callback_group=scenes)
-        self.create_service(JudgeTrial, "/sim/judge", self._on_judge, callback_group=world)
+        self.create_service(JudgeTrial, "/sim/judge", self._on_judge, callback_group=judge)
         self._judge = None
         p = self.get_parameter
         start = [float(v) for v in p("arm_start").value]
@@ -206,7 +212,7 @@ class SimBridgeNode(Node):
         # steady clock: this node *is* the ROS time source (/clock); with use_sim_time:=true
         # a timer on its own ROS clock would wait for a /clock only it publishes
         self._timer = wall_timer(self, self._timer_period(), self._on_timer,
-                                 callback_group=world)
+                                 callback_group=ticks)
         self.get_logger().info(
             f"sim_bridge up: hand={p('hand').value} object={p('object').value!r} "
             f"mount={p('mount').value} pacing={p('pacing').value} "
@@ -250,7 +256,8 @@ class SimBridgeNode(Node):
     def _begin_epoch(self) -> None:
         """Publish the scene's tick 0 (with a fresh image) and forget the old scene's state."""
         self._judge = TrialJudge(self.world) if self.world.obj is not None else None
-        self._latest_cmd = None
+        with self._cmd_lock:
+            self._latest_cmd = None
         self._waiting_tick = None
         self._next_camera_t = 0.0
         self._rt_origin = None
@@ -389,12 +396,13 @@ class SimBridgeNode(Node):
         except (ValueError, KeyError, IndexError) as exc:
             self.get_logger().warning(f"malformed command: {exc}", throttle_duration_sec=1.0)
             return
+        if self.get_parameter("pacing").value != "lockstep":
+            with self._cmd_lock:  # the epoch is checked where the command is used
+                self._latest_cmd = (int(msg.epoch), cmd)
+            return
         with self._world_lock:
             if int(msg.epoch) != self._epoch:
                 return  # an answer for a scene that is gone
-            if self.get_parameter("pacing").value != "lockstep":
-                self._latest_cmd = cmd
-                return
             if self._waiting_tick is None or cmd.tick != self._waiting_tick:
                 return  # a stale or early answer: lockstep only accepts the tick it announced
             self._waiting_tick = None
@@ -436,8 +444,10 @@ class SimBridgeNode(Node):
             self._rt_origin = (now, self.world.now)
             due = 1
         for _ in range(max(due, 0)):
-            cmd, self._latest_cmd = self._latest_cmd, None
-            self._step(cmd)
+            with self._cmd_lock:
+                latest, self._latest_cmd = self._latest_cmd, None
+            # an answer for a scene that is gone is dropped; None keeps the previous command
+            self._step(latest[1] if latest is not None and latest[0] == self._epoch else None)
 
     # ---- services --------------------------------------------------------------------------
     def _on_load_scene(self, request: LoadScene.Request, response: LoadScene.Response):

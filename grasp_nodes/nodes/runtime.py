@@ -101,19 +101,19 @@ def is_node_class(obj: Any) -> bool:
     return isinstance(obj, type) and issubclass(obj, Node)
 
 
-def make_executor(nodes: Sequence[Any] = ()) -> Any:
+def make_executor(nodes: Sequence[Any] = (), context: Any = None) -> Any:
     """The project's executor for ``nodes``: one EventsExecutor (the cheap one), unless a node
     blocks in a callback by design (NEEDS_MULTI_THREADED_EXECUTOR); the SingleThreadedExecutor
-    on an rclpy without the EventsExecutor."""
+    on an rclpy without the EventsExecutor. ``context``: rclpy's default when None."""
     if any(getattr(type(n), "NEEDS_MULTI_THREADED_EXECUTOR", False) for n in nodes):
-        return MultiThreadedExecutor(num_threads=MULTI_THREADED_WORKERS)
+        return MultiThreadedExecutor(num_threads=MULTI_THREADED_WORKERS, context=context)
     try:
         from rclpy.experimental import EventsExecutor  # optional: absent in older rclpy
     except ImportError:
         from rclpy.executors import SingleThreadedExecutor
 
-        return SingleThreadedExecutor()
-    return EventsExecutor()
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
 
 
 def service_remaps(args: Sequence[str], owner: str) -> list[str]:
