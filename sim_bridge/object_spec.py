@@ -33,6 +33,7 @@ import yaml
 
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError, SpecError
+from grasp_nodes.core.text_numbers import finite_number
 from grasp_nodes.core.yaml_load import safe_load
 
 PRIMITIVE_DIMS = {"box": ("x", "y", "z"), "cylinder": ("r", "h"), "sphere": ("r",)}
@@ -101,13 +102,7 @@ class ObjectSpec:
 
 
 def _number(key: str, text: str, spec: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise SpecError(f"{key}={text!r} in {spec!r} is not a number") from None
-    if not math.isfinite(value):
-        raise SpecError(f"{key}={text!r} in {spec!r} must be finite")
-    return value
+    return finite_number(text, f"{key} in {spec!r}", SpecError)
 
 
 def split_keys(body: str, spec: str) -> dict[str, str]:

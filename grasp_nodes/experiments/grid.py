@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.text_numbers import finite_number
 
 MAX_POINTS_PER_AXIS = 10_000
 MAX_GRID_POINTS = 200_000
@@ -62,13 +63,7 @@ def _split_unit(text: str, units: dict[str, float], default: str) -> tuple[str, 
 
 
 def _number(token: str, what: str, text: str) -> float:
-    try:
-        value = float(token)
-    except ValueError:
-        raise GridError(f"{what} range {text!r}: {token!r} is not a number") from None
-    if not math.isfinite(value):
-        raise GridError(f"{what} range {text!r}: {token!r} is not a finite number")
-    return value
+    return finite_number(token, f"{what} range {text!r}", GridError)
 
 
 def parse_range(text: str, name: str) -> Axis:
