@@ -29,7 +29,7 @@ PYTEST_XDIST ?= -n 2 --dist loadfile
 unexport PYTHONDONTWRITEBYTECODE
 DEMO_OUT ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: setup test test-unit test-integration demo bench lint lock clean
+.PHONY: setup chromium test test-unit test-integration demo bench lint lock clean
 
 setup: $(STAMPS)/editable
 
@@ -69,13 +69,33 @@ $(STAMPS)/editable: $(STAMPS)/interfaces $(COMPAT_STAMPS) setup.py setup.cfg pac
 	@cd / && $(CURDIR)/$(PY) -c "import grasp_nodes, sim_bridge"
 	@touch $@
 
-test: setup
+# Headless Chromium for the browser test of the reproduction report's index.html
+# (test/experiments/test_report_html.py): Debian's chromium-headless-shell without recommends
+# (18 packages, ~86 MB download; measured 53 s here at load ~5). Nothing to do once a chromium
+# is on PATH. If apt-get cannot install it (not root, no network) this says so and the test is
+# skipped with that reason; the rest of `make test` still runs.
+CHROMIUM_PKG := chromium-headless-shell
+APT_GET := $(if $(filter 0,$(shell id -u)),,sudo -n )apt-get
+chromium:
+	@if command -v chromium-headless-shell >/dev/null 2>&1 || command -v chromium >/dev/null 2>&1; then :; \
+	else \
+	  echo "[setup] installing $(CHROMIUM_PKG) (apt-get, for the report's browser test)"; \
+	  mkdir -p build; \
+	  { DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q --no-install-recommends $(CHROMIUM_PKG) || \
+	    { $(APT_GET) update -q && DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q --no-install-recommends $(CHROMIUM_PKG); }; \
+	  } > build/chromium-apt.log 2>&1 && echo "[setup] $$(chromium-headless-shell --version 2>/dev/null)" || \
+	  { tail -n 5 build/chromium-apt.log; \
+	    echo "[setup] WARNING: could not install $(CHROMIUM_PKG) with apt-get (build/chromium-apt.log);" \
+	         "test_index_html_renders_in_headless_chromium will be skipped"; }; \
+	fi
+
+test: setup chromium
 	@$(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 test-unit: setup
 	@$(PY) -m pytest -q -m unit $(PYTEST_XDIST) $(PYTEST_ARGS)
 
-test-integration: setup
+test-integration: setup chromium
 	@$(PY) -m pytest -q -m integration $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 demo: setup

@@ -11,6 +11,10 @@ It reads the result files alone (DIR/<preset>/preset.json and each condition's r
 as `presets.reproduce` writes them), so it can be re-made without re-running anything
 (`write_report(DIR)`); a preset not run (yet) gets a section saying so, and results whose sweep
 differs from the preset's protocol are flagged, never silently compared.
+
+Beside REPORT.md it writes DIR/index.html, the same report as a page a browser opens offline
+(grasp_nodes.experiments.report_html), and per preset a strip plot of the grasp forces
+(forces.png, grasp_nodes.experiments.force_plot) where its trials recorded any.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from grasp_nodes.experiments.sweep import (
 REPORT_FILE = "REPORT.md"
 PRESET_FILE = "preset.json"
 FIGURE_FILE = "comparison.png"
+FORCES_FILE = "forces.png"
 ALPHA = 0.05  # two-sided; the direction must also match the thesis'
 
 
@@ -204,7 +209,8 @@ def _protocol_line(c: pr.Condition, spec: SweepSpec, quick: bool) -> str:
             f"{g.size * spec.seeds} trials{' (quick grid)' if quick else ''}")
 
 
-def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None) -> str:
+def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
+            forces: str | None = None) -> str:
     lines = [f"## {preset.section}: {preset.title} (`{name}`)", "",
              f"**Thesis.** {preset.quote or preset.claim}", "",
              f"**Protocol.** {preset.source} {preset.derived}".rstrip()]
@@ -270,6 +276,13 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None) -> s
                   "intervals are wide; the thesis protocol is the run without --quick."]
     if figure:
         lines += ["", f"![{name}]({figure})"]
+    if forces:
+        lines += ["", "**Grasp forces** (the largest planar force of every trial; filled: held, "
+                  "hollow: failed; bar: median; shaded: the thesis' band where it gives one):",
+                  "", f"![{name} forces]({forces})"]
+    else:
+        lines += ["", "**Grasp forces:** no trial recorded one (the object was not on the F/T "
+                  "mount), so there is no force plot."]
     return "\n".join(lines) + "\n"
 
 
@@ -308,6 +321,40 @@ def _figure(preset_dir: Path, loaded: dict, rel: str) -> str | None:
     return f"{rel}/{FIGURE_FILE}"
 
 
+def _stale(path: Path, sources: list[Path]) -> bool:
+    return not path.exists() or any(p.stat().st_mtime > path.stat().st_mtime for p in sources)
+
+
+def _forces_figure(preset_dir: Path, preset: pr.Preset, loaded: dict, rel: str) -> str | None:
+    """The preset's force strip plot, (re)drawn when missing or older than its results;
+    None when a condition is not finished or no trial recorded a force."""
+    from grasp_nodes.experiments import force_plot
+
+    results = [d["results"] for d in loaded["conditions"]]
+    if any(r is None for r in results) or not force_plot.has_forces(results):
+        return None
+    path = preset_dir / FORCES_FILE
+    sources = [preset_dir / pr._slug(c.label) / RESULTS_FILE for c in preset.conditions]
+    if _stale(path, sources):
+        tmp = preset_dir / f".{FORCES_FILE}.tmp{os.getpid()}.png"
+        force_plot.plot_forces(results, tmp, [c.label for c in preset.conditions],
+                               [c.thesis.get("force") for c in preset.conditions],
+                               f"{preset.section}: {preset.title}")
+        os.replace(tmp, path)
+    return f"{rel}/{FORCES_FILE}"
+
+
+# Tables 3.1/3.2 (flexure joint-angle errors) are the thesis' calibration tables; no preset of
+# `grasp reproduce` runs a calibration, so the report says where they come from instead.
+CALIBRATION_NOTE = (
+    "## Calibration tables (thesis ch. 3, Tables 3.1/3.2)\n\n"
+    "None of the presets above runs a calibration, so this report has no calibration table. "
+    "The flexure joint-angle calibrations of ch. 3 (phototransistor and embedded-fibre "
+    "sensors, first-order fits, the tables' errors) are made by `grasp calibrate-flexure "
+    "--sensor phototransistor|fibre (--recording F | --simulate N)`, which prints the tables; "
+    "a ch. 3 preset running it would put them here.\n")
+
+
 def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
     out = Path(out_dir)
     names = list(pr.PRESETS) if names is None else names
@@ -323,17 +370,24 @@ def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
         pdir = out / name
         loaded = load_preset_dir(pdir, preset)
         fig = _figure(pdir, loaded, name) if pdir.exists() else None
-        lines.append(section(name, preset, loaded, fig))
+        forces = _forces_figure(pdir, preset, loaded, name) if pdir.exists() else None
+        lines.append(section(name, preset, loaded, fig, forces))
+    lines.append(CALIBRATION_NOTE)
     return "\n".join(lines)
 
 
 def write_report(out_dir: str | os.PathLike, names: list[str] | None = None) -> Path:
-    """(Re)write DIR/REPORT.md from the results under DIR; returns its path."""
+    """(Re)write DIR/REPORT.md and DIR/index.html (the same report as an offline page) from
+    the results under DIR; returns the path of REPORT.md."""
+    from grasp_nodes.experiments.report_html import write_html
+
     out = Path(out_dir)
     if not out.is_dir():
         raise ConfigError(f"{out} is not a directory of `grasp reproduce all` results")
     path = out / REPORT_FILE
-    write_atomic(path, build(out, names))
+    text = build(out, names)
+    write_atomic(path, text)
+    write_html(out, text, "Reproduction report: the thesis' experiments in simulation")
     return path
 
 
@@ -365,5 +419,5 @@ def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = Fa
     return report
 
 
-__all__ = ["REPORT_FILE", "build", "in_thesis_region", "load_preset_dir", "paired_direction",
-           "region_rates", "reproduce_all", "write_report"]
+__all__ = ["FORCES_FILE", "REPORT_FILE", "build", "in_thesis_region", "load_preset_dir",
+           "paired_direction", "region_rates", "reproduce_all", "write_report"]
