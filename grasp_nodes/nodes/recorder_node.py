@@ -19,6 +19,7 @@ import signal
 import sys
 import threading
 import time
+from collections import ChainMap
 from collections.abc import Sequence
 from functools import partial
 
@@ -29,8 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from grasp_nodes.bag import typestore
-from grasp_nodes.bag.errors import BagError, TopicFilterError, UnknownTypeError
+from grasp_nodes.bag.errors import BagError, TopicFilterError
 from grasp_nodes.bag.recorder import (
     INT64_MAX,
     BagWriter,
@@ -43,6 +43,7 @@ from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.dds import localhost_dds_env
 from grasp_nodes.nodes.bag_node_args import add_record_arguments, bag_node_main
 from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor, matching_qos
+from grasp_nodes.nodes.topic_discovery import new_topics
 
 # Reader queue per topic. Messages wait here (taken by DDS, not yet by the callback) whenever
 # the recorder's Python thread falls behind; a KEEP_LAST queue that overflows drops its oldest
@@ -106,20 +107,12 @@ class RecorderNode(Node):
         self._timer = self.create_timer(discovery_period_s, self._discover)
 
     def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self.skipped or not self.selection.matches(topic):
-                continue
-            if len(types) != 1:
-                self._skip(topic, f"has several types {types}")
-                continue
-            publishers = self.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue  # QoS unknown until someone publishes; retry next pass
-            offered = [p.qos_profile for p in publishers]
+        for new in new_topics(self, ChainMap(self._subs, self.skipped), self.selection.matches,
+                              self._skip):
+            topic = new.name
             try:
-                msg_class = typestore.message_class(types[0])
-                self.writer.add_topic(topic, types[0], [qos_to_dict(q) for q in offered])
-            except (UnknownTypeError, BagError) as exc:
+                self.writer.add_topic(topic, new.msgtype, [qos_to_dict(q) for q in new.offered])
+            except BagError as exc:  # e.g. no .msg definition to embed
                 self._skip(topic, str(exc))
                 continue
             self.received[topic] = 0
@@ -127,9 +120,9 @@ class RecorderNode(Node):
             self.lost[topic] = 0
             events = SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic))
             self._subs[topic] = self.create_subscription(
-                msg_class, topic, partial(self._on_message, topic), adapted_qos(offered),
+                new.msg_class, topic, partial(self._on_message, topic), adapted_qos(new.offered),
                 event_callbacks=events, raw=True)
-            self._unmatched[topic] = types[0]
+            self._unmatched[topic] = new.msgtype
         self._announce_matched()
 
     def _announce_matched(self) -> None:

@@ -38,18 +38,19 @@ import os
 import re
 import threading
 import time
+from collections import ChainMap
 from functools import partial
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
-from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import UnknownTypeError
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import matching_qos, node_main
+from grasp_nodes.nodes.topic_discovery import new_topics
 from grasp_nodes.viz.server import (
     DEFAULT_BACKLOG,
     DEFAULT_HOST,
@@ -140,36 +141,28 @@ class VizBridgeNode(Node):
 
     def _discover(self) -> None:
         self._discover_services()
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self.skipped:
-                continue
-            if self._exclude is not None and self._exclude.search(topic):
-                self.skipped[topic] = "excluded"
-                continue
-            if len(types) != 1:
-                self._skip(topic, f"has several types {types}")
-                continue
-            publishers = self.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue  # QoS unknown until someone publishes
-            msgtype = types[0]
+        for new in new_topics(self, ChainMap(self._subs, self.skipped), self._relayed_topic,
+                              self._skip):
+            topic, msgtype = new.name, new.msgtype
             try:
-                msg_class = typestore.message_class(msgtype)
                 channel = self.server.ros_channel(topic, msgtype)
             except UnknownTypeError as exc:
                 self._skip(topic, str(exc))
                 continue
             batch = msgtype in BATCH_TYPES
             if batch:
-                self._classes[topic] = msg_class
+                self._classes[topic] = new.msg_class
             self.relayed[topic] = 0
-            qos = relay_qos([i.qos_profile for i in publishers])
+            qos = relay_qos(new.offered)
             if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
                 callback = partial(self._on_latched, topic)
             else:
                 callback = partial(self._on_message, topic, msgtype, channel, batch)
-            self._subs[topic] = self.create_subscription(msg_class, topic, callback, qos,
+            self._subs[topic] = self.create_subscription(new.msg_class, topic, callback, qos,
                                                          raw=True)
+
+    def _relayed_topic(self, topic: str) -> bool:
+        return self._exclude is None or not self._exclude.search(topic)
 
     def _discover_services(self) -> None:
         if self._services_re is None:
