@@ -55,6 +55,7 @@ contact_detector:
       wall_error_s: 2.0            # wall-time silence -> ERROR on /diagnostics
     diagnostics_period_s: 0.5
     frame_id: hand
+    frame_prefix: ""           # before frame_id ('left/'); graph.yaml: the namespace
     flexure_calibration_file: ""   # "" = config/flexure_calibration.yaml
     qos_depth: 100
     qos_reliable: true

@@ -31,31 +31,43 @@ arguments:
     default: false
     choices: [true, false]
     description: every node's ROS clock follows the simulator's /clock
+  namespace:
+    default: ""
+    description: "every node's namespace ('' = none; left -> /left/sim/tick, /left/skills/...)
+      and its frame_prefix (left -> left/world); /clock, /tf, /tf_static, /diagnostics stay
+      global (docs/design.md \"Names\")"
 nodes:
   - name: sim_bridge
     entry: sim_bridge.node:main
+    namespace: $(var namespace)
     parameters:
       - sim_bridge.yaml
       - {hand: $(var hand), object: $(var object), mount: $(var mount), pacing: $(var pacing),
-         use_sim_time: $(var use_sim_time)}
+         use_sim_time: $(var use_sim_time), frame_prefix: $(var namespace)}
     required: true
-    wait_for:
-      topics: [/sim/tick, /clock, /hand/piezo, /hand/taxels]
+    wait_for:  # relative names: in the node's namespace
+      topics: [sim/tick, /clock, hand/piezo, hand/taxels]
   - name: contact_detector
     entry: grasp_nodes.nodes.contact_detector_node:main
-    parameters: [contact_detector.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
+    namespace: $(var namespace)
+    parameters: [contact_detector.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time),
+                                         frame_prefix: $(var namespace)}]
     required: true
     wait_for:
-      topics: [/contacts]
+      topics: [contacts]
   - name: space_sweeper
     entry: grasp_nodes.nodes.space_sweeper_node:main
-    parameters: [space_sweeper.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
+    namespace: $(var namespace)
+    parameters: [space_sweeper.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time),
+                                      frame_prefix: $(var namespace)}]
     required: true
     wait_for:
-      topics: [/map/snapshot]
+      topics: [map/snapshot]
   - name: skill_executor
     entry: grasp_nodes.nodes.skill_executor_node:main
-    parameters: [skill_executor.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time)}]
+    namespace: $(var namespace)
+    parameters: [skill_executor.yaml, {hand: $(var hand), use_sim_time: $(var use_sim_time),
+                                       frame_prefix: $(var namespace)}]
     required: true
     wait_for:
-      topics: [/skills/state, /control/command]
+      topics: [skills/state, control/command]

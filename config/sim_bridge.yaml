@@ -1,6 +1,6 @@
 # sim_bridge node parameters (sim_bridge/node.py). Physics/sensor figures: config/sim.yaml,
 # config/hands/<hand>.yaml, config/objects.yaml.
-sim_bridge:
+/**/sim_bridge:  # in any namespace (docs/design.md "Names")
   ros__parameters:
     hand: ihy                # sdm | ihy | test_finger (+ _stiff)
     object: allen_wrench     # §6.3.1 template object of the surface grasp
@@ -22,3 +22,4 @@ sim_bridge:
                                    # what a real arm reports) | true (where the arm is)
     robot_state_decimation: 1      # /joint_states + /tf every N control ticks
     wrench_stamped_decimation: 1   # /mount/wrench_stamped (last sample) every N F/T batches
+    frame_prefix: ""               # before every frame id ('left/'); graph.yaml: the namespace

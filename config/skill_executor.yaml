@@ -1,7 +1,7 @@
 # skill_executor node parameters (grasp_nodes/nodes/skill_executor_node.py).
 # Skill parameters themselves are declared per skill (grasp skills --json) and overridden per
 # request (RunSkill.param_names / param_values).
-skill_executor:
+/**/skill_executor:  # in any namespace (docs/design.md "Names")
   ros__parameters:
     hand: ihy                      # must match sim_bridge's hand
     answer_when_idle: true         # hold commands while idle (false: trial scripts, lockstep)
@@ -19,6 +19,7 @@ skill_executor:
     perception.image_wait_s: 30.0      # wall s an empty request waits for the first overhead image
     perception.seed: 0
     action_feedback_every: 10          # action feedback every 10 control ticks (10 Hz)
+    frame_prefix: ""                   # the simulator's ('left/'); graph.yaml: the namespace
     gripper.rate_m_s: 0.01             # GripperCommand (docs/design.md): tendon travel rate
     gripper.squeeze_rate_m_s: 0.002    # ... after a finger's contact, until max_effort
     gripper.settle_s: 0.3              # ... wait after every finger stopped

@@ -1,5 +1,5 @@
 # space_sweeper node (grasp_nodes/nodes/space_sweeper_node.py), thesis §4.3.
-space_sweeper:
+/**/space_sweeper:  # in any namespace (docs/design.md "Names")
   ros__parameters:
     hand: test_finger              # §4.3.4 two-link compliant finger; other hands: first finger
     dims: 2                        # 2 = quadtree (§4.3.4), 3 = octree
@@ -11,5 +11,6 @@ space_sweeper:
     publish_rate_hz: 2.0           # /map/* rate (low: RViz/Foxglove)
     contact_wait_ticks: 5          # ticks a tick waits for its /contacts before mapped without
     frame_id: world
+    frame_prefix: ""               # before frame_id ('left/'); graph.yaml: the namespace
     maps_dir: runs/maps            # save_map/load_map name files relative to this (read-only;
                                    # relative to the working directory, created at start)

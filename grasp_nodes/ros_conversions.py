@@ -42,7 +42,12 @@ from grasp_nodes.core.hand_port import (
     SampleBatch,
     SensorBatch,
 )
+from grasp_nodes.core.ros_names import relative
 
+# Stream keys: each stream's topic name in a graph without a namespace. They name the streams
+# in SimTick.topics/message_counts, in /contacts' stale_inputs and in bags' readers, so they
+# stay these strings whatever the graph's namespace; nodes create their endpoints on the
+# relative name (`wire`), which resolves in the node's namespace (core/ros_names.py).
 TOPICS = {
     "piezo": "/hand/piezo",
     "taxels": "/hand/taxels",
@@ -56,6 +61,13 @@ TOPICS = {
     "command": "/control/command",
     "contacts": "/contacts",
 }
+
+
+def wire(kind: str) -> str:
+    """The relative topic name a node subscribes/publishes stream `kind` on ('hand/piezo')."""
+    return relative(TOPICS[kind])
+
+
 WRENCH_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 

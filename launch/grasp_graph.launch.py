@@ -7,7 +7,8 @@ Nodes, parameters and arguments come from config/graph.yaml, read by the same re
 the same parameters (test/launch/test_launch_api.py compares them). On machines without
 launch_ros use `grasp launch hand:=sdm object:=pvc_tube` instead.
 
-Arguments: those config/graph.yaml declares (hand, object, mount, pacing, use_sim_time) and
+Arguments: those config/graph.yaml declares (hand, object, mount, pacing, use_sim_time,
+namespace: every node's namespace and frame_prefix, docs/design.md "Names") and
 the launchers' own (grasp_nodes.launch.arguments.LAUNCHER_ARGUMENTS): record:=DIR also runs
 bag_recorder into DIR, viz:=true the Foxglove server viz_bridge (not required). A required
 node's exit shuts the whole graph down, as `grasp launch` does.
@@ -28,6 +29,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.ros_names import normalise_namespace
 from grasp_nodes.launch.arguments import LAUNCHER_ARGUMENTS
 from grasp_nodes.launch.graph import load_graph
 from grasp_nodes.node_catalog import NODE_EXECUTABLES
@@ -84,11 +86,13 @@ def launch_graph(context, *_args, **_kwargs):
     if LaunchConfiguration("viz").perform(context) == "true":
         from grasp_nodes.cli.viz_cli import viz_node_spec  # not required: never stops the graph
 
-        actions.append(node_action(viz_node_spec()))
+        actions.append(node_action(viz_node_spec(namespace=values.get("namespace", ""))))
     record = LaunchConfiguration("record").perform(context)
     if record:
+        ns = normalise_namespace(values.get("namespace", ""))  # beside the graph's nodes
         actions.append(Node(package=PACKAGE, executable="bag_recorder", name="bag_recorder",
-                            arguments=["-o", record], output="screen"))
+                            arguments=["-o", record], output="screen",
+                            **({"namespace": ns} if ns else {})))
     return actions
 
 

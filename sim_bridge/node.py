@@ -12,6 +12,10 @@ Pacing (parameter `pacing`):
 - `realtime`: one tick every control_period / real_time_factor of wall time, with the latest
   command (hold if none).
 
+Names (docs/design.md "Names"): every topic and service is relative, so `namespace:=left`
+moves them all to /left/...; /clock, /tf and /tf_static stay global, and every frame id gets
+the `frame_prefix` parameter in front. Below, names are given as they are without a namespace.
+
 Services: /sim/load_scene (grasp_interfaces/LoadScene), /sim/reset (grasp_interfaces/
 ResetScene), and the lab's judgement /sim/judge (grasp_interfaces/JudgeTrial: ground truth —
 lifted out of the mount, held through 3 s of shaking — for trial scripts only; no node of the
@@ -69,6 +73,7 @@ from grasp_nodes.core.hand_port import ControlCmd, SampleBatch, SensorBatch
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
 from grasp_nodes.core.planar_orientation import planar_yaw
+from grasp_nodes.core.ros_names import frame_prefix
 from grasp_nodes.nodes import robot_frames as rf
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main, stop_requested, wall_timer
@@ -136,6 +141,10 @@ PARAMS = ParamSchema("sim_bridge", (
     ParamSpec("wrench_stamped_decimation", 1,
               "publish /mount/wrench_stamped (last sample of the batch) every N F/T batches",
               lo=1, hi=1000),
+    ParamSpec("frame_prefix", "",
+              "prefix of every TF frame id this node publishes ('left/'; robot_state_publisher's "
+              "frame_prefix), so that two hands on one /tf do not collide; '' = none. The "
+              "graph gives it its namespace (config/graph.yaml)", read_only=True),
     ParamSpec("mesh_dirs", ["runs/meshes"],
               "directories a scene's mesh:path= / compound:path= names a file in (relative to "
               "the working directory; catalog objects keep their own files)", read_only=True),
@@ -172,6 +181,8 @@ class SimBridgeNode(Node):
         for note in skipped:
             self.get_logger().info(f"mesh_dirs entry skipped: {note}")
         self._pubs = self._make_publishers()
+        # every frame id this node sends (headers and TF) is prefixed: two hands share /tf
+        self._prefix = frame_prefix(str(self.get_parameter("frame_prefix").value))
         self._latest_cmd: tuple[int, ControlCmd] | None = None  # realtime: (epoch, command)
         # realtime commands only swap _latest_cmd: under the world lock, which the stepping
         # timer re-takes at once (Python locks are not fair), they arrived ~25 a second
@@ -196,12 +207,13 @@ class SimBridgeNode(Node):
         commands, ticks, judge = (MutuallyExclusiveCallbackGroup() for _ in range(3))
         scenes = MutuallyExclusiveCallbackGroup()  # one scene change at a time
         self._executor_gate = SceneChangeClient(self, ReentrantCallbackGroup(), stop_requested)
-        self.create_subscription(ControlCommand, rc.TOPICS["command"], self._on_command,
+        self.create_subscription(ControlCommand, rc.wire("command"), self._on_command,
                                  SENSOR_QOS, callback_group=commands)
-        self.create_service(LoadScene, "/sim/load_scene", self._on_load_scene,
+        # relative names (in the node's namespace); /clock, /tf, /tf_static stay global
+        self.create_service(LoadScene, "sim/load_scene", self._on_load_scene,
                             callback_group=scenes)
-        self.create_service(ResetScene, "/sim/reset", self._on_reset, callback_group=scenes)
-        self.create_service(JudgeTrial, "/sim/judge", self._on_judge, callback_group=judge)
+        self.create_service(ResetScene, "sim/reset", self._on_reset, callback_group=scenes)
+        self.create_service(JudgeTrial, "sim/judge", self._on_judge, callback_group=judge)
         self._judge = None
         p = self.get_parameter
         start = [float(v) for v in p("arm_start").value]
@@ -222,17 +234,17 @@ class SimBridgeNode(Node):
     # ---- set-up ---------------------------------------------------------------------------
     def _make_publishers(self) -> dict:
         types = rc.message_types()
-        pubs = {k: self.create_publisher(t, rc.TOPICS[k], SENSOR_QOS) for k, t in types.items()}
+        pubs = {k: self.create_publisher(t, rc.wire(k), SENSOR_QOS) for k, t in types.items()}
         pubs["clock"] = self.create_publisher(Clock, "/clock", 10)
-        pubs["image"] = self.create_publisher(Image, "/camera/overhead/image_raw", 2)
-        pubs["camera_info"] = self.create_publisher(CameraInfo, "/camera/overhead/camera_info",
+        pubs["image"] = self.create_publisher(Image, "camera/overhead/image_raw", 2)
+        pubs["camera_info"] = self.create_publisher(CameraInfo, "camera/overhead/camera_info",
                                                     2)
-        pubs["robot_description"] = self.create_publisher(String, "/robot_description",
+        pubs["robot_description"] = self.create_publisher(String, "robot_description",
                                                           rf.LATCHED_QOS)
-        pubs["joint_states"] = self.create_publisher(JointState, "/joint_states", 10)
+        pubs["joint_states"] = self.create_publisher(JointState, "joint_states", 10)
         pubs["tf"] = self.create_publisher(TFMessage, "/tf", rf.TF_QOS)
         pubs["tf_static"] = self.create_publisher(TFMessage, "/tf_static", rf.LATCHED_QOS)
-        pubs["wrench_stamped"] = self.create_publisher(WrenchStamped, "/mount/wrench_stamped",
+        pubs["wrench_stamped"] = self.create_publisher(WrenchStamped, "mount/wrench_stamped",
                                                        10)
         return pubs
 
@@ -279,6 +291,8 @@ class SimBridgeNode(Node):
         sent: list[tuple[str, object]] = []
 
         def pub(kind: str, msg) -> None:
+            if self._prefix and msg.header.frame_id:
+                msg.header.frame_id = self._prefix + msg.header.frame_id
             self._pubs[kind].publish(rc.shift_stamp(msg, e0))  # epoch time -> ROS time
             sent.append((kind, msg))
             counts[rc.TOPICS[kind]] = counts.get(rc.TOPICS[kind], 0) + 1
@@ -299,7 +313,8 @@ class SimBridgeNode(Node):
             pub("wrench", rc.wrench_msg(batch.wrench))
             decimation = int(self.get_parameter("wrench_stamped_decimation").value)
             if self._wrench_batches % decimation == 0:  # not counted: no tick waits on it
-                self._pubs["wrench_stamped"].publish(last_wrench_msg(batch.wrench, e0))
+                self._pubs["wrench_stamped"].publish(
+                    last_wrench_msg(batch.wrench, e0, self._prefix + "mount"))
             self._wrench_batches += 1
         if batch.arm_pose is not None:
             pub("arm_pose", rc.arm_pose_msg(batch.arm_pose, batch.t))
@@ -333,8 +348,9 @@ class SimBridgeNode(Node):
             center_xy=(0.0, 0.0), height_m=self.get_parameter("camera_height_m").value,
             width_px=w, height_px=h)
         stamp = rc.to_time(t, self._epoch_start_sec)
-        sent = [("image", rc.image_msg(rgb, stamp)), ("camera_info", rc.camera_info_msg(intr,
-                                                                                      stamp))]
+        camera = self._prefix + rc.CAMERA_FRAME
+        sent = [("image", rc.image_msg(rgb, stamp, camera)),
+                ("camera_info", rc.camera_info_msg(intr, stamp, camera))]
         for kind, msg in sent:
             self._pubs[kind].publish(msg)
         camera_xyz = tuple(float(v) for v in intr["camera_xyz"])
@@ -351,7 +367,7 @@ class SimBridgeNode(Node):
         if batch.tick % int(self.get_parameter("robot_state_decimation").value):
             return
         if self._robot_state is None or self._robot_state.model is not self.world.robot:
-            self._robot_state = rf.RobotState(self.world.robot)  # a new scene's robot
+            self._robot_state = rf.RobotState(self.world.robot, self._prefix)  # a new robot
         state = self._robot_state
         state.update(self.world.joint_positions(self.get_parameter("tf_arm_pose").value),
                      rc.to_time(batch.t, e0))
@@ -363,15 +379,17 @@ class SimBridgeNode(Node):
         gets only the last one): world -> arm_base (the arm's base is the world origin), the
         robot's fixed joints, the scene's table and mount, the overhead camera."""
         stamp = rc.to_time(0.0, e0)
-        robot_fixed = rf.RobotState(self.world.robot).fixed_transforms(stamp)
-        frames = [rf.transform_msg(rf.WORLD, self.world.robot.root, np.eye(4), stamp)]
+        p = self._prefix
+        robot_fixed = rf.RobotState(self.world.robot, p).fixed_transforms(stamp)
+        world = p + rf.WORLD
+        frames = [rf.transform_msg(world, p + self.world.robot.root, np.eye(4), stamp)]
         for name, pose in self.world.scene_frames().items():
-            frames.append(rf.transform_msg(rf.WORLD, name, pose, stamp))
+            frames.append(rf.transform_msg(world, p + name, pose, stamp))
         if self._camera_xyz is not None:
             pose = np.eye(4)
             pose[:3, :3] = STRAIGHT_DOWN_ROTATION  # core/pinhole.py
             pose[:3, 3] = self._camera_xyz
-            frames.append(rf.transform_msg(rf.WORLD, rc.CAMERA_FRAME, pose, stamp))
+            frames.append(rf.transform_msg(world, p + rc.CAMERA_FRAME, pose, stamp))
         self._pubs["tf_static"].publish(rf.static_tf([*frames, *robot_fixed]))
         self._static_due = False
 

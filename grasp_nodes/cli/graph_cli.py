@@ -80,7 +80,8 @@ def launch_request(items: list[str], record: str | None = None, viz_port: int | 
     if viz_port is not None:
         from grasp_nodes.cli.viz_cli import viz_node_spec
 
-        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node_spec(port=viz_port)))
+        viz = viz_node_spec(port=viz_port, namespace=graph.argument_values.get("namespace", ""))
+        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz))
     return graph, record, viz_port
 
 
@@ -103,7 +104,8 @@ def _launch(args: argparse.Namespace) -> int:
     if record:
         from grasp_nodes.launch.recording import recorder_on_ready
 
-        on_ready = recorder_on_ready(record, {"command": "grasp launch"})
+        on_ready = recorder_on_ready(record, {"command": "grasp launch"},
+                                     graph.argument_values.get("namespace", ""))
     return run(graph, composed=args.composed, ready_timeout=args.ready_timeout,
                on_ready=on_ready)
 

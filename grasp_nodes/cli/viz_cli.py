@@ -32,15 +32,17 @@ def add_viz_subcommands(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_viz)
 
 
-def viz_node_spec(host: str = "127.0.0.1", port: int = 8765):
-    """The viz_bridge node as `grasp launch --viz` adds it to a graph (not required: a viewer
-    server that cannot start or dies never stops the graph)."""
+def viz_node_spec(host: str = "127.0.0.1", port: int = 8765, namespace: str = ""):
+    """The viz_bridge node as `grasp launch --viz` adds it to a graph, in the graph's
+    `namespace` (not required: a viewer server that cannot start or dies never stops the
+    graph)."""
     from grasp_nodes.launch import NodeSpec
     from grasp_nodes.viz.server import ServerOptions
 
     ServerOptions(host=host, port=port)  # refuse a bad address before anything starts
     return NodeSpec("viz_bridge", "grasp_nodes.nodes.viz_bridge_node:main",
-                    parameters={"host": host, "port": port}, required=False)
+                    namespace=namespace, parameters={"host": host, "port": port},
+                    required=False)
 
 
 def _viz(args: argparse.Namespace) -> int:

@@ -1,7 +1,7 @@
 """Launch arguments: `name:=value` on the command line, declared once in the graph file.
 
 A graph file may declare arguments and use them, as whole values, in its inline parameters
-with the launch_ros substitution syntax:
+and a node's `namespace` with the launch_ros substitution syntax:
 
     arguments:
       hand: {default: ihy, choices: [sdm, ihy], description: the simulated hand}
@@ -154,6 +154,20 @@ def substitute(params: Mapping[str, Any], values: Mapping[str, str], where: str
         else:
             out[key] = _substitute_one(value, values, f"{where}.{key}")
     return out
+
+
+def substitute_text(value: str, values: Mapping[str, str], where: str) -> str:
+    """A text field (a node's namespace) with a whole-value `$(var name)` replaced by the
+    argument's text as given (not YAML-typed: a namespace is a name, never a number)."""
+    if "$(" not in value:
+        return value
+    match = _VAR_RE.match(value.strip())
+    if match is None:
+        raise ConfigError(f"{where}: {value!r}: only a whole value '$(var NAME)' is substituted")
+    if match.group(1) not in values:
+        raise ConfigError(f"{where}: {value!r} names an undeclared argument "
+                          f"{match.group(1)!r} (declare it under 'arguments')")
+    return values[match.group(1)]
 
 
 def _substitute_one(value: Any, values: Mapping[str, str], where: str) -> Any:

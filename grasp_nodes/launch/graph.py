@@ -10,7 +10,7 @@ A graph file (`config/graph.yaml`) has this shape; every key except `nodes` and 
     nodes:
       - name: contact_detector                    # ROS node name (remaps __node)
         entry: grasp_nodes.nodes.contact_detector_node:main
-        namespace: ""                             # "" or "/a/b" (remaps __ns)
+        namespace: ""                             # "", "/a/b" or $(var x) (remaps __ns)
         parameters:                               # param files (relative to this file) and/or
           - contact_detector.yaml                 # inline dicts; applied in order, later wins
           - {piezo_threshold_v: 0.2, hand: $(var hand)}   # $(var x): argument x's value
@@ -45,6 +45,7 @@ from grasp_nodes.launch.arguments import (
     arguments_from_dict,
     resolve_values,
     substitute,
+    substitute_text,
 )
 
 MAX_DOMAIN_ID = 232  # Fast DDS: highest domain whose RTPS ports fit below 65535
@@ -239,6 +240,7 @@ def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
     namespace = item.get("namespace") or ""
     if not isinstance(namespace, str):
         raise ConfigError(f"{where}: namespace must be a string")
+    namespace = substitute_text(namespace, values, f"{where}: namespace")
     inline, files = _parse_parameters(item.get("parameters"), where, base_dir, check_files)
     inline = substitute(inline, values, f"{where}: parameters")
     remaps = item.get("remaps") or {}

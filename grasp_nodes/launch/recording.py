@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 from grasp_nodes.core.errors import GraspNodesError
+from grasp_nodes.core.ros_names import in_namespace
 from grasp_nodes.launch.environment import child_env
 
 STOP_GRACE_S = 15.0
@@ -46,12 +47,13 @@ class GraphRecorder:
 
     def wait_recording(self, topics: Iterable[str] = ("/sim/tick", "/control/command",
                                                       "/contacts"),
-                       timeout_s: float = 30.0) -> None:
-        """Block until the recorder has subscribed `topics` (its "recording <topic>" lines).
+                       timeout_s: float = 30.0, namespace: str = "") -> None:
+        """Block until the recorder has subscribed `topics` (the graph's names, joined to its
+        `namespace`; its "recording <topic>" lines).
 
         A lockstep simulator re-sends its waiting tick, so nothing is lost before this returns.
         """
-        wanted = set(topics)
+        wanted = {in_namespace(t, namespace) for t in topics}
         deadline = time.monotonic() + timeout_s
         with self._new_line:
             while True:
@@ -82,13 +84,14 @@ class GraphRecorder:
         return self.proc.returncode
 
 
-def recorder_on_ready(output: str | Path, metadata: Mapping[str, str] | None = None
-                      ) -> Callable:
-    """An `on_ready` hook for `grasp_nodes.launch.run` that records the graph to `output`."""
+def recorder_on_ready(output: str | Path, metadata: Mapping[str, str] | None = None,
+                      namespace: str = "") -> Callable:
+    """An `on_ready` hook for `grasp_nodes.launch.run` that records the graph (in
+    `namespace`) to `output`; every topic of the domain is recorded (rosbag2's --all)."""
 
     def on_ready(running) -> Callable[[], None]:
         recorder = GraphRecorder(output, running.domain_id, metadata, running.log.say)
-        recorder.wait_recording()
+        recorder.wait_recording(namespace=namespace)
         return recorder.stop
 
     return on_ready

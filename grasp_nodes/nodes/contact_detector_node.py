@@ -56,6 +56,7 @@ from grasp_nodes.core.contact_fusion import (
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
 from grasp_nodes.core.hand_port import SensorBatch
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
+from grasp_nodes.core.ros_names import frame_prefix
 from grasp_nodes.nodes.contact_detector_tick import (
     DETECTOR_ERRORS,
     INPUT_ERRORS,
@@ -73,9 +74,7 @@ from grasp_nodes.nodes.contact_detector_tick import (
 )
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main, wall_timer
-from grasp_nodes.ros_conversions import (
-    TOPICS,
-)
+from grasp_nodes.ros_conversions import TOPICS, wire
 
 TICK_SOURCES = ("sim_tick", "timer")
 TIMER_BUFFER = 200  # messages per kind held between two timer ticks (bounded)
@@ -102,6 +101,8 @@ PARAMS = ParamSchema("contact_detector", (
               read_only=True),
     ParamSpec("frame_id", "hand", "frame_id of /contacts and /hand/joint_angles",
               read_only=True),
+    ParamSpec("frame_prefix", "", "put before frame_id ('left/', robot_state_publisher's "
+              "frame_prefix): the graph's namespace, so two hands' frames differ", read_only=True),
     ParamSpec("flexure_calibration_file", "", "flexure calibration YAML ('' = config/"
               "flexure_calibration.yaml)", read_only=True),
     ParamSpec("qos_depth", 100, "history depth of the sensor subscriptions", lo=1, hi=10000,
@@ -138,20 +139,21 @@ class ContactDetectorNode(Node):
         self._buffers = {k: deque(maxlen=TIMER_BUFFER) for k in KINDS}
         self._assembler = OverdueTickAssembler(set(KINDS), accept=self._accept_for_hand)
 
-        frame = str(self._p("frame_id"))
+        frame = frame_prefix(str(self._p("frame_prefix"))) + str(self._p("frame_id"))
         self._frame = frame
-        self._contacts_pub = self.create_publisher(ContactState, TOPICS["contacts"], 10)
-        self._angles_pub = self.create_publisher(JointState, "/hand/joint_angles", 10)
+        # relative names (the node's namespace); /diagnostics is global by ROS convention
+        self._contacts_pub = self.create_publisher(ContactState, wire("contacts"), 10)
+        self._angles_pub = self.create_publisher(JointState, "hand/joint_angles", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=int(self._p("qos_depth")),
             reliability=ReliabilityPolicy.RELIABLE if self._p("qos_reliable")
             else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
         for kind in KINDS:
-            self.create_subscription(MSG_TYPES[kind], TOPICS[kind],
+            self.create_subscription(MSG_TYPES[kind], wire(kind),
                                      lambda msg, k=kind: self._on_sensor(k, msg), qos)
         if self.tick_source == "sim_tick":
-            self.create_subscription(SimTick, TOPICS["tick"], self._on_tick, qos)
+            self.create_subscription(SimTick, wire("tick"), self._on_tick, qos)
             # steady clock (tick_timeout_s is wall time): releases a tick a stalled simulator
             # left incomplete, also with use_sim_time:=true and /clock stopped (issue #16)
             wall_timer(self, 0.05, self._release_overdue)

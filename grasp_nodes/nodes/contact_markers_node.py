@@ -37,6 +37,7 @@ from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_description import hand_info, load_hand_description, split_hand_name
 from grasp_nodes.core.hand_port import HandInfo
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
+from grasp_nodes.core.ros_names import frame_prefix
 from grasp_nodes.nodes.contact_msgs import sources_from_mask
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
@@ -52,6 +53,8 @@ _SCALE = DisplayScale()  # the drawing defaults live with the drawing rules
 PARAMS = ParamSchema("contact_markers", (
     ParamSpec("hand", "ihy", "hand at start (sdm | ihy | test_finger, + _stiff); then "
               "SimTick.hand"),
+    ParamSpec("frame_prefix", "", "put before every link frame ('left/', robot_state_publisher's "
+              "frame_prefix): the same as the simulator's", read_only=True),
     ParamSpec("publish_every", 5, "draw every N-th /contacts and /hand/taxels message",
               lo=1, hi=1000),
     ParamSpec("min_size_m", _SCALE.min_size_m, "contact sphere at no/unknown force, m",
@@ -82,11 +85,13 @@ class ContactMarkersNode(Node):
         self._zero = TaxelZero()
         self._seen = {"contacts": 0, "taxels": 0}
         self.dropped = 0  # messages that could not be drawn (unknown hand, bad numbers)
-        self._contact_pub = self.create_publisher(MarkerArray, "/contacts/markers", 5)
-        self._taxel_pub = self.create_publisher(MarkerArray, "/hand/taxels/markers", 5)
-        self.create_subscription(ContactState, "/contacts", self._on_contacts, INPUT_QOS)
-        self.create_subscription(TaxelArray, "/hand/taxels", self._on_taxels, INPUT_QOS)
-        self.create_subscription(SimTick, "/sim/tick", self._on_tick, INPUT_QOS)
+        self._prefix = frame_prefix(str(self.get_parameter("frame_prefix").value))
+        # relative names: they resolve in the node's namespace (design.md "Names")
+        self._contact_pub = self.create_publisher(MarkerArray, "contacts/markers", 5)
+        self._taxel_pub = self.create_publisher(MarkerArray, "hand/taxels/markers", 5)
+        self.create_subscription(ContactState, "contacts", self._on_contacts, INPUT_QOS)
+        self.create_subscription(TaxelArray, "hand/taxels", self._on_taxels, INPUT_QOS)
+        self.create_subscription(SimTick, "sim/tick", self._on_tick, INPUT_QOS)
 
     # ---- inputs ----------------------------------------------------------------------------
     def _set_hand(self, name: str) -> None:
@@ -130,7 +135,7 @@ class ContactMarkersNode(Node):
         for k, lk in enumerate(msg.links):
             if not lk.in_contact or lk.link_name not in lengths:
                 continue
-            m = self._marker("contacts", k, lk.link_name, msg.header.stamp)
+            m = self._marker("contacts", k, self._prefix + lk.link_name, msg.header.stamp)
             x, y, z = contact_point(self._model, lk.link_name, lk.location_along_link,
                                     lengths[lk.link_name],
                                     pad_surface(self._model, lk.link_name, hand))
@@ -165,7 +170,7 @@ class ContactMarkersNode(Node):
                                                     msg.position_along_link, strict=True)):
             if link not in known or not math.isfinite(along):
                 continue
-            m = self._marker("taxels", k, link, msg.header.stamp)
+            m = self._marker("taxels", k, self._prefix + link, msg.header.stamp)
             x, y, z = point_on_link(self._model, link, float(along),
                                     pad_surface(self._model, link, self._hand))
             m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z

@@ -5,6 +5,10 @@ What robot_state_publisher does for a URDF, for the robot model of `grasp_nodes.
 transforms at their joint positions, fixed joints /tf_static. The simulator node publishes
 them together with the scene's fixed frames (camera, mount, table); docs/design.md "Frames".
 
+Frame ids carry the node's frame prefix ('left/', robot_state_publisher's `frame_prefix`),
+so two robots share /tf without colliding; the URDF and the joint names stay unprefixed, as
+robot_state_publisher leaves them.
+
 QoS as in ROS 2: /robot_description and /tf_static are transient local (a late subscriber
 gets the last message), depth 1 - so each /tf_static message carries every static frame.
 """
@@ -67,13 +71,16 @@ class RobotState:
     """/joint_states and /tf of one robot, the messages built once and refilled per tick
     (a control tick is 10 ms: building ~20 transforms afresh cost ~2.8 ms, refilling ~0.3)."""
 
-    def __init__(self, model: RobotModel) -> None:
+    def __init__(self, model: RobotModel, prefix: str = "") -> None:
+        """`prefix`: put in front of every frame id (core/ros_names.frame_prefix form)."""
         self.model = model
+        self.prefix = prefix
         self._moving = model.movable_joints
         self._names = [j.name for j in self._moving]
         self.joint_state = JointState(name=list(self._names))
         self.tf = TFMessage(transforms=[
-            transform_msg(j.parent, j.child, np.eye(4), Time()) for j in self._moving])
+            transform_msg(prefix + j.parent, prefix + j.child, np.eye(4), Time())
+            for j in self._moving])
 
     def update(self, positions: Mapping[str, float], stamp: Time) -> None:
         """Refill both messages with ``positions`` (every movable joint, KeyError if one is
@@ -90,7 +97,8 @@ class RobotState:
 
     def fixed_transforms(self, stamp: Time) -> list[TransformStamped]:
         """The robot's fixed joints as static transforms (for /tf_static)."""
-        return [transform_msg(j.parent, j.child, j.transform(), stamp)
+        return [transform_msg(self.prefix + j.parent, self.prefix + j.child, j.transform(),
+                              stamp)
                 for j in self.model.joints if not j.movable]
 
 

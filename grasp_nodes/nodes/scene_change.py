@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 from grasp_interfaces.srv import SceneChange
 
-SERVICE = "/skills/scene_change"
+SERVICE = "skills/scene_change"  # relative: the graph's namespace (design.md "Names")
 POLL_S = 0.02
 
 

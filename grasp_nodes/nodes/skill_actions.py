@@ -1,6 +1,7 @@
 """The skill executor's actions: each skill as `/skills/<name>/run` (grasp_interfaces/action/
 RunSkill) and the hand as `/gripper_controller/gripper_cmd` (control_msgs/action/
-GripperCommand, MoveIt's default name; remap it like any name with `-r FROM:=TO`).
+GripperCommand, MoveIt's default name; remap it like any name with `-r FROM:=TO`). The names
+are relative: in the executor's namespace (`/left/skills/<name>/run` under namespace left).
 
 Only the action plumbing lives here; every decision is the executor's, through the methods its
 services use too (`start_skill` / `start_gripper`, `abort`, `wait_done`), so a skill runs,
@@ -47,12 +48,12 @@ from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.skills.gripper_motion import GripperGoal
 from grasp_nodes.nodes.runtime import service_remaps
 
-GRIPPER_ACTION = "/gripper_controller/gripper_cmd"
+GRIPPER_ACTION = "gripper_controller/gripper_cmd"  # relative (design.md "Names")
 CANCEL_REASON = "cancelled by an action cancel request"
 
 
 def skill_action_name(skill: str) -> str:
-    return f"/skills/{skill}/run"
+    return f"skills/{skill}/run"
 
 
 def remapped(name: str, rules: Sequence[str], namespace: str = "/") -> str:
@@ -91,8 +92,9 @@ class SkillActions:
         rules = service_remaps(sys.argv if ros_args is None else ros_args,
                                executor.get_name())
 
-        def name(action: str) -> str:
-            return remapped(action, rules, host.get_namespace())
+        def name(action: str) -> str:  # expanded here: the rules match absolute names
+            ns = host.get_namespace()
+            return remapped(f"{ns.rstrip('/')}/{action}", rules, ns)
 
         self._ex = executor
         self._result_msg = result_msg  # core SkillResult -> its message (the node's converter)

@@ -80,6 +80,7 @@ from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.perception import ObjectEstimate, PerceptionErrorModel, estimate_object
 from grasp_nodes.core.pinhole import make_pixel_to_world, straight_down_camera_xyz, world_to_pixel
 from grasp_nodes.core.planar_orientation import planar_yaw
+from grasp_nodes.core.ros_names import frame_prefix
 from grasp_nodes.core.skills import SKILLS, SkillRequest, SkillResult, make_skill
 from grasp_nodes.core.skills.gripper_motion import GripperGoal, GripperMotion
 from grasp_nodes.core.skills.runner import RunnerCancel, SkillRun
@@ -87,6 +88,7 @@ from grasp_nodes.core.skills.safe_stop import safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main, wall_timer
+from grasp_nodes.nodes.scene_change import SERVICE as SCENE_CHANGE_SERVICE
 from grasp_nodes.nodes.skill_actions import SkillActions
 from grasp_nodes.nodes.static_frames import StaticFrames
 
@@ -126,6 +128,8 @@ PARAMS = ParamSchema("skill_executor", (
               "action feedback (RunSkill, GripperCommand) every this many control ticks of the "
               "running skill (10 ms ticks: 10 = 10 Hz); /skills/state stays at every tick",
               lo=1, hi=1000),
+    ParamSpec("frame_prefix", "", "the simulator's frame_prefix ('left/'): the camera's pose "
+              "is looked up in <prefix>world", read_only=True),
     *(ParamSpec(f"gripper.{key}", spec.default, f"GripperCommand: {spec.doc}", lo=spec.lo,
                 hi=spec.hi, source="core.skills.gripper_motion.GripperMotion.PARAMS")
       for key, spec in GripperMotion.all_params().items()),
@@ -215,6 +219,7 @@ class SkillExecutorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("skill_executor", **kwargs)
         declare_schema(self, PARAMS, self._on_set_parameters)
+        self._world_frame = frame_prefix(str(self.get_parameter("frame_prefix").value)) + "world"
         self._hand_name = ""
         self._hand = None
         self._set_hand(self.get_parameter("hand").value)
@@ -235,8 +240,9 @@ class SkillExecutorNode(Node):
         self._last_batch_wall = -math.inf  # wall time the newest tick was assembled
         # one group: on a multi-threaded executor (a composed graph) ticks stay in order
         ticks = MutuallyExclusiveCallbackGroup()
-        self._cmd_pub = self.create_publisher(ControlCommand, rc.TOPICS["command"], QOS)
-        self._state_pub = self.create_publisher(SkillFeedback, "/skills/state", 10)
+        # relative names (the node's namespace); /diagnostics is global by ROS convention
+        self._cmd_pub = self.create_publisher(ControlCommand, rc.wire("command"), QOS)
+        self._state_pub = self.create_publisher(SkillFeedback, "skills/state", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._intake = _IntakeStats()
         self._subscribe_inputs(ticks)
@@ -260,11 +266,11 @@ class SkillExecutorNode(Node):
         """The skill services on the host node (their own thread: they block until done)."""
         services = ReentrantCallbackGroup()
         for name in sorted(SKILLS):
-            host.create_service(RunSkill, f"/skills/{name}",
+            host.create_service(RunSkill, f"skills/{name}",
                                 lambda req, resp, n=name: self._on_run(n, req, resp),
                                 callback_group=services)
-        host.create_service(Trigger, "/skills/cancel", self._on_cancel, callback_group=services)
-        host.create_service(SceneChange, "/skills/scene_change", self._on_scene_change,
+        host.create_service(Trigger, "skills/cancel", self._on_cancel, callback_group=services)
+        host.create_service(SceneChange, SCENE_CHANGE_SERVICE, self._on_scene_change,
                             callback_group=services)
 
     def destroy_node(self) -> None:
@@ -275,14 +281,14 @@ class SkillExecutorNode(Node):
     def _subscribe_inputs(self, group) -> None:
         types = rc.message_types()
         for kind, msg_type in types.items():
-            self.create_subscription(msg_type, rc.TOPICS[kind],
+            self.create_subscription(msg_type, rc.wire(kind),
                                      lambda m, k=kind: self._on_input(k, m), QOS,
                                      callback_group=group)
-        self.create_subscription(ContactState, rc.TOPICS["contacts"], self._on_contacts, QOS,
+        self.create_subscription(ContactState, rc.wire("contacts"), self._on_contacts, QOS,
                                  callback_group=group)
-        self.create_subscription(Image, "/camera/overhead/image_raw", self._on_image, 2,
+        self.create_subscription(Image, "camera/overhead/image_raw", self._on_image, 2,
                                  callback_group=group)
-        self.create_subscription(CameraInfo, "/camera/overhead/camera_info",
+        self.create_subscription(CameraInfo, "camera/overhead/camera_info",
                                  self._on_camera_info, 2, callback_group=group)
         self._frames = StaticFrames(self, callback_group=group)  # the camera's pose
 
@@ -718,7 +724,8 @@ class SkillExecutorNode(Node):
         image = rc.image_from_msg(self._image)
         info = self._camera_info
         # where the camera is: its optical frame in the world, from /tf_static
-        camera_xyz = straight_down_camera_xyz(self._frames.lookup("world", info.header.frame_id))
+        camera_xyz = straight_down_camera_xyz(self._frames.lookup(self._world_frame,
+                                                                  info.header.frame_id))
         intrinsics = rc.intrinsics_from_camera_info(info, camera_xyz)
         image = self._self_filter(image, intrinsics)
         estimate = estimate_object(image, make_pixel_to_world(intrinsics))
@@ -738,7 +745,7 @@ class SkillExecutorNode(Node):
         return (image is not None and info is not None and self._last_arm_pose is not None
                 and rc.from_time(image.header.stamp) >= start
                 and rc.from_time(info.header.stamp) >= start
-                and self._frames.lookup("world", info.header.frame_id) is not None)
+                and self._frames.lookup(self._world_frame, info.header.frame_id) is not None)
 
     def _self_filter(self, image: np.ndarray, intrinsics: dict) -> np.ndarray:
         """Paint the robot's own hand out of the image (robot self-filtering): the camera sees

@@ -49,6 +49,7 @@ from grasp_nodes.core.confined_paths import ConfinedDir
 from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
+from grasp_nodes.core.ros_names import frame_prefix
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.core.space_sweeper.map_io import is_map_file, load_map, save_map
@@ -56,7 +57,7 @@ from grasp_nodes.core.space_sweeper.spatial_tree import STATE_NAMES
 from grasp_nodes.nodes.param_declare import declare_schema
 from grasp_nodes.nodes.runtime import node_main
 from grasp_nodes.nodes.space_sweeper_tick import map_tick, point_msg, ready_ticks, snapshot_msg
-from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time
+from grasp_nodes.ros_conversions import TickAssembler, joint_sample_from_msg, to_time, wire
 
 CONFIG = CONFIG_DIR / "space_sweeper.yaml"
 COLOURS = {0: (0.7, 0.7, 0.7, 0.15), 1: (1.0, 1.0, 1.0, 0.05), 2: (0.96, 0.64, 0.38, 0.8),
@@ -89,6 +90,8 @@ PARAMS = ParamSchema("space_sweeper", (
               "ticks to wait for a tick's ContactState before mapping it without",
               lo=0, hi=100, read_only=True),
     ParamSpec("frame_id", "world", "map frame", read_only=True),
+    ParamSpec("frame_prefix", "", "put before frame_id ('left/', robot_state_publisher's "
+              "frame_prefix): the graph's namespace, so two hands' maps differ", read_only=True),
     ParamSpec("maps_dir", "runs/maps", "directory of the map files save_map/load_map name "
               "(relative to the working directory; created at start)", read_only=True),
 ))
@@ -102,7 +105,7 @@ class SpaceSweeperNode(Node):
         declare_schema(self, PARAMS)
         g = self.get_parameter
         self.dims = int(g("dims").value)
-        self.frame_id = str(g("frame_id").value)
+        self.frame_id = frame_prefix(str(g("frame_prefix").value)) + str(g("frame_id").value)
         self.wait_ticks = int(g("contact_wait_ticks").value)
         self.maps = ConfinedDir.at(str(g("maps_dir").value), "maps_dir", create=True)
         self.hand = hand_info(str(g("hand").value))
@@ -119,16 +122,17 @@ class SpaceSweeperNode(Node):
         self.updates = 0
         self.errors = 0
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/hand/joint_states",
+        # relative names: they resolve in the node's namespace (design.md "Names")
+        self.create_subscription(JointState, wire("encoders"),
                                  lambda m: self._sensor("encoders", m), qos)
-        self.create_subscription(PoseStamped, "/arm/pose", lambda m: self._sensor("arm_pose", m),
-                                 qos)
-        self.create_subscription(SimTick, "/sim/tick", lambda m: self._sensor("tick", m), qos)
-        self.create_subscription(JointState, "/hand/joint_angles", self._on_angles, qos)
-        self.create_subscription(ContactState, "/contacts", self._on_contacts, qos)
-        self.pub_snapshot = self.create_publisher(MapSnapshot, "/map/snapshot", 10)
-        self.pub_markers = self.create_publisher(MarkerArray, "/map/markers", 10)
-        self.pub_contacts = self.create_publisher(PoseArray, "/map/contacts", 10)
+        self.create_subscription(PoseStamped, wire("arm_pose"),
+                                 lambda m: self._sensor("arm_pose", m), qos)
+        self.create_subscription(SimTick, wire("tick"), lambda m: self._sensor("tick", m), qos)
+        self.create_subscription(JointState, "hand/joint_angles", self._on_angles, qos)
+        self.create_subscription(ContactState, wire("contacts"), self._on_contacts, qos)
+        self.pub_snapshot = self.create_publisher(MapSnapshot, "map/snapshot", 10)
+        self.pub_markers = self.create_publisher(MarkerArray, "map/markers", 10)
+        self.pub_contacts = self.create_publisher(PoseArray, "map/contacts", 10)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(SetTargetVolume, "~/set_target_volume", self._srv_volume)
         self.create_service(MapFile, "~/save_map", self._srv_save)

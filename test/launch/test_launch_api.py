@@ -491,13 +491,13 @@ def _grasp_launch_parameters(node, tmp_path: Path) -> dict:
 
 @pytest.mark.parametrize("values", [{}, {"hand": "sdm", "object": "pvc_tube",
                                          "mount": "fixed", "pacing": "realtime",
-                                         "use_sim_time": "true"}])
+                                         "use_sim_time": "true", "namespace": "left"}])
 def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
         monkeypatch, tmp_path, values):
     graph = load_graph(ROOT / "config" / "graph.yaml", arguments=values)
     declared, nodes = _launch_ros_nodes(monkeypatch, values)
     assert {a.args[0] for a in declared} == {"hand", "object", "mount", "pacing",
-                                            "use_sim_time", "record", "viz"}
+                                            "use_sim_time", "namespace", "record", "viz"}
     assert {a.args[0]: a.kwargs.get("choices") for a in declared}["hand"] == [
         "ihy", "sdm", "test_finger", "ihy_stiff", "sdm_stiff", "test_finger_stiff"]
     assert [n.kwargs["name"] for n in nodes] == [n.name for n in graph.nodes] == [
@@ -506,11 +506,15 @@ def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
         kw = launched.kwargs
         assert kw["package"] == "grasp_nodes" and kw["executable"] == node.name
         assert kw.get("namespace", "") == node.namespace and dict(kw["remappings"]) == node.remaps
-        ros2_launch = _effective(f"/{kw['name']}", kw["parameters"])
+        ns = values.get("namespace", "")
+        assert node.namespace == (f"/{ns}" if ns else "")  # namespace:= reaches every node
+        ros2_launch = _effective(f"{node.namespace}/{kw['name']}", kw["parameters"])
         grasp_launch = _grasp_launch_parameters(node, tmp_path)
         assert ros2_launch == grasp_launch, node.name  # every parameter and value, not names
         assert len(grasp_launch) >= 2
         assert grasp_launch["hand"] == values.get("hand", "ihy")
+        assert grasp_launch["frame_prefix"] == ns  # the nodes make it 'left/'
+        assert len(grasp_launch) > 6, node.name  # its config file applied in the namespace too
         assert grasp_launch["use_sim_time"] is (values.get("use_sim_time") == "true")
     sim = _grasp_launch_parameters(graph.node("sim_bridge"), tmp_path)
     assert (sim["object"], sim["mount"], sim["pacing"]) == (
@@ -519,12 +523,16 @@ def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
     assert len(sim) > 10  # sim_bridge.yaml's parameters came along too
 
 
-def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_path):
-    _, nodes = _launch_ros_nodes(monkeypatch, {"viz": "true", "record": str(tmp_path / "b")})
+@pytest.mark.parametrize("namespace", ["", "right"])
+def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_path, namespace):
+    _, nodes = _launch_ros_nodes(monkeypatch, {"viz": "true", "record": str(tmp_path / "b"),
+                                               "namespace": namespace})
     extra = {n.kwargs["name"]: n.kwargs for n in nodes[4:]}
     assert set(extra) == {"viz_bridge", "bag_recorder"}
     assert extra["viz_bridge"]["parameters"] == [{"host": "127.0.0.1", "port": 8765}]
     assert extra["bag_recorder"]["arguments"] == ["-o", str(tmp_path / "b")]
+    for kw in extra.values():  # beside the graph's nodes, in its namespace
+        assert kw.get("namespace", "") == (f"/{namespace}" if namespace else "")
 
 
 @pytest.mark.parametrize(
@@ -537,6 +545,7 @@ def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_pa
         (["object:=banana"], "unknown object 'banana'"),
         (["object:=box:x=-1"], "box:x=-1"),
         (["hand:=sdm", "hand:=ihy"], "hand given twice"),
+        (["namespace:=1x"], "is not a valid ROS name"),
         ([":=x"], "is not name:=value"),
         (["a.yaml", "b.yaml"], "one graph file at most"),
     ],
@@ -546,6 +555,23 @@ def test_grasp_launch_refuses_bad_arguments_with_exit_2(items, needle):
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_grasp_launch_namespace_argument_puts_every_node_and_its_frames_in_it():
+    from grasp_nodes.cli.graph_cli import launch_request
+
+    graph, _, _ = launch_request(["namespace:=left", "viz:=true"])
+    assert [n.fqn for n in graph.nodes] == ["/left/sim_bridge", "/left/contact_detector",
+                                            "/left/space_sweeper", "/left/skill_executor",
+                                            "/left/viz_bridge"]
+    sim = graph.node("/left/sim_bridge")
+    assert sim.parameters["frame_prefix"] == "left"
+    assert [sim.resolve(t) for t in sim.wait_topics] == [
+        "/left/sim/tick", "/clock", "/left/hand/piezo", "/left/hand/taxels"]  # /clock: global
+    default, _, _ = launch_request([])
+    assert [n.fqn for n in default.nodes] == ["/sim_bridge", "/contact_detector",
+                                              "/space_sweeper", "/skill_executor"]
+    assert default.node("sim_bridge").parameters["frame_prefix"] == ""
 
 
 def test_grasp_launch_arguments_reach_the_graph_like_the_launch_ros_ones():
