@@ -559,6 +559,11 @@ class _IhyModel(_Model):
             "finger_base_x_m": g["finger_x"], "open_splay_rad": g["open_splay"],
             "finger_length_m": g["proximal_length"] + g["distal_length"],
             "finger_thickness_m": g["finger_thickness"], "distal_length_m": g["distal_length"],
+            # where the two preshape fingers sit (palm z = +-finger_z_m, f0 at +z) and how wide
+            # they are: the travel at which they meet in a preshape
+            # (ihy_common.preshape_meeting_travel)
+            "preshape_fingers": tuple(data["preshape_fingers"]),
+            "finger_z_m": g["finger_z"], "finger_width_m": g["finger_width"],
         }
         flex = d.flexure_joints(stiff)
         return HandInfo(

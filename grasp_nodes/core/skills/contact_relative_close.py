@@ -3,8 +3,15 @@
 "each finger closes independently until contact is detected (or a tendon travel limit beyond
 fingers in contact is exceeded). Then all fingers are tightened by 4mm additional tendon
 travel." States: move_to_target -> close (per finger) -> settle -> lift. What counts as a
-finger's stopping contact: ihy_common.ContactRelativeClose (a fingertip end already resting on
-the roll's rim when the close starts does not stop it).
+finger's stopping contact: ihy_common.ContactRelativeClose with the preshape's CloseGeometry
+(a fingertip end already resting on the roll's rim when the close starts, a knuckle resting on
+the object's top, and the two preshape fingers reading each other where their free fingertips
+meet do not stop a finger).
+
+Outcome: the close cannot lift what it does not hold. If after the lift the only fingers that
+read contact are the preshape pair that met each other (or none, once they met), the skill
+ends `missed` with that reason instead of claiming the lift (session 6, object 4: it claimed
+success with f0 and f1 pressing on each other and the box left on the table).
 
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
@@ -17,8 +24,12 @@ from typing import ClassVar
 
 from grasp_nodes.core.skills.base import Param, register
 from grasp_nodes.core.skills.ihy_common import (
+    CONTROL_DT,
     OVERHEAD_PARAMS,
+    CloseGeometry,
+    ContactRelativeClose,
     OverheadIhySkill,
+    finger_in_contact,
     preshape_param,
     tighten_param,
 )
@@ -39,14 +50,43 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     }
 
     def on_arrived(self, t: float) -> None:
-        self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"])
+        self.crc = ContactRelativeClose(
+            self.tr, self.hand.fingers, self.p["close_rate_m_s"], self.p["beyond_m"],
+            self.p["tighten_m"], CONTROL_DT, sources=self.src,
+            geometry=CloseGeometry.of(self.hand, self.tr.preshape))
         self.goto("close", t)
 
     def _on_close(self, batch, contacts, t):
         if self.crc.step(self.hand, contacts):
             self.extra["stopped"] = dict(self.crc.stopped)
+            if self.crc.met:
+                self.extra["met_each_other_at_m"] = dict(self.crc.met)
             self.goto("settle", t)
         return self.hold_move(batch, contacts)
+
+    def _on_lift(self, batch, contacts, t):
+        arm = self.lift.step(batch, contacts, t)
+        if self.lift.finished:
+            empty = self._holds_nothing(contacts)
+            if empty:
+                self.finish("missed", empty, t)
+            else:
+                self.finish("success", self.LIFTED, t)
+        return arm, self.tr.cmd()
+
+    def _holds_nothing(self, contacts) -> str:
+        """Why the lifted hand holds nothing ("" if it may hold the object): only the preshape
+        fingers that met each other read contact (module doc)."""
+        met = self.crc.met
+        if not met:
+            return ""
+        touching = {f for f in self.hand.fingers
+                    if finger_in_contact(self.hand, contacts, f, sources=self.src)}
+        if touching - set(met):
+            return ""
+        at = ", ".join(f"{f} {s * 1000:.1f} mm" for f, s in sorted(met.items()))
+        return (f"after the lift only {sorted(touching) or 'no finger'} read contact; "
+                f"{' and '.join(sorted(met))} met each other (travel {at}): nothing held")
 
     def _on_settle(self, batch, contacts, t):
         self.lift_after(self.p["settle_s"], batch, t)

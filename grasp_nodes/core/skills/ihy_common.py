@@ -15,6 +15,7 @@ default stays 0 until the i-HY trials have been re-run with it on (not yet done)
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -183,6 +184,110 @@ def fingertip_end_contact(hand: HandInfo, contacts, finger: str,
     return touching
 
 
+FREE_MODEL_ERROR_M = 0.002  # free_fingertip vs the simulated link boxes (its docstring)
+
+
+@dataclass(frozen=True)
+class CloseGeometry:
+    """What the hand description says about a free close in one preshape (proprioception
+    only: tendon travel, no sensor).
+
+    `meeting_pair` (f0, f1) close towards each other in the spherical / pinch preshapes; their
+    free fingertips meet at `meeting_travel_m` of tendon (inf: they never meet, as in the power
+    preshape where they close parallel). `outward_travel_m`: below this travel a free
+    proximal link still points outward (proximal angle < the open splay), so its distal end
+    (the flexure knuckle) is its lowest, outermost point."""
+
+    meeting_pair: tuple[str, str] | None
+    meeting_travel_m: float
+    outward_travel_m: float
+
+    @classmethod
+    def of(cls, hand: HandInfo, preshape_rad: float) -> CloseGeometry:
+        q = hand.params
+        pair = tuple(q.get("preshape_fingers", ()))
+        meet = preshape_meeting_travel(hand, preshape_rad) if len(pair) == 2 else math.inf
+        return cls(pair if math.isfinite(meet) else None, meet, outward_travel(hand))
+
+    def partner(self, finger: str) -> str | None:
+        if self.meeting_pair is None or finger not in self.meeting_pair:
+            return None
+        a, b = self.meeting_pair
+        return b if finger == a else a
+
+
+def _travel_where(hand: HandInfo, cond, step_m: float = 5e-5) -> float:
+    """Smallest tendon travel in [0, travel_max] at which `cond(travel)` holds (inf: none)."""
+    s, top = 0.0, float(hand.params.get("travel_max", 0.045))
+    while s <= top + 1e-12:
+        if cond(s):
+            return s
+        s += step_m
+    return math.inf
+
+
+def preshape_meeting_travel(hand: HandInfo, preshape_rad: float,
+                            margin_m: float = FREE_MODEL_ERROR_M) -> float:
+    """Tendon travel at which the free fingertips of the two preshape fingers meet, less the
+    free model's error (m; inf if they never meet or the hand lacks the geometry).
+
+    The preshape motor turns f0 (palm z = +finger_z) and f1 (-finger_z) by `preshape_rad`
+    towards each other about the palm normal, so each closes along its own radial direction
+    at that angle from palm x (free_fingertip gives the inner edge's distance from the palm
+    centre along it, i.e. finger_base_x + radial offset). The fingertip's footprint nearest
+    the other finger is its inner edge, less half the finger width turned by the same angle:
+    z_min = finger_z + (inner - finger_base_x) sin(a) - (width / 2) cos(a). By symmetry they
+    meet at z = 0; the model's 2 mm error moves the inner edge, so the travel returned is where
+    z_min reaches +margin_m. Spherical i-HY (a = 0.82 rad): 7.6 mm (measured in the sim: the
+    pair's taxels read each other at 8.1 and 12.1 mm commanded travel, objects 4 and 12 of
+    `grasp generality --seed 3`)."""
+    q = hand.params
+    if not all(k in q for k in ("finger_z_m", "finger_width_m", "finger_base_x_m")) or \
+            not math.isfinite(preshape_rad):
+        return math.inf
+    a = float(preshape_rad)
+    z_f, half_w, x_b = (float(q["finger_z_m"]), 0.5 * float(q["finger_width_m"]),
+                        float(q["finger_base_x_m"]))
+
+    def z_min(s: float) -> float:
+        inner, _ = free_fingertip(hand, s)
+        return z_f + (inner - x_b) * math.sin(a) - half_w * math.cos(a)
+
+    return _travel_where(hand, lambda s: z_min(s) <= margin_m)
+
+
+def outward_travel(hand: HandInfo) -> float:
+    """Tendon travel at which the free proximal link turns past the palm normal (its angle
+    from the open stop reaches open_splay); inf if the hand lacks the geometry. i-HY: 6.6 mm."""
+    q = hand.params
+    if "open_splay_rad" not in q or "r_prox_m" not in q:
+        return math.inf
+    splay = float(q["open_splay_rad"])
+    return _travel_where(hand, lambda s: free_finger_angles(hand, s)[0] >= splay)
+
+
+def knuckle_rest_contact(hand: HandInfo, contacts, finger: str,
+                         sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
+    """The finger touches only with the distal end of its proximal link (the flexure
+    knuckle): only the proximal strip's distal-most taxel reads it and nothing else of the
+    finger touches. While the free proximal link still points outward (CloseGeometry's
+    outward_travel_m; the caller checks) the knuckle is the link's lowest, outermost corner:
+    it rests on the object's top (sim, objects 4 and 12 of `grasp generality --seed 3`: the
+    contact normal is the palm normal within 2 deg); the palmar face against the object's
+    side is, for an outward-pointing link, first met near the pin."""
+    touching = False
+    for n, s in contacts.links.items():
+        lk = hand.link(n)
+        if lk.finger != finger or not link_touching(s, sources):
+            continue
+        if lk.index != 0 or not lk.taxel_positions_m or "tactile" not in s.sources:
+            return False
+        if not s.location_along_link >= max(lk.taxel_positions_m) - 1e-9:
+            return False
+        touching = True
+    return touching
+
+
 class ContactRelativeClose:
     """§5.4.3: each finger closes independently until it touches, or until it has travelled
     `beyond_m` more than the fingers already in contact; then all tighten by `tighten_m`.
@@ -193,15 +298,73 @@ class ContactRelativeClose:
     the other fingers; it keeps closing until the contact ends or moves onto the finger's
     palmar taxels (then it stops there), or until its travel limit. Any other contact present
     at the start (the palmar face against the object's side) stops the finger at once.
+
+    With `geometry` (CloseGeometry of the preshape; the contact-relative skill passes it) two
+    more contacts are told from "contact with an object" by proprioception:
+
+    * finger on finger: the two preshape fingers' taxels cannot tell each other from the
+      object. When both have closed, without an object contact, to the travel at which their
+      free fingertips meet (geometry.meeting_travel_m), what they touch is each other (or
+      whatever lies exactly where they meet, which they then pinch as they go on closing).
+      Such a contact does not stop them: they keep closing as fingers that have not touched,
+      to the thesis' limit ("or have moved beyond the other fingers by a maximum threshold")
+      or their travel limit. `met` records the travel at which each read it. A preshape
+      finger whose partner stopped on the object earlier is not at the meeting point, so a
+      contact past the meeting travel still stops it (sim: object 1's and 26's f1 touched the
+      object at 10.5 and 11.8 mm after f0 had stopped on it).
+    * the knuckle on the object's top (knuckle_rest_contact), at the start or while the free
+      proximal link still points outward: like the fingertip end on the rim, the force is
+      along the palm normal and cannot oppose the others, so the finger keeps closing until
+      that contact ends or another part of the finger touches (the distal link curling onto
+      the object's side; then it stops), or its limit. Why not stop: §5.4.3 names the cost of
+      stopping on such a contact ("a single finger contacting the object would stop and wait
+      for other fingers to arrive, rather than pulling it towards the center") and says the
+      controller's stops are meant to be "against the object rather than pushing it away";
+      measured (objects 4, 12: box 117x29x71 mm, mesh 46x39x56 mm) the thumb stopped on its
+      knuckle at 0-0.6 mm travel, the other two closed onto each other, nothing held. A
+      palmar contact elsewhere on the proximal link (object 26: taxel 3 of 5, normal along
+      the palmar face) still stops the finger.
     """
 
     def __init__(self, travel: Travel, fingers, rate: float, beyond_m: float, tighten_m: float,
-                 dt: float, sources: frozenset[str] = TRUSTED_SOURCES) -> None:
+                 dt: float, sources: frozenset[str] = TRUSTED_SOURCES,
+                 geometry: CloseGeometry | None = None) -> None:
         self.tr, self.fingers, self.sources = travel, tuple(fingers), sources
         self.rate, self.beyond, self.tighten, self.dt = rate, beyond_m, tighten_m, dt
+        self.geometry = geometry
         self.stopped: dict[str, str] = {}
+        self.met: dict[str, float] = {}  # finger -> travel at which it read its partner
         self.tightened = False
         self._resting: set[str] | None = None  # fingertips resting on the object at the start
+        self._knuckle: set[str] = set()  # knuckles resting on the object's top
+        self._touched: set[str] = set()  # fingers that have read any contact
+
+    def _at_meeting(self, finger: str) -> bool:
+        """`finger` and its preshape partner have both closed, without an object contact, to
+        the travel at which their free fingertips meet."""
+        g = self.geometry
+        other = None if g is None else g.partner(finger)
+        if other is None:
+            return False
+        return (self.tr.s[finger] >= g.meeting_travel_m
+                and self.tr.s[other] >= g.meeting_travel_m
+                and self.stopped.get(other) != "contact")
+
+    def _knuckle_resting(self, hand: HandInfo, contacts, finger: str) -> bool:
+        """Keep or start a knuckle rest (class doc). It starts only with the finger's first
+        contact, while the free proximal link points outward, and ends for good once the
+        finger's contact is anything else (the blocked link no longer follows the free
+        close, so the travel does not end it)."""
+        g = self.geometry
+        if g is None:
+            return False
+        if finger in self._knuckle:
+            resting = knuckle_rest_contact(hand, contacts, finger, self.sources)
+        else:
+            resting = (finger not in self._touched and self.tr.s[finger] < g.outward_travel_m
+                       and knuckle_rest_contact(hand, contacts, finger, self.sources))
+        (self._knuckle.add if resting else self._knuckle.discard)(finger)
+        return resting
 
     def step(self, hand: HandInfo, contacts) -> bool:
         """One tick; True once every finger stopped and the tighten was applied."""
@@ -212,12 +375,16 @@ class ContactRelativeClose:
         if self._resting is None:
             self._resting = set(at_tip)
         self._resting &= at_tip  # that contact ended or moved onto the palmar face
+        knuckle = {f for f in touching_now if self._knuckle_resting(hand, contacts, f)}
+        self._touched |= touching_now
         for f in self.fingers:
             if f in self.stopped:
                 continue
-            if f in touching_now and f not in self._resting:
-                self.stopped[f] = "contact"
-                continue
+            if f in touching_now and f not in self._resting and f not in knuckle:
+                if not self._at_meeting(f):
+                    self.stopped[f] = "contact"
+                    continue
+                self.met.setdefault(f, self.tr.s[f])
             touching = [self.tr.s[g] for g, why in self.stopped.items() if why == "contact"]
             if touching and self.tr.s[f] > max(touching) + self.beyond:
                 self.stopped[f] = "limit"
@@ -230,6 +397,11 @@ class ContactRelativeClose:
                 self.tr.add(f, self.tighten)
             self.tightened = True
         return self.tightened
+
+    @property
+    def object_contacts(self) -> list[str]:
+        """Fingers that stopped on a contact counted as the object's."""
+        return [f for f, why in self.stopped.items() if why == "contact"]
 
 
 def free_finger_angles(hand: HandInfo, travel_m: float) -> tuple[float, float]:

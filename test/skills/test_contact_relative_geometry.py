@@ -1,0 +1,238 @@
+"""§5.4.3 contact-relative close told finger-on-finger and knuckle-on-top contacts from
+contact with the object by proprioception (ihy_common.CloseGeometry): scripted contact
+streams on the i-HY hand description, no simulation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from grasp_nodes.core.contact_fusion import HandContactState, LinkContactState
+from grasp_nodes.core.hand_description import hand_info
+from grasp_nodes.core.hand_port import SensorBatch
+from grasp_nodes.core.skills import SkillRequest, make_skill
+from grasp_nodes.core.skills.ihy_common import (
+    CloseGeometry,
+    ContactRelativeClose,
+    Travel,
+    free_fingertip,
+    preshape_meeting_travel,
+)
+from grasp_nodes.core.skills.runner import run_skill
+
+pytestmark = pytest.mark.unit
+
+IHY = hand_info("ihy")
+SPHERICAL = IHY.params["preshapes"]["spherical"]
+GEO = CloseGeometry.of(IHY, SPHERICAL)
+RATE, BEYOND, TIGHTEN, DT = 0.01, 0.01, 0.004, 0.01
+
+
+def _taxels(link: str) -> tuple[float, ...]:
+    return IHY.link(link).taxel_positions_m
+
+
+def _state(where: dict[str, float]) -> HandContactState:
+    """Contact on the links of `where` (taxel centroid position along the link)."""
+    links = {lk.name: LinkContactState(lk.name, lk.name in where,
+                                       frozenset({"tactile"} if lk.name in where else ()),
+                                       location_along_link=where.get(lk.name, math.nan))
+             for lk in IHY.links}
+    return HandContactState(0, 0.0, links)
+
+
+def _close(contacts_of, geometry=GEO) -> tuple[ContactRelativeClose, Travel]:
+    """Run a close whose contact stream is `contacts_of(travel dict)`."""
+    tr = Travel(IHY, 0.045)
+    crc = ContactRelativeClose(tr, IHY.fingers, RATE, BEYOND, TIGHTEN, DT, geometry=geometry)
+    for _ in range(5000):
+        if crc.step(IHY, _state(contacts_of(dict(tr.s)))):
+            break
+    return crc, tr
+
+
+def test_meeting_travel_is_where_the_free_fingertips_of_f0_and_f1_meet():
+    """The spherical preshape's f0 / f1 close towards each other; power keeps them parallel
+    (they never meet). The meeting travel is the free close's (free_fingertip), just short of
+    the inner edges' z = 0 (the model's 2 mm error), and inside the travel range."""
+    s = preshape_meeting_travel(IHY, SPHERICAL)
+    assert 0.0 < s < IHY.params["travel_max"]
+    a, z_f, w = SPHERICAL, IHY.params["finger_z_m"], IHY.params["finger_width_m"]
+
+    def z_min(t):
+        return z_f + (free_fingertip(IHY, t)[0] - IHY.params["finger_base_x_m"]) * \
+            math.sin(a) - w / 2 * math.cos(a)
+
+    assert z_min(s) <= 0.002 < z_min(s - 1e-4)
+    assert math.isinf(preshape_meeting_travel(IHY, IHY.params["preshapes"]["power"]))
+    assert CloseGeometry.of(IHY, 0.0).meeting_pair is None
+    assert GEO.meeting_pair == ("f0", "f1")
+
+
+def test_f0_f1_reading_each_other_at_the_meeting_travel_keep_closing():
+    """Session 6, object 4: f0 and f1 pressed on each other at 8.1 mm and their taxels read
+    it as contact; the old rule stopped both there (and tightened 4 mm on nothing). Past the
+    meeting travel they keep closing as fingers that have not touched, to the thesis' limit
+    beyond the finger in contact (the thumb, on the object at 12 mm)."""
+    s_meet, tip = GEO.meeting_travel_m, _taxels("f0_distal")[-1]
+
+    def contacts(s):
+        where = {}
+        if s["f0"] >= s_meet and s["f1"] >= s_meet:  # pressing on each other
+            where.update({"f0_distal": tip, "f1_distal": tip})
+        if s["f2"] >= 0.012:
+            where["f2_distal"] = _taxels("f2_distal")[1]
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped == {"f2": "contact", "f0": "limit", "f1": "limit"}
+    assert crc.met["f0"] == pytest.approx(s_meet, abs=2 * RATE * DT)
+    assert tr.s["f0"] == pytest.approx(0.012 + BEYOND + TIGHTEN, abs=3 * RATE * DT)
+    assert crc.object_contacts == ["f2"]
+    # the old rule (no geometry): both stop at the meeting travel
+    old, old_tr = _close(contacts, geometry=None)
+    assert old.stopped["f0"] == old.stopped["f1"] == "contact"
+    assert old_tr.s["f0"] == pytest.approx(s_meet + TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_a_contact_past_the_meeting_travel_stops_a_finger_whose_partner_stopped_earlier():
+    """Sessions 6 objects 1 and 26: f0 stopped on the object at 6 mm, f1 went on and touched
+    it at 10.5 mm. f0 is not at the meeting point, so f1's contact is the object's."""
+    def contacts(s):
+        where = {}
+        if s["f0"] >= 0.006:
+            where["f0_distal"] = _taxels("f0_distal")[1]
+        if s["f1"] >= 0.0105:
+            where["f1_distal"] = _taxels("f1_distal")[-1]
+        if s["f2"] >= 0.003:
+            where["f2_distal"] = _taxels("f2_distal")[1]
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped == {"f2": "contact", "f0": "contact", "f1": "contact"}
+    assert not crc.met
+    assert tr.s["f1"] == pytest.approx(0.0105 + TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_a_knuckle_resting_on_the_top_keeps_closing_until_the_distal_link_touches():
+    """Session 6, objects 4 and 12: the thumb's knuckle (the proximal strip's distal-most
+    taxel) rests on the object's top when the close starts; it used to stop the thumb at
+    0 mm. It keeps closing until its distal link curls onto the object's side (4 mm here)."""
+    knuckle = _taxels("f2_proximal")[-1]
+
+    def contacts(s):
+        where = {"f2_proximal": knuckle}
+        if s["f2"] >= 0.004:
+            where["f2_distal"] = _taxels("f2_distal")[0]
+        if s["f0"] >= 0.005:
+            where["f0_distal"] = _taxels("f0_distal")[1]
+        if s["f1"] >= 0.005:
+            where["f1_distal"] = _taxels("f1_distal")[1]
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped["f2"] == "contact"
+    assert tr.s["f2"] == pytest.approx(0.004 + TIGHTEN, abs=2 * RATE * DT)
+    _, old_tr = _close(contacts, geometry=None)
+    assert old_tr.s["f2"] == pytest.approx(TIGHTEN, abs=2 * RATE * DT)  # the old stop at 0
+
+
+def test_a_palmar_proximal_contact_at_the_start_still_stops_the_finger():
+    """Object 26: the thumb's palmar face (taxel 3 of 5) against the ring's rim stops it."""
+    mid = _taxels("f2_proximal")[2]
+
+    def contacts(s):
+        return {"f2_proximal": mid, **({"f0_distal": 0.02, "f1_distal": 0.02}
+                                       if s["f0"] >= 0.005 else {})}
+
+    crc, tr = _close(contacts)
+    assert crc.stopped["f2"] == "contact"
+    assert tr.s["f2"] == pytest.approx(TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_a_knuckle_contact_once_the_link_points_inward_stops_the_finger():
+    """Past the free close's outward travel the knuckle is no longer the link's lowest
+    corner: a first contact there is the palmar face, and stops the finger."""
+    knuckle = _taxels("f2_proximal")[-1]
+    at = GEO.outward_travel_m + 0.001
+
+    def contacts(s):
+        return {"f2_proximal": knuckle} if s["f2"] >= at else {}
+
+    crc, tr = _close(contacts)
+    assert crc.stopped["f2"] == "contact"
+    assert tr.s["f2"] == pytest.approx(at + TIGHTEN, abs=2 * RATE * DT)
+
+
+class _TravelPort:
+    """Arm already at the target; the contact stream is a function of the last travel
+    command (the fingers follow it at once)."""
+
+    control_period = 0.01
+
+    def __init__(self) -> None:
+        self.hand, self.k = IHY, 0
+        self.pose = np.array([0.0, 0.0, 0.2, 0.0])
+        self.travel = dict.fromkeys(IHY.fingers, 0.0)
+
+    def now(self) -> float:
+        return self.k * self.control_period
+
+    def read(self) -> SensorBatch:
+        return SensorBatch(self.k, self.now(), arm_pose=self.pose.copy(),
+                           arm_velocity=np.zeros(4))
+
+    def send(self, cmd) -> None:
+        if cmd.arm.mode == "position":
+            self.pose[:3] = cmd.arm.target[:3]
+        for f in IHY.fingers:
+            self.travel[f] = float(cmd.hand.setpoints.get(f"{f}_tendon", self.travel[f]))
+
+    def advance(self) -> None:
+        self.k += 1
+
+
+class _TravelDetector:
+    def __init__(self, port: _TravelPort, contacts_of) -> None:
+        self.port, self.contacts_of = port, contacts_of
+
+    def update(self, batch) -> HandContactState:
+        st = _state(self.contacts_of(self.port.travel))
+        st.t = batch.t
+        return st
+
+
+def test_the_skill_does_not_claim_a_lift_when_only_the_met_fingers_read_contact():
+    """Session 6 object 4 ended `success` from the skill (the judge found the box on the
+    table): f0 / f1 pressed on each other, nothing else touched. Now the skill says so."""
+    tip = _taxels("f0_distal")[-1]
+
+    def contacts(s):
+        both = s["f0"] >= GEO.meeting_travel_m and s["f1"] >= GEO.meeting_travel_m
+        return {"f0_distal": tip, "f1_distal": tip} if both else {}
+
+    port = _TravelPort()
+    res = run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
+                    SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
+    assert res.outcome == "missed" and not res.success, res.reason
+    assert "met each other" in res.reason
+    assert set(res.extra["met_each_other_at_m"]) == {"f0", "f1"}
+
+
+def test_the_skill_lifts_when_the_thumb_holds_the_object_too():
+    tip = _taxels("f0_distal")[-1]
+
+    def contacts(s):
+        where = {}
+        if s["f0"] >= GEO.meeting_travel_m and s["f1"] >= GEO.meeting_travel_m:
+            where.update({"f0_distal": tip, "f1_distal": tip})
+        if s["f2"] >= 0.01:
+            where["f2_distal"] = _taxels("f2_distal")[1]
+        return where
+
+    port = _TravelPort()
+    res = run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
+                    SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
+    assert res.outcome == "success", res.reason
