@@ -69,6 +69,7 @@ class Round:
     # wall clock (time.time_ns) around the judge's shake: the simulator steps it without
     # announcing ticks, so tick numbers jump by its length (not a loss; lost_messages)
     shake_ns: tuple[int, int] | None = None
+    rss_mb: dict[str, float] = dataclasses.field(default_factory=dict)  # per node, after it
 
 
 def soak_graph(realtime: bool, graph: str | Path | None = None):
@@ -153,9 +154,10 @@ def _soak_rounds(running, minutes: float, rounds: list[Round], rss: dict, say,
             r = rounds[-1]
             say(f"[soak] round {r.index}: {r.change} {r.object}, {r.skill}: {r.outcome} "
                 f"({'held' if r.success else r.reason[:60]}) {r.wall_s:.1f} s")
-            if len(rounds) == 1:
-                rss["start"] = _rss(running)
             rss["end"] = _rss(running)
+            r.rss_mb = {k: v / 2**20 for k, v in rss["end"].items()}
+            if len(rounds) == 1:
+                rss["start"] = rss["end"]
             checkpoint()
 
 
@@ -212,7 +214,18 @@ def summarise(rounds: list[Round], rss: dict, minutes: float, realtime: bool) ->
                              "max": max(walls, default=None)},
         "rss_start_mb": {k: v / 2**20 for k, v in rss["start"].items()},
         "rss_growth": growth, "rss_growth_max": max(growth.values(), default=None),
+        "rss_growth_second_half": _second_half_growth(rounds),
     }
+
+
+def _second_half_growth(rounds: list[Round]) -> dict[str, float]:
+    """RSS growth per node from the middle round to the last: near 0 when the growth over the
+    whole soak was warm-up (allocator pools, DDS histories filling) rather than a leak."""
+    with_rss = [r.rss_mb for r in rounds if r.rss_mb]
+    if len(with_rss) < 3:
+        return {}
+    mid, end = with_rss[len(with_rss) // 2], with_rss[-1]
+    return {k: (end.get(k, 0.0) - v) / v for k, v in mid.items() if v > 0}
 
 
 def _count(items) -> dict[str, int]:
@@ -366,7 +379,10 @@ def format_summary(s: dict) -> str:
         f"  success       : {100 * s['success_rate']:.1f} %  {s['outcomes']}",
         f"  wall per round: median {_seconds(wall['median'])}, max {_seconds(wall['max'])}",
         "  RSS growth    : " + ", ".join(f"{k} {100 * v:+.1f} %"
-                                         for k, v in sorted(s["rss_growth"].items())),
+                                         for k, v in sorted(s["rss_growth"].items()))
+        + ("; second half: " + ", ".join(f"{k} {100 * v:+.1f} %" for k, v in
+                                         sorted(s["rss_growth_second_half"].items()))
+           if s.get("rss_growth_second_half") else ""),
         f"  messages      : {msgs.get('lost_total', 0)} lost of "
         f"{msgs.get('announced_total', 0)} announced in {msgs.get('ticks', 0)} ticks "
         f"({msgs.get('ticks_missing', 0)} ticks missing from the bag, "

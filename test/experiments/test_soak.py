@@ -69,6 +69,21 @@ def test_summary_rates_and_rss_growth():
     assert s["rss_growth"] == {"sim_bridge": pytest.approx(0.05), "skill_executor": 0.0}
     assert s["rss_growth_max"] == pytest.approx(0.05)
     assert "lockstep" in soak.format_summary({**s, "messages": {}})
+    assert s["rss_growth_second_half"] == {}  # no per-round RSS
+
+
+@pytest.mark.unit
+def test_second_half_growth_tells_warm_up_from_a_leak():
+    def rounds(mb):
+        return [soak.Round(i, "load", "s", "w", rss_mb={"sim": m}) for i, m in enumerate(mb)]
+
+    rss = {"start": {"sim": 100}, "end": {"sim": 108}}
+    warm = soak.summarise(rounds([100, 106, 108, 108, 108]), rss, 1.0, realtime=True)
+    leak = soak.summarise(rounds([100, 102, 104, 106, 108]), rss, 1.0, realtime=True)
+    assert warm["rss_growth"] == leak["rss_growth"] == {"sim": pytest.approx(0.08)}
+    assert warm["rss_growth_second_half"] == {"sim": 0.0}
+    assert leak["rss_growth_second_half"] == {"sim": pytest.approx(4 / 104)}
+    assert "second half: sim +3.8 %" in soak.format_summary({**leak, "messages": {}})
 
 
 class _FakeRunning:
