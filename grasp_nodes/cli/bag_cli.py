@@ -47,6 +47,8 @@ def add_bag_subcommands(subparsers) -> None:
     rp.add_argument("bag")
     rp.add_argument("--out", required=True, help="new bag directory")
     rp.add_argument("--hand", default="", help="hand name (default: the bag's run metadata)")
+    rp.add_argument("--namespace", default="",
+                    help="the recorded graph's namespace:= (its topics /NS/...; default none)")
     rp.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     rp.add_argument("--json", action="store_true", help="machine-readable summary")
     rp.set_defaults(func=run_reprocess)
@@ -88,7 +90,7 @@ def run_reprocess(args) -> int:
     from grasp_nodes.experiments.reprocess import reprocess_bag
 
     result = reprocess_bag(args.bag, args.out, args.hand or None,
-                           WriterOptions(compression=args.compression))
+                           WriterOptions(compression=args.compression), args.namespace)
     if args.json:
         print(json.dumps(result))
     else:

@@ -38,6 +38,7 @@ from grasp_nodes.core.contact_fusion import DEFAULT_PARAMS, HandContactDetector
 from grasp_nodes.core.errors import GraspNodesError, MapError
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.param_schema import flatten_ros_params
+from grasp_nodes.core.ros_names import in_namespace, normalise_namespace
 from grasp_nodes.core.space_sweeper import SpaceSweeper
 from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.nodes import contact_detector_tick as cd
@@ -275,8 +276,11 @@ def bag_hand(path: str | Path, hand: str | None = None) -> str:
 
 
 def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
-                  options: WriterOptions | None = None) -> dict:
+                  options: WriterOptions | None = None, namespace: str = "") -> dict:
     """Contact detector (+ mapper, if the hand has a two-link finger) over `src` -> `out`.
+    `namespace`: the recorded graph's (docs/design.md "Names"): its topics are read as
+    /NS/hand/piezo ... and the outputs written as /NS/contacts ...; the processors work on the
+    names without it (the stream keys).
 
     Returns {"hand", "inputs", "written": {topic: n}, "detector": stats, "mapper": stats}."""
 
@@ -295,14 +299,15 @@ def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
         mapper = None  # no two-link finger to map: contacts only
     meta = {**src_meta, "hand": hand, "reprocessed_from": str(Path(src).resolve()),
             "reprocessed_with": "grasp bag reprocess", "reprocess_git_revision": git_revision()}
-    selection = TopicSelection(detector.input_topics)
+    ns = normalise_namespace(namespace)
+    selection = TopicSelection(tuple(in_namespace(t, ns) for t in detector.input_topics))
     n_in = 0
 
     def counted():
         nonlocal n_in
-        for item in bag_messages(src, selection):
+        for topic, msg, t in bag_messages(src, selection):
             n_in += 1
-            yield item
+            yield topic[len(ns):], msg, t  # the stream key: the name without the namespace
 
     store = typestore.decoding_store(list(OUT_TYPES.values()))
 
@@ -316,12 +321,13 @@ def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
     current = [""]
     written: dict[str, int] = {}
     with BagWriter(out, options, meta) as writer:
-        for topic, msg, t in reprocess(counted(), processors):
-            if topic not in OUT_TYPES:
+        for key, msg, t in reprocess(counted(), processors):
+            if key not in OUT_TYPES:
                 continue  # only the nodes' outputs (processors forward nothing else)
-            current[0] = OUT_TYPES[topic]
+            current[0] = OUT_TYPES[key]
+            topic = in_namespace(key, ns)
             if topic not in written:
-                writer.add_topic(topic, OUT_TYPES[topic])
+                writer.add_topic(topic, OUT_TYPES[key])
                 written[topic] = 0
             writer.write(topic, canonical(serialize_message(msg)), t)
             written[topic] += 1

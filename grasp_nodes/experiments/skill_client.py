@@ -1,5 +1,6 @@
 """A small ROS client for the skill services and the simulator's services (trials, the demo,
-the soak): /skills/<name>, /sim/judge, /sim/load_scene, /sim/reset."""
+the soak): /skills/<name>, /sim/judge, /sim/load_scene, /sim/reset - in the graph's namespace
+(`namespace="left"`: /left/skills/<name>, ...; docs/design.md "Names")."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from grasp_interfaces.srv import JudgeTrial, LoadScene, ResetScene, RunSkill
 from rclpy.executors import SingleThreadedExecutor
 
 from grasp_nodes.core.errors import GraspNodesError, SkillError
+from grasp_nodes.core.ros_names import in_namespace, normalise_namespace
 from grasp_nodes.nodes.runtime import spin_until
 
 JUDGE_TIMEOUT_S = 180.0
@@ -18,16 +20,20 @@ SCENE_TIMEOUT_S = 120.0  # a load waits for the executor's safe stop when aborti
 
 
 class SkillClient:
-    """`with SkillClient(domain_id) as c: c.run(...); c.judge(...)` on a private rclpy context."""
+    """`with SkillClient(domain_id) as c: c.run(...); c.judge(...)` on a private rclpy context;
+    its node lives in the graph's `namespace`, so the relative service names resolve there."""
 
-    def __init__(self, domain_id: int, name: str = "grasp_skill_client") -> None:
+    def __init__(self, domain_id: int, name: str = "grasp_skill_client",
+                 namespace: str = "") -> None:
         self.domain_id = domain_id
         self.name = name
+        self.namespace = normalise_namespace(namespace)  # ConfigError before any rclpy
 
     def __enter__(self) -> SkillClient:
         self._context = rclpy.Context()
         rclpy.init(context=self._context, domain_id=self.domain_id)
-        self._node = rclpy.create_node(self.name, context=self._context)
+        self._node = rclpy.create_node(self.name, namespace=self.namespace or None,
+                                       context=self._context)
         self._clients: dict[str, object] = {}
         self._executor = SingleThreadedExecutor(context=self._context)  # two calls: plain
         self._executor.add_node(self._node)
@@ -39,10 +45,12 @@ class SkillClient:
         self._executor.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=self._context)
 
-    def _call(self, srv_type, name: str, request, timeout_s: float):
+    def _call(self, srv_type, service: str, request, timeout_s: float):
+        """Call `service` (a relative name, in the node's namespace)."""
+        name = in_namespace(service, self.namespace)  # for the messages
         client = self._clients.get(name)
         if client is None:  # one client per service: a soak makes thousands of calls
-            client = self._clients[name] = self._node.create_client(srv_type, name)
+            client = self._clients[name] = self._node.create_client(srv_type, service)
         if not spin_until(self._executor, client.service_is_ready, 60.0):
             raise GraspNodesError(f"service {name} is not available")
         future = client.call_async(request)
@@ -64,9 +72,10 @@ class SkillClient:
             request.target.orientation.w = math.cos(yaw / 2)
         request.param_names = list(params or {})
         request.param_values = [json.dumps(v) for v in (params or {}).values()]
-        response = self._call(RunSkill, f"/skills/{skill}", request, timeout_s)
+        response = self._call(RunSkill, f"skills/{skill}", request, timeout_s)
         if not response.accepted:
-            raise SkillError(f"/skills/{skill} refused the request: {response.result.reason}")
+            raise SkillError(f"{in_namespace(f'skills/{skill}', self.namespace)} refused the "
+                             f"request: {response.result.reason}")
         return result_dict(response.result)
 
     def load_scene(self, hand: str, object_spec: str, mount: str = "free", seed: int = 0,
@@ -83,22 +92,24 @@ class SkillClient:
         request.scene.object.pose.position.x, request.scene.object.pose.position.y = x, y
         request.scene.object.pose.orientation.z = math.sin(yaw / 2)
         request.scene.object.pose.orientation.w = math.cos(yaw / 2)
-        response = self._call(LoadScene, "/sim/load_scene", request, SCENE_TIMEOUT_S)
+        response = self._call(LoadScene, "sim/load_scene", request, SCENE_TIMEOUT_S)
         if not response.success:
-            raise GraspNodesError(f"/sim/load_scene refused: {response.message}")
+            raise GraspNodesError(f"{in_namespace('sim/load_scene', self.namespace)} refused: "
+                                  f"{response.message}")
         return response.message
 
     def reset(self, abort_running: bool = False) -> str:
         """/sim/reset; GraspNodesError with the reason if refused. Returns its message."""
-        response = self._call(ResetScene, "/sim/reset",
+        response = self._call(ResetScene, "sim/reset",
                               ResetScene.Request(abort_running=abort_running), SCENE_TIMEOUT_S)
         if not response.success:
-            raise GraspNodesError(f"/sim/reset refused: {response.message}")
+            raise GraspNodesError(f"{in_namespace('sim/reset', self.namespace)} refused: "
+                                  f"{response.message}")
         return response.message
 
     def judge(self, skill_outcome: str, shake: bool) -> dict:
         """The simulator's ground-truth judgement (/sim/judge), after an optional 3 s shake."""
-        response = self._call(JudgeTrial, "/sim/judge",
+        response = self._call(JudgeTrial, "sim/judge",
                               JudgeTrial.Request(skill_outcome=skill_outcome, shake=shake),
                               JUDGE_TIMEOUT_S)
         return json.loads(response.json)

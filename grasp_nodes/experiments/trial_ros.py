@@ -27,26 +27,30 @@ CONFIG = CONFIG_DIR
 READY_TIMEOUT_S = 90.0
 
 
-def trial_graph(plan: TrialPlan, sweeper: bool = False) -> GraphSpec:
-    """The default graph with the plan's scene; nodes wait for each other via lockstep."""
+def trial_graph(plan: TrialPlan, sweeper: bool = False, namespace: str = "") -> GraphSpec:
+    """The default graph with the plan's scene; nodes wait for each other via lockstep. In
+    `namespace` (and with it as their frame prefix) if given: SkillClient(..., namespace=)."""
     sim = {"hand": plan.hand, "object": plan.object_spec, "mount": plan.mount,
            "seed": plan.seed, "arm": plan.arm, "arm_start": list(plan.start),
            "pacing": "lockstep", "object_pose": [0.0, 0.0, 0.0]}
-    nodes = [
-        NodeSpec("sim_bridge", "sim_bridge.node:main", parameters=sim,
-                 param_files=(CONFIG / "sim_bridge.yaml",), wait_topics=("/sim/tick",)),
+    ns = {"namespace": namespace}
+    prefix = {"frame_prefix": namespace}
+    nodes = [  # relative readiness names: in the nodes' namespace
+        NodeSpec("sim_bridge", "sim_bridge.node:main", parameters={**sim, **prefix},
+                 param_files=(CONFIG / "sim_bridge.yaml",), wait_topics=("sim/tick",), **ns),
         NodeSpec("contact_detector", "grasp_nodes.nodes.contact_detector_node:main",
-                 parameters={"hand": plan.hand},
-                 param_files=(CONFIG / "contact_detector.yaml",), wait_topics=("/contacts",)),
+                 parameters={"hand": plan.hand, **prefix},
+                 param_files=(CONFIG / "contact_detector.yaml",), wait_topics=("contacts",),
+                 **ns),
         NodeSpec("skill_executor", "grasp_nodes.nodes.skill_executor_node:main",
-                 parameters={"hand": plan.hand, "answer_when_idle": False},
+                 parameters={"hand": plan.hand, "answer_when_idle": False, **prefix},
                  param_files=(CONFIG / "skill_executor.yaml",),
-                 wait_services=(f"/skills/{plan.skill}",)),
+                 wait_services=(f"skills/{plan.skill}",), **ns),
     ]
     if sweeper:
         nodes.append(NodeSpec("space_sweeper", "grasp_nodes.nodes.space_sweeper_node:main",
-                              parameters={"hand": plan.hand},
-                              param_files=(CONFIG / "space_sweeper.yaml",)))
+                              parameters={"hand": plan.hand, **prefix},
+                              param_files=(CONFIG / "space_sweeper.yaml",), **ns))
     return GraphSpec(tuple(nodes))
 
 

@@ -84,8 +84,9 @@ PARAMS = ParamSchema("viz_bridge", (
               "topics matching this are not relayed", read_only=True, rule=_check_regex,
               rule_text="a Python regular expression"),
     ParamSpec("services_regex", r"^/skills/(?!scene_change$)[a-z_]+$",
-              "ROS services offered to viewers as Foxglove services (default: the skills and "
-              "/skills/cancel; never the simulator's /skills/scene_change handshake)",
+              "ROS services offered to viewers as Foxglove services, matched against the name "
+              "inside this node's namespace (default: the skills and /skills/cancel of its "
+              "graph; never the simulator's /skills/scene_change handshake)",
               read_only=True, rule=_check_regex, rule_text="a Python regular expression"),
     ParamSpec("service_timeout_s", 900.0, "longest wait for a relayed service's answer, s "
               "(a skill call answers when the skill has ended)", lo=1.0, hi=86_400.0,
@@ -164,12 +165,21 @@ class VizBridgeNode(Node):
     def _relayed_topic(self, topic: str) -> bool:
         return self._exclude is None or not self._exclude.search(topic)
 
+    def _own_name(self, name: str) -> str | None:
+        """`name` inside this node's namespace ('/left/skills/x' -> '/skills/x' in /left),
+        None if it is another graph's (two hands on one domain: each viewer its own)."""
+        ns = self.get_namespace().rstrip("/")
+        if not ns:
+            return name
+        return name[len(ns):] if name.startswith(ns + "/") else None
+
     def _discover_services(self) -> None:
         if self._services_re is None:
             return
         for name, types in self.get_service_names_and_types():
+            local = self._own_name(name)
             if name in self.offered or name in self.skipped or len(types) != 1 \
-                    or not self._services_re.search(name):
+                    or local is None or not self._services_re.search(local):
                 continue
             try:
                 srv_class = _service_class(types[0])

@@ -325,3 +325,33 @@ def test_nodes_run_on_recorded_topics_without_pybullet(env, live_bag, tmp_path, 
     snapshots = [m for _, m, _ in bag_messages(out, TopicSelection(("/map/snapshot",)))]
     assert snapshots, "the mapper published no snapshot"
     assert snapshots[-1].count_per_state[1] > 0  # the recorded finger swept cells EMPTY
+
+
+def test_reprocess_of_a_namespaced_bag_reads_and_writes_the_namespace(env, live_bag, tmp_path):
+    """A graph started with namespace:=left records /left/hand/piezo ...; `grasp bag reprocess
+    --namespace left` gives the same outputs as the bag without it, under /left/."""
+    from grasp_nodes.bag.reader import BagReader
+    from grasp_nodes.bag.recorder import BagWriter
+
+    left = tmp_path / "left"
+    reader = BagReader(live_bag, strict=True)
+    with BagWriter(left, None, reader.run_metadata()) as writer:
+        for m in reader.messages():
+            topic = m.topic if m.topic in ("/clock", "/tf", "/tf_static", "/diagnostics",
+                                           "/rosout") else "/left" + m.topic
+            writer.add_topic(topic, m.msgtype)
+            writer.write(topic, bytes(m.data), m.log_time, m.publish_time)
+    plain = reprocess(env, live_bag, tmp_path / "plain")
+    r = subprocess.run([*GRASP, "bag", "reprocess", str(left), "--out", str(tmp_path / "ns"),
+                        "--namespace", "left", "--json"],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    namespaced = json.loads(r.stdout.strip().splitlines()[-1])
+    assert namespaced["inputs"] == plain["inputs"] > 0
+    assert namespaced["written"] == {"/left" + t: n for t, n in plain["written"].items()}
+
+    def payloads(p, strip=""):
+        return [(m.topic[len(strip):], m.log_time, bytes(m.data))
+                for m in BagReader(p).messages()]
+
+    assert payloads(tmp_path / "ns", "/left") == payloads(tmp_path / "plain")

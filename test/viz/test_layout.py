@@ -57,3 +57,18 @@ def _find(node, key):
     elif isinstance(node, list):
         for v in node:
             yield from _find(v, key)
+
+
+@pytest.mark.unit
+def test_a_namespaced_layout_names_the_same_topics_in_the_namespace_and_prefixed_frames():
+    root, left = json.loads(layout_json()), json.loads(layout_json("left"))
+
+    def names(doc) -> list[str]:
+        return sorted(s for s in _strings(doc) if s.startswith("/"))
+
+    moved = [s.replace("/viz/", "/viz/left/", 1) if s.startswith("/viz/") else "/left" + s
+             for s in names(root)]
+    assert names(left) == sorted(moved)
+    (three_dee,) = [p for p in _find(left, "panelType") if p["panelType"] == "ThreeDee"]
+    config = json.dumps(three_dee)
+    assert '"followTf": "left/world"' in config and '"framePrefix": "left/"' in config
