@@ -33,6 +33,7 @@ start_module_graph = launch_fixtures.start_module_graph
 
 GRAPH = launch_fixtures.TEST_DIR.parent / "config" / "graph.yaml"
 RECORD_S = 6.0
+EARLY_TF = 10  # "the bag's first ticks": the tenth /tf message (one per tick, 0.1 s of sim)
 
 
 @pytest.fixture(scope="module")
@@ -62,15 +63,18 @@ def read_decoded(bag):
 @pytest.mark.timeout(420)
 def test_recorded_bag_alone_has_the_hand_model_and_frames(graph_bag):
     decoded = read_decoded(graph_bag)
-    start = min(t for _, t, _ in decoded)
     by_topic: dict[str, list] = {}
     for topic, t, msg in decoded:
         by_topic.setdefault(topic, []).append((t, msg))
+    # the model and the fixed frames are in the bag from its first ticks on: a viewer opened
+    # at the bag's start shows the hand (the recorder subscribes topic by topic as it
+    # discovers them, so a latched message may come a few /tf messages after the first)
+    first_tf = by_topic["/tf"][min(EARLY_TF, len(by_topic["/tf"]) - 1)][0]
     (t_desc, desc), = by_topic["/robot_description"]  # one latched message, at the start
     assert "<robot" in desc.data and "palm" in desc.data
-    assert t_desc - start < 2e9
+    assert t_desc <= first_tf, "robot_description after the bag's first ticks"
     (t_static, static), = by_topic["/tf_static"]  # once, at the start (no scene change)
-    assert t_static - start < 2e9
+    assert t_static <= first_tf, "/tf_static after the bag's first ticks"
     frames = {t.child_frame_id for t in static.transforms}
     assert {"arm_base", "table", "overhead_camera"} <= frames
     assert len(by_topic["/tf"]) > 10
