@@ -155,6 +155,10 @@ def test_reproduce_all_quick_with_the_fake_trial_resumes(tmp_path, capsys):
     assert len(logs) == sum(len(p.conditions) for p in presets.PRESETS.values())
     assert main(argv) == 0  # resumed: nothing appended
     assert [p.stat().st_size for p in logs] == sizes
+    page = (out / "index.html").read_text()  # the same report as an offline page (#15)
+    assert all(f"<code>{n}</code>)</h2>" in page for n in presets.PRESETS)
     (out / "REPORT.md").unlink()
+    (out / "index.html").unlink()
     assert main(["reproduce", "all", "--report-only", "--out", str(out)]) == 0
     assert (out / "REPORT.md").read_text() == text
+    assert (out / "index.html").read_text() == page
