@@ -15,9 +15,11 @@ def add_graph_subcommands(sub: argparse._SubParsersAction) -> None:
                        "default simulated graph) as processes, wait until every node is up, "
                        "serve until Ctrl-C; exit non-zero if a required node dies. "
                        "NAME:=VALUE sets a launch argument the graph declares (the default "
-                       "graph: hand, object, mount, pacing, use_sim_time), or record:=DIR, "
-                       "viz:=true, as `ros2 launch grasp_nodes grasp_graph.launch.py` takes "
-                       "them. Example: grasp launch hand:=sdm object:=pvc_tube")
+                       "graph: hand, object, mount, pacing, use_sim_time, namespace), or "
+                       "record:=DIR, viz:=true, as `ros2 launch grasp_nodes "
+                       "grasp_graph.launch.py` takes them. Example: grasp launch hand:=sdm "
+                       "object:=pvc_tube; two hands on one domain: namespace:=left and "
+                       "namespace:=right (docs/design.md \"Names\")")
     p.add_argument("items", nargs="*", metavar="[GRAPH] [NAME:=VALUE ...]",
                    help="graph YAML (see config/graph.yaml) and launch arguments")
     p.add_argument("--composed", action="store_true",
