@@ -86,6 +86,21 @@ def test_an_image_that_would_not_load_offline_is_refused(tmp_path, src):
     assert not (tmp_path / report_html.HTML_FILE).exists()
 
 
+@pytest.mark.unit
+def test_force_plot_leaves_a_condition_without_forces_empty(tmp_path):
+    from grasp_nodes.experiments import force_plot
+
+    with_f = {"trials": [{"success": True, "max_planar_force_n": 4.0},
+                         {"success": False, "max_planar_force_n": 9.5}]}
+    without = {"trials": [{"success": True, "max_planar_force_n": None},
+                          {"success": True, "max_planar_force_n": float("nan")}]}
+    assert force_plot.trial_forces(with_f) == [(4.0, True), (9.5, False)]
+    assert force_plot.trial_forces(without) == [] and not force_plot.has_forces([without])
+    path = force_plot.plot_forces([with_f, without], tmp_path / "f.png", ["a", "b"],
+                                  [(3.0, 5.0), None])
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
 # ----------------------------------------------------------------------------- the browser
 
 
