@@ -102,7 +102,8 @@ def cmd_reproduce(args) -> int:
 
     if args.report_only:  # REPORT.md again from the result files, nothing is run
         if args.name != "all":
-            raise ConfigError("--report-only re-makes REPORT.md of `grasp reproduce all`")
+            raise ConfigError("--report-only re-makes REPORT.md and index.html of "
+                              "`grasp reproduce all`")
         print(write_report(args.out))
         return 0
     run = reproduce_all if args.name == "all" else reproduce
@@ -208,7 +209,8 @@ def add_experiment_subcommands(subparsers) -> None:
     r.add_argument("--out", required=True, help="output directory (resumed if it exists)")
     r.add_argument("--quick", action="store_true", help="coarse grid (minutes, not hours)")
     r.add_argument("--report-only", action="store_true",
-                   help="with 'all': rewrite OUT/REPORT.md from the results already in OUT")
+                   help="with 'all': rewrite OUT/REPORT.md and OUT/index.html from the "
+                   "results already in OUT")
     _add_exec_args(r)
     r.set_defaults(func=cmd_reproduce)
 
