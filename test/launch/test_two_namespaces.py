@@ -36,6 +36,7 @@ start_graph = launch_fixtures.start_graph
 GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
 HANDS = {"left": "ihy", "right": "sdm"}
 GLOBAL = {"/clock", "/tf", "/tf_static", "/diagnostics", "/rosout", "/parameter_events"}
+NODES = ("sim_bridge", "contact_detector", "skill_executor", "skill_executor_services")
 CLOSE_TO_M = 0.02  # GripperCommand position, tendon travel (an empty i-HY close reaches it)
 RELIABLE = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -120,11 +121,19 @@ def test_two_graphs_in_two_namespaces_on_one_domain_do_not_cross_talk(start_grap
     print(f"largest joint travel seen (rad or m): {travel}")
     assert travel["left"] > 0.1 and travel["right"] < 0.01, travel
 
-    # nothing of either graph at the root: every non-global name is /left/... or /right/...
-    names = {n for n, _ in node.get_topic_names_and_types()}
-    stray = sorted(n for n in names - GLOBAL if not n.startswith(("/left/", "/right/")))
-    assert not stray, stray
-    assert {"/left/sim/tick", "/right/sim/tick", "/left/contacts", "/right/contacts"} <= names
+    # every name a node of a graph publishes, subscribes or serves is in its namespace or global
+    # (asked per node: a killed earlier test's graph may linger in discovery, not in these)
+    for ns in HANDS:
+        names: set[str] = set()
+        for name in NODES:
+            for query in (node.get_publisher_names_and_types_by_node,
+                          node.get_subscriber_names_and_types_by_node,
+                          node.get_service_names_and_types_by_node):
+                names |= {n for n, _ in query(name, f"/{ns}")}
+        stray = sorted(n for n in names - GLOBAL if not n.startswith(f"/{ns}/"))
+        assert not stray, (ns, stray)
+        assert {f"/{ns}/sim/tick", f"/{ns}/contacts", f"/{ns}/control/command",
+                f"/{ns}/skills/surface_grasp", f"/{ns}/sim/load_scene"} <= names, ns
     # one URDF each (unprefixed link names, as robot_state_publisher's frame_prefix leaves it)
     assert all(len(descriptions[ns]) == 1 and "<robot" in descriptions[ns][0] for ns in HANDS)
 
