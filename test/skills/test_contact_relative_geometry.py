@@ -73,9 +73,10 @@ def test_meeting_travel_is_where_the_free_fingertips_of_f0_and_f1_meet():
 
 def test_f0_f1_reading_each_other_at_the_meeting_travel_keep_closing():
     """Session 6, object 4: f0 and f1 pressed on each other at 8.1 mm and their taxels read
-    it as contact; the old rule stopped both there (and tightened 4 mm on nothing). Past the
-    meeting travel they keep closing as fingers that have not touched, to the thesis' limit
-    beyond the finger in contact (the thumb, on the object at 12 mm)."""
+    it as contact; the old rule stopped both there (and tightened 4 mm on nothing). With no
+    other finger on the object yet they keep closing as fingers that have not touched, until
+    the thumb stops on the object (here at 12 mm, its own travel lagging the pair's by 3 mm);
+    then the met pair is one finger opposing it and stops."""
     s_meet, tip = GEO.meeting_travel_m, _taxels("f0_distal")[-1]
 
     def contacts(s):
@@ -86,15 +87,39 @@ def test_f0_f1_reading_each_other_at_the_meeting_travel_keep_closing():
             where["f2_distal"] = _taxels("f2_distal")[1]
         return where
 
-    crc, tr = _close(contacts)
-    assert crc.stopped == {"f2": "contact", "f0": "limit", "f1": "limit"}
+    def lagging_thumb(s):  # the thumb starts 3 mm behind (knuckle rest, say)
+        return contacts({**s, "f2": s["f2"] - 0.003})
+
+    crc, tr = _close(lagging_thumb)
+    assert crc.stopped == {"f2": "contact", "f0": "contact", "f1": "contact"}
     assert crc.met["f0"] == pytest.approx(s_meet, abs=2 * RATE * DT)
-    assert tr.s["f0"] == pytest.approx(0.012 + BEYOND + TIGHTEN, abs=3 * RATE * DT)
-    assert crc.object_contacts == ["f2"]
+    assert set(crc.met) == {"f0", "f1"}
+    # the pair went on to the thumb's stop (its command 15 mm), not stopped at 7.6 mm
+    assert tr.s["f0"] == pytest.approx(0.015 + TIGHTEN, abs=3 * RATE * DT)
     # the old rule (no geometry): both stop at the meeting travel
-    old, old_tr = _close(contacts, geometry=None)
+    old, old_tr = _close(lagging_thumb, geometry=None)
     assert old.stopped["f0"] == old.stopped["f1"] == "contact"
     assert old_tr.s["f0"] == pytest.approx(s_meet + TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_the_met_pair_stops_at_the_meeting_when_the_thumb_already_holds_the_object():
+    """Object 0 nominal (a 23 mm sphere): the thumb touched it at 7.7 mm, the pair met just
+    after. The pair pinches it against the thumb from the meeting point (going on 10 mm swept
+    it out); both fingers are recorded as met."""
+    s_meet, tip = GEO.meeting_travel_m, _taxels("f0_distal")[-1]
+
+    def contacts(s):
+        where = {}
+        if s["f2"] >= 0.005:
+            where["f2_distal"] = _taxels("f2_distal")[-1]
+        if s["f0"] >= s_meet and s["f1"] >= s_meet:
+            where.update({"f0_distal": tip, "f1_distal": tip})
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped == {"f2": "contact", "f0": "contact", "f1": "contact"}
+    assert set(crc.met) == {"f0", "f1"}
+    assert tr.s["f1"] == pytest.approx(s_meet + TIGHTEN, abs=2 * RATE * DT)
 
 
 def test_a_contact_past_the_meeting_travel_stops_a_finger_whose_partner_stopped_earlier():

@@ -304,14 +304,19 @@ class ContactRelativeClose:
 
     * finger on finger: the two preshape fingers' taxels cannot tell each other from the
       object. When both have closed, without an object contact, to the travel at which their
-      free fingertips meet (geometry.meeting_travel_m), what they touch is each other (or
-      whatever lies exactly where they meet, which they then pinch as they go on closing).
-      Such a contact does not stop them: they keep closing as fingers that have not touched,
-      to the thesis' limit ("or have moved beyond the other fingers by a maximum threshold")
-      or their travel limit. `met` records the travel at which each read it. A preshape
-      finger whose partner stopped on the object earlier is not at the meeting point, so a
-      contact past the meeting travel still stops it (sim: object 1's and 26's f1 touched the
-      object at 10.5 and 11.8 mm after f0 had stopped on it).
+      free fingertips meet (geometry.meeting_travel_m), what they touch is each other (`met`
+      records the travel at which each read it). If no other finger has stopped on the
+      object yet, that contact does not stop them: they keep closing as fingers that have
+      not touched (towards an object they have not reached, the thesis' "pulling it towards
+      the center"), to the thesis' limit ("or have moved beyond the other fingers by a
+      maximum threshold"), their travel limit, or until another finger stops on the object.
+      Once another finger (the thumb) has, the met pair is one finger opposing it and stops
+      there, as the old rule did: an object between the thumb and the pair's meeting point
+      is pinched by them (sim, object 0 nominal, a 23 mm sphere: the pair going on 10 mm
+      past the thumb's contact swept it out, pushed_away; stopped at the meeting it holds).
+      A preshape finger whose partner stopped on the object earlier is not at the meeting
+      point, so a contact past the meeting travel still stops it (sim: object 1's and 26's
+      f1 touched the object at 10.5 and 11.8 mm after f0 had stopped on it).
     * the knuckle on the object's top (knuckle_rest_contact), at the start or while the free
       proximal link still points outward: like the fingertip end on the rim, the force is
       along the palm normal and cannot oppose the others, so the finger keeps closing until
@@ -348,7 +353,12 @@ class ContactRelativeClose:
             return False
         return (self.tr.s[finger] >= g.meeting_travel_m
                 and self.tr.s[other] >= g.meeting_travel_m
-                and self.stopped.get(other) != "contact")
+                and (self.stopped.get(other) != "contact" or other in self.met))
+
+    def _opposed(self, finger: str) -> bool:
+        """A finger outside `finger`'s preshape pair has stopped on the object."""
+        pair = {finger, self.geometry.partner(finger)} if self.geometry else {finger}
+        return any(why == "contact" and g not in pair for g, why in self.stopped.items())
 
     def _knuckle_resting(self, hand: HandInfo, contacts, finger: str) -> bool:
         """Keep or start a knuckle rest (class doc). It starts only with the finger's first
@@ -385,6 +395,9 @@ class ContactRelativeClose:
                     self.stopped[f] = "contact"
                     continue
                 self.met.setdefault(f, self.tr.s[f])
+                if self._opposed(f):  # the met pair closes on the object as one finger
+                    self.stopped[f] = "contact"
+                    continue
             touching = [self.tr.s[g] for g, why in self.stopped.items() if why == "contact"]
             if touching and self.tr.s[f] > max(touching) + self.beyond:
                 self.stopped[f] = "limit"
