@@ -56,7 +56,7 @@ from grasp_nodes.core.contact_fusion import (
 from grasp_nodes.core.errors import ConfigError, GraspNodesError
 from grasp_nodes.core.hand_port import SensorBatch
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
-from grasp_nodes.core.ros_names import frame_prefix
+from grasp_nodes.core.ros_names import frame_prefix, in_namespace
 from grasp_nodes.nodes.contact_detector_tick import (
     DETECTOR_ERRORS,
     INPUT_ERRORS,
@@ -366,9 +366,13 @@ class ContactDetectorNode(Node):
         inputs = [(s, STREAM_TOPICS[s]) for s in self.expected]
         if self.tick_source == "sim_tick":
             inputs.append(("tick", TOPICS["tick"]))
+        # /diagnostics is global: the names carry the node's namespace ('left/contact_detector:
+        # /left/hand/piezo'); without one they are 'contact_detector: /hand/piezo'
+        me, ns = self.get_fully_qualified_name().lstrip("/"), self.get_namespace()
         out = []
         for kind, topic in inputs:
-            st = DiagnosticStatus(name=f"contact_detector: {topic}", hardware_id=self.hand.name)
+            st = DiagnosticStatus(name=f"{me}: {in_namespace(topic, ns)}",
+                                  hardware_id=self.hand.name)
             last = self._last_seen.get(kind)
             age = now - (self._since if last is None else last)
             if last is None and age > warn_s:
@@ -377,7 +381,7 @@ class ContactDetectorNode(Node):
                 st.level, st.message = DiagnosticStatus.ERROR, f"silent for {age:.1f} s"
             elif age > warn_s:
                 st.level, st.message = DiagnosticStatus.WARN, f"silent for {age:.1f} s"
-            elif topic in core_stale:
+            elif topic in core_stale:  # the core's stale_inputs: stream keys
                 st.level, st.message = DiagnosticStatus.WARN, "stale in sensor time"
             else:
                 st.level, st.message = DiagnosticStatus.OK, "ok"
@@ -385,7 +389,7 @@ class ContactDetectorNode(Node):
                          KeyValue(key="received", value=str(self._counts.get(kind, 0))),
                          KeyValue(key="rejected", value=str(self.rejected.get(kind, 0)))]
             out.append(st)
-        summary = DiagnosticStatus(name="contact_detector: processing",
+        summary = DiagnosticStatus(name=f"{me}: processing",
                                    hardware_id=self.hand.name)
         bad = sum(self.rejected.values()) + self.failed_updates
         summary.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK

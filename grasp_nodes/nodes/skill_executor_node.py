@@ -169,7 +169,9 @@ class _IntakeStats:
             self.announced += 1
             self._newest = key
 
-    def status(self) -> DiagnosticStatus:
+    def status(self, node: str = "skill_executor") -> DiagnosticStatus:
+        """`node`: the status name's node part (its namespace included: /diagnostics is one
+        global topic for every graph on the domain)."""
         waits = np.asarray(self.contacts_wait, dtype=float)
 
         def pct(q: float) -> str:
@@ -183,7 +185,7 @@ class _IntakeStats:
                   "contacts_wait_ms_p50": pct(0.5), "contacts_wait_ms_p95": pct(0.95)}
         return DiagnosticStatus(
             level=DiagnosticStatus.OK if incomplete <= 2 else DiagnosticStatus.WARN,
-            name="skill_executor: tick intake",
+            name=f"{node}: tick intake",
             message=f"{self.assembled} of {self.announced} announced ticks assembled",
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
@@ -565,7 +567,8 @@ class SkillExecutorNode(Node):
                                       throttle_duration_sec=2.0)
 
     def _publish_intake(self) -> None:
-        msg = DiagnosticArray(status=[self._intake.status()])
+        msg = DiagnosticArray(status=[self._intake.status(
+            self.get_fully_qualified_name().lstrip("/"))])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(msg)
 

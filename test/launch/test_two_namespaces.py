@@ -5,7 +5,8 @@ Relative names keep the graphs apart: /left/sim/tick carries only the left simul
 (its hand, its tick and sim-time sequence), a GripperCommand goal on
 /left/gripper_controller/gripper_cmd moves only the left hand (/left/control/command and
 /left/joint_states; the right graph keeps holding), no graph name is left at the root, and
-both simulators' frames share /tf and /tf_static under their frame prefixes (left/world ...).
+both simulators' frames share /tf and /tf_static under their frame prefixes (left/world ...),
+and each status on the shared /diagnostics names its node with the namespace.
 Global by convention, and so shared: /clock, /tf, /tf_static, /diagnostics.
 """
 
@@ -19,6 +20,7 @@ import launch_fixtures
 import pytest
 from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand
+from diagnostic_msgs.msg import DiagnosticArray
 from grasp_interfaces.msg import ArmCommand, ControlCommand, HandCommand, SimTick
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -83,6 +85,8 @@ def test_two_graphs_in_two_namespaces_on_one_domain_do_not_cross_talk(start_grap
         node.create_subscription(JointState, f"/{ns}/joint_states", joints[ns].append, RELIABLE)
         node.create_subscription(String, f"/{ns}/robot_description",
                                  lambda m, ns=ns: descriptions[ns].append(m.data), LATCHED)
+    diagnostics: list[DiagnosticArray] = []
+    node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, RELIABLE)
     node.create_subscription(TFMessage, "/tf_static", static.append, LATCHED)
     node.create_subscription(TFMessage, "/tf", moving.append, RELIABLE)
     assert ros_probe.spin_until(lambda: all(len(ticks[ns]) >= 20 for ns in HANDS), 60.0)
@@ -134,6 +138,12 @@ def test_two_graphs_in_two_namespaces_on_one_domain_do_not_cross_talk(start_grap
         assert not stray, (ns, stray)
         assert {f"/{ns}/sim/tick", f"/{ns}/contacts", f"/{ns}/control/command",
                 f"/{ns}/skills/surface_grasp", f"/{ns}/sim/load_scene"} <= names, ns
+    # the global /diagnostics: each status names its graph's node and topics
+    status = {st.name for m in diagnostics for st in m.status}
+    assert all(n.startswith(("left/", "right/")) for n in status), sorted(status)
+    for ns in HANDS:
+        assert f"{ns}/contact_detector: /{ns}/sim/tick" in status, sorted(status)
+        assert f"{ns}/contact_detector: processing" in status, sorted(status)
     # one URDF each (unprefixed link names, as robot_state_publisher's frame_prefix leaves it)
     assert all(len(descriptions[ns]) == 1 and "<robot" in descriptions[ns][0] for ns in HANDS)
 
