@@ -129,15 +129,34 @@ class Arm:
         self.body = -1
         self._ids: list[int] = []
         self._gravity_load = np.zeros(4)
-        self.ref = np.zeros(4)  # reference trajectory position (in the arm's belief frame)
-        self.ref_vel = np.zeros(4)
-        self.goal = np.zeros(4)
+        # The state the 1 kHz loop updates is kept in plain Python lists of floats: on 4
+        # elements, float arithmetic is several times cheaper than numpy's per-call overhead
+        # and gives the same IEEE results element by element (issue #17). `ref`, `ref_vel`,
+        # `goal` expose them as arrays.
+        self._ref = [0.0] * 4  # reference trajectory position (in the arm's belief frame)
+        self._ref_vel = [0.0] * 4
+        self._goal = [0.0] * 4
         self.speed = params.default_speed
         self.mode = "hold"
-        self._integral = np.zeros(4)
-        self._q = np.zeros(4)
-        self._qd = np.zeros(4)
+        self._integral = [0.0] * 4
+        self._q = [0.0] * 4
+        self._qd = [0.0] * 4
         self._last_clamped: tuple | None = None
+        self._gains: list[tuple[float, ...]] = []
+
+    @property
+    def ref(self) -> np.ndarray:
+        """Reference trajectory position [x, y, z, yaw] (belief frame), a copy."""
+        return np.array(self._ref)
+
+    @property
+    def ref_vel(self) -> np.ndarray:
+        return np.array(self._ref_vel)
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The pose the reference is heading to (belief frame), a copy."""
+        return np.array(self._goal)
 
     # ------------------------------------------------------------------ binding
     def bind(
@@ -155,11 +174,13 @@ class Arm:
         # anti-windup: the integral term alone may not exceed the force limit
         self._i_lim = self.p.force_limit / np.maximum(self.p.ki, 1e-9)
         self._has_backlash = bool(np.any(self.p.backlash_m > 0))
+        prm = self.p
+        # per joint: (kp, ki, kd, force limit, integral limit, offset, half backlash, gravity)
+        self._gains = list(zip(*(np.asarray(v, dtype=float).tolist() for v in (
+            prm.kp, prm.ki, prm.kd, prm.force_limit, self._i_lim, prm.offset_m,
+            0.5 * prm.backlash_m, self._gravity_load)), strict=True))
         self._read()
-        self.ref = self.measured_pose()
-        self.goal = self.ref.copy()
-        self.ref_vel[:] = 0.0
-        self._integral[:] = 0.0
+        self._hold_here()
         self.mode = "hold"
 
     def set_joint_pose(self, pose: np.ndarray) -> None:
@@ -167,32 +188,35 @@ class Arm:
         for jid, q in zip(self._ids, pose, strict=True):
             p.resetJointState(self.body, jid, float(q), 0.0, physicsClientId=self.client)
         self._read()
-        self.ref = self.measured_pose()
-        self.goal = self.ref.copy()
-        self.ref_vel[:] = 0.0
-        self._integral[:] = 0.0
+        self._hold_here()
+
+    def _hold_here(self) -> None:
+        """Reference and goal = the measured pose, at rest, integral cleared."""
+        self._ref = self.measured_pose().tolist()
+        self._goal = list(self._ref)
+        self._ref_vel = [0.0] * 4
+        self._integral = [0.0] * 4
 
     # ------------------------------------------------------------------ state
     def _read(self) -> None:
         states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
-        for k, s in enumerate(states):
-            self._q[k] = s[0]
-            self._qd[k] = s[1]
+        self._q = [s[0] for s in states]
+        self._qd = [s[1] for s in states]
 
     def true_pose(self) -> np.ndarray:
-        return self._q.copy()
+        return np.array(self._q)
 
     def measured_pose(self) -> np.ndarray:
         """What the arm believes (forward kinematics with its calibration offset, §5.4.1)."""
-        return self._q - self.p.offset_m
+        return np.array(self._q) - self.p.offset_m
 
     def velocity(self) -> np.ndarray:
-        return self._qd.copy()
+        return np.array(self._qd)
 
     def arrived(self) -> bool:
         """Within `arrive_tol_m` (1 mm, §2.4) of the goal in x, y, z, and the reference done."""
         err = np.abs(self.measured_pose() - self.goal)
-        return bool(np.all(err[:3] <= self.p.arrive_tol_m) and np.all(self.ref == self.goal))
+        return bool(np.all(err[:3] <= self.p.arrive_tol_m) and self._ref == self._goal)
 
     # ------------------------------------------------------------------ commands
     def clamp_to_workspace(self, target: np.ndarray) -> np.ndarray:
@@ -210,7 +234,7 @@ class Arm:
         validate_arm_cmd(cmd)
         if cmd.mode == "position":
             target = np.asarray(cmd.target, dtype=float).reshape(4)
-            self.goal = self.clamp_to_workspace(target)
+            self._goal = self.clamp_to_workspace(target).tolist()
             speed = cmd.max_speed if cmd.max_speed > 0 else self.p.default_speed
             if speed > self.p.max_speed:
                 log.warning("arm speed %.3f m/s above limit, clamped to %.3f", speed,
@@ -219,59 +243,74 @@ class Arm:
             self.mode = "position"
         elif cmd.mode == "stop":
             if self.mode != "stop":  # a guarded stop: freeze the reference where the arm is
-                self.ref = self.measured_pose()
-                self.ref_vel[:] = 0.0
-                self.goal = self.ref.copy()
+                self._ref = self.measured_pose().tolist()
+                self._ref_vel = [0.0] * 4
+                self._goal = list(self._ref)
             self.mode = "stop"
         else:
             if self.mode != "hold":
-                self.goal = self.ref.copy()
-                self.ref_vel[:] = 0.0
+                self._goal = list(self._ref)
+                self._ref_vel = [0.0] * 4
             self.mode = "hold"
 
     # ------------------------------------------------------------------ control loop
     def _advance_reference(self, dt: float) -> None:
         """Velocity- and acceleration-limited straight line from ref to goal (x, y, z); yaw
-        moves at `yaw_speed`."""
-        delta = self.goal - self.ref
-        lin = delta[:3]
-        dist = math.sqrt(float(lin @ lin))
+        moves at `yaw_speed`. Scalar floats, in the operation order of the vector form
+        ``ref += (goal - ref) / |goal - ref| * step``."""
+        ref, rv, goal = self._ref, self._ref_vel, self._goal
+        l0, l1, l2 = goal[0] - ref[0], goal[1] - ref[1], goal[2] - ref[2]
+        dist = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
         if dist > 1e-12:
-            rv = self.ref_vel[:3]
-            v_now = math.sqrt(float(rv @ rv))
+            v_now = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
             v_brake = math.sqrt(2.0 * self.p.max_accel * dist)
             v = min(self.speed, v_brake, v_now + self.p.max_accel * dt)
             step = min(v * dt, dist)
-            self.ref[:3] += lin / dist * step
-            self.ref_vel[:3] = lin / dist * (step / dt)
             if step >= dist:
-                self.ref[:3] = self.goal[:3]
-                self.ref_vel[:3] = 0.0
+                ref[0], ref[1], ref[2] = goal[0], goal[1], goal[2]
+                rv[0] = rv[1] = rv[2] = 0.0
+            else:
+                u0, u1, u2 = l0 / dist, l1 / dist, l2 / dist
+                ref[0] += u0 * step
+                ref[1] += u1 * step
+                ref[2] += u2 * step
+                speed = step / dt
+                rv[0], rv[1], rv[2] = u0 * speed, u1 * speed, u2 * speed
         else:
-            self.ref[:3] = self.goal[:3]
-            self.ref_vel[:3] = 0.0
-        dyaw = delta[3]
+            ref[0], ref[1], ref[2] = goal[0], goal[1], goal[2]
+            rv[0] = rv[1] = rv[2] = 0.0
+        dyaw = goal[3] - ref[3]
         step = self.p.yaw_speed * dt
         if abs(dyaw) <= step:
-            self.ref[3] = self.goal[3]
-            self.ref_vel[3] = 0.0
+            ref[3] = goal[3]
+            rv[3] = 0.0
         else:
-            self.ref[3] += math.copysign(step, dyaw)
-            self.ref_vel[3] = math.copysign(self.p.yaw_speed, dyaw)
+            ref[3] += math.copysign(step, dyaw)
+            rv[3] = math.copysign(self.p.yaw_speed, dyaw)
 
     def control(self, dt: float) -> None:
-        """One PID update (read joints, advance the reference, apply joint forces)."""
-        self._read()
+        """One PID update (read joints, advance the reference, apply joint forces).
+
+        Per joint: err = ref - (q - offset) (dead band of width backlash around the reference),
+        anti-windup-clamped integral, F = kp err + ki I + kd (ref_vel - qd) + gravity, clamped
+        to the force limit; one getJointStates and one setJointMotorControlArray call."""
+        states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
+        q = self._q = [s[0] for s in states]
+        qd = self._qd = [s[1] for s in states]
         if self.mode == "position":
             self._advance_reference(dt)
-        prm = self.p
-        err = self.ref - (self._q - prm.offset_m)
-        if self._has_backlash:  # dead band of width backlash around the reference
-            err = np.sign(err) * np.maximum(np.abs(err) - 0.5 * prm.backlash_m, 0.0)
-        integral = np.minimum(np.maximum(self._integral + err * dt, -self._i_lim), self._i_lim)
-        self._integral = integral
-        force = prm.kp * err + prm.ki * integral + prm.kd * (self.ref_vel - self._qd)
-        force += self._gravity_load
-        force = np.minimum(np.maximum(force, -prm.force_limit), prm.force_limit)
-        p.setJointMotorControlArray(self.body, self._ids, p.TORQUE_CONTROL,
-                                    forces=force.tolist(), physicsClientId=self.client)
+        backlash = self._has_backlash
+        integral = self._integral
+        forces = [0.0] * 4
+        for k, (kp, ki, kd, f_lim, i_lim, offset, half_bl, grav) in enumerate(self._gains):
+            err = self._ref[k] - (q[k] - offset)
+            if backlash:
+                sign = 1.0 if err > 0.0 else (-1.0 if err < 0.0 else 0.0)
+                err = sign * max(abs(err) - half_bl, 0.0)
+            i = min(max(integral[k] + err * dt, -i_lim), i_lim)
+            integral[k] = i
+            force = kp * err + ki * i + kd * (self._ref_vel[k] - qd[k])
+            force += grav
+            forces[k] = min(max(force, -f_lim), f_lim)
+        p.setJointMotorControlArray(self.body, self._ids, p.TORQUE_CONTROL, forces=forces,
+                                    physicsClientId=self.client)

@@ -64,6 +64,7 @@ class RX28Servo:
         self.stall = float(servo["stall_torque"])
         self.back_emf = self.stall / float(servo["no_load_speed"])
         self.inertia = float(servo["rotor_inertia"])
+        self._damping_dt, self._damping = math.nan, math.nan
         self.reset()
 
     def reset(self, angle: float = 0.0) -> None:
@@ -85,7 +86,9 @@ class RX28Servo:
         self.load = tension * self.r
         # back-EMF damping is implicit (stable for any step), the rest explicit
         free = self.speed + dt * (drive - self.load) / self.inertia
-        self.speed = free / (1.0 + dt * self.back_emf / self.inertia)
+        if dt != self._damping_dt:  # the divisor depends on dt only: computed once per dt
+            self._damping_dt, self._damping = dt, 1.0 + dt * self.back_emf / self.inertia
+        self.speed = free / self._damping
         self.angle += dt * self.speed
 
 
@@ -123,6 +126,19 @@ class IhyHand(SimHand):
         self._setup_flexure_sensors()
         self._preshape_joints = [f"{f}_preshape" for f in self._preshape_fingers]
         self._spring_joints = self._prox + self._flex + self._twist
+        # the per-step constants as plain floats (read once: dict lookups cost more than the
+        # arithmetic at 1 kHz); pybullet ids of the joints come in `bind`
+        sp, td, ps = self.params["springs"], self.params["tendon"], self.params["preshape"]
+        self._tendon_k = tuple(float(td[k]) for k in ("r_prox", "r_dist", "k_tendon",
+                                                      "c_tendon"))
+        self._spring_k = tuple(float(sp[k]) for k in (
+            "k_prox", "preload_prox", "c_prox", "k_dist", "preload_dist", "c_dist",
+            "k_twist", "c_twist"))
+        self._preshape_k = (float(ps["max_speed"]), float(ps["torque_limit"]))
+        self._servo_list = [self._servos[f] for f in self.fingers]
+        self._spring_ids: list[int] = []
+        self._preshape_motors: list[tuple[int, float]] = []
+        self._preshape_sent: float | None = None
 
     # ----------------------------------------------------------------- description
     def actuator_names(self) -> tuple[str, ...]:
@@ -156,6 +172,10 @@ class IhyHand(SimHand):
     ) -> None:
         """Base binding, then the rubber friction of the palm and finger surfaces (§5.3)."""
         super().bind(client, body_id, joint_index, link_index)
+        self._spring_ids = [joint_index[n] for n in self._spring_joints]
+        self._preshape_motors = [(joint_index[f"{f}_preshape"], float(self._preshape_sign[f]))
+                                 for f in self._preshape_fingers]
+        self._preshape_sent = None  # bind turned the preshape motors off: send again
         mu = self.params["contact"]
         for lk in self.info().links:
             value = mu["palm_mu"] if lk.name == "palm" else mu["finger_mu"]
@@ -168,6 +188,7 @@ class IhyHand(SimHand):
             servo.reset(0.0)
         self._preshape_target = 0.0
         self._preshape_cmd = 0.0
+        self._preshape_sent = None
         self._tension = dict.fromkeys(self.fingers, 0.0)
 
     def validate_command(self, cmd: HandCmd) -> None:
@@ -210,44 +231,55 @@ class IhyHand(SimHand):
         return self._preshape_cmd
 
     def apply_actuation(self, dt: float) -> None:
-        sp, td = self.params["springs"], self.params["tendon"]
-        q, qd = self.joint_states(self._spring_joints)
-        n = len(self.fingers)
-        qp, qpd = q[:n], qd[:n]
-        if self.stiff:
-            qf = qfd = np.zeros(n)
-        else:
-            qf, qfd = q[n:2 * n], qd[n:2 * n]
-            qt, qtd = q[2 * n:], qd[2 * n:]
-        r_p, r_d, k_t, c_t = td["r_prox"], td["r_dist"], td["k_tendon"], td["c_tendon"]
-        tension = np.zeros(n)
-        for i, f in enumerate(self.fingers):
-            servo = self._servos[f]
-            stretch = servo.travel - r_p * qp[i] - r_d * qf[i]
-            rate = servo.travel_rate - r_p * qpd[i] - r_d * qfd[i]
+        """Tendons, springs and servos of one physics step; the fourth motor's target.
+
+        One getJointStates and one setJointMotorControlArray call; per finger, in scalar
+        floats (3 fingers: cheaper than numpy's per-call overhead, the same IEEE operations):
+        tendon stretch e = s - r_p q_p - r_d q_d and T = max(0, k_t e + c_t de/dt) if e > 0,
+        the servo step under that load, then the joint torques
+        tau_p = r_p T - (k_p q_p + preload_p) - c_p qd_p (proximal),
+        tau_d = r_d T - (k_d q_d + preload_d) - c_d qd_d (flexion), -k_tw q_tw - c_tw qd_tw.
+        """
+        states = p.getJointStates(self.body, self._spring_ids, physicsClientId=self.client)
+        r_p, r_d, k_t, c_t = self._tendon_k
+        k_p, pre_p, c_p, k_d, pre_d, c_d, k_tw, c_tw = self._spring_k
+        n = len(self._servo_list)
+        stiff = self.stiff
+        torques = [0.0] * len(states)
+        for i, (f, servo) in enumerate(zip(self.fingers, self._servo_list, strict=True)):
+            qp, qpd = states[i][0], states[i][1]
+            if stiff:  # the flexure is locked: the tendon spans the proximal joint only
+                stretch = servo.angle * servo.r - r_p * qp
+                rate = servo.speed * servo.r - r_p * qpd
+            else:
+                qf, qfd = states[n + i][0], states[n + i][1]
+                stretch = servo.angle * servo.r - r_p * qp - r_d * qf
+                rate = servo.speed * servo.r - r_p * qpd - r_d * qfd
             # a slack tendon transmits nothing; a taut one never pushes (T >= 0)
-            tension[i] = max(0.0, k_t * stretch + c_t * rate) if stretch > 0.0 else 0.0
-            self._tension[f] = float(tension[i])
-            servo.step(dt, float(tension[i]))
-        tau_p = r_p * tension - (sp["k_prox"] * qp + sp["preload_prox"]) - sp["c_prox"] * qpd
-        torques = [tau_p]
-        if not self.stiff:
-            torques.append(r_d * tension - (sp["k_dist"] * qf + sp["preload_dist"])
-                           - sp["c_dist"] * qfd)
-            torques.append(-sp["k_twist"] * qt - sp["c_twist"] * qtd)
-        self.apply_torques(self._spring_joints, np.concatenate(torques))
+            tension = max(0.0, k_t * stretch + c_t * rate) if stretch > 0.0 else 0.0
+            self._tension[f] = tension
+            servo.step(dt, tension)
+            torques[i] = r_p * tension - (k_p * qp + pre_p) - c_p * qpd
+            if not stiff:
+                torques[n + i] = r_d * tension - (k_d * qf + pre_d) - c_d * qfd
+                qt, qtd = states[2 * n + i][0], states[2 * n + i][1]
+                torques[2 * n + i] = -k_tw * qt - c_tw * qtd
+        p.setJointMotorControlArray(self.body, self._spring_ids, p.TORQUE_CONTROL,
+                                    forces=torques, physicsClientId=self.client)
         # fourth motor: rate-limited position servo, torque-limited (pybullet motor constraint)
-        ps = self.params["preshape"]
-        step = ps["max_speed"] * dt
-        self._preshape_cmd += float(np.clip(self._preshape_target - self._preshape_cmd,
-                                            -step, step))
-        for f in self._preshape_fingers:
-            p.setJointMotorControl2(
-                self.body, self.joint_index[f"{f}_preshape"], p.POSITION_CONTROL,
-                targetPosition=self._preshape_sign[f] * self._preshape_cmd,
-                force=ps["torque_limit"],
-                maxVelocity=ps["max_speed"], physicsClientId=self.client,
-            )
+        max_speed, torque_limit = self._preshape_k
+        step = max_speed * dt
+        self._preshape_cmd += min(max(self._preshape_target - self._preshape_cmd, -step), step)
+        if self._preshape_cmd != self._preshape_sent:
+            # a pybullet motor keeps its target between steps: re-sending an unchanged one
+            # changes nothing, so only a moving preshape costs the calls
+            for joint, sign in self._preshape_motors:
+                p.setJointMotorControl2(
+                    self.body, joint, p.POSITION_CONTROL,
+                    targetPosition=sign * self._preshape_cmd, force=torque_limit,
+                    maxVelocity=max_speed, physicsClientId=self.client,
+                )
+            self._preshape_sent = self._preshape_cmd
 
     # ----------------------------------------------------------------- sensing
     def sample_servos(self, t: float) -> JointSample | None:
