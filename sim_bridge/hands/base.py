@@ -170,6 +170,7 @@ class SimHand(ABC):
         self.joint_index: dict[str, int] = {}
         self.link_index: dict[str, int] = {}
         self._sensor_link_ids: np.ndarray = np.zeros(0, dtype=int)
+        self._encoder_ids: list[int] = []
         self._link_slot: dict[int, int] = {}
 
     # ----------------------------------------------------------------- description
@@ -235,6 +236,7 @@ class SimHand(ABC):
         for a, b in self.self_collision_exclusions():
             p.setCollisionFilterPair(body_id, body_id, link_index[a], link_index[b], 0,
                                      physicsClientId=client)
+        self._encoder_ids = [joint_index[n] for n in self.info().encoder_joints]
         sensor_links = [lk.name for lk in self.info().links]
         self._sensor_link_ids = np.array([link_index[n] for n in sensor_links], dtype=int)
         self._link_slot = {int(li): k for k, li in enumerate(self._sensor_link_ids)}
@@ -337,10 +339,10 @@ class SimHand(ABC):
 
     def encoder_angles(self) -> np.ndarray:
         """True angles (rad) of ``info().encoder_joints`` (the world quantises and timestamps)."""
-        names = list(self.info().encoder_joints)
-        if not names:
+        if not self._encoder_ids:
             return np.zeros(0)
-        return self.joint_states(names)[0]
+        states = p.getJointStates(self.body, self._encoder_ids, physicsClientId=self.client)
+        return np.array([s[0] for s in states], dtype=float)
 
     def sample_servos(self, t: float) -> JointSample | None:
         """Servo encoders + load at ``servo_rate_hz`` (None if the hand has no servos)."""

@@ -137,6 +137,7 @@ class IhyHand(SimHand):
         self._preshape_k = (float(ps["max_speed"]), float(ps["torque_limit"]))
         self._servo_list = [self._servos[f] for f in self.fingers]
         self._spring_ids: list[int] = []
+        self._flex_twist_ids: list[int] = []
         self._preshape_motors: list[tuple[int, float]] = []
         self._preshape_sent: float | None = None
 
@@ -173,6 +174,7 @@ class IhyHand(SimHand):
         """Base binding, then the rubber friction of the palm and finger surfaces (§5.3)."""
         super().bind(client, body_id, joint_index, link_index)
         self._spring_ids = [joint_index[n] for n in self._spring_joints]
+        self._flex_twist_ids = [joint_index[n] for n in self._flex + self._twist]
         self._preshape_motors = [(joint_index[f"{f}_preshape"], float(self._preshape_sign[f]))
                                  for f in self._preshape_fingers]
         self._preshape_sent = None  # bind turned the preshape motors off: send again
@@ -305,9 +307,9 @@ class IhyHand(SimHand):
         finger frame with finger z (flexion axis) -> x, finger y (along the finger) -> z; the
         simulated flexure has no lateral DOF (the stiff axis, §3.3.1), so θy = 0.
         """
-        q = self.joint_states(self._flex + self._twist)[0]
+        states = p.getJointStates(self.body, self._flex_twist_ids, physicsClientId=self.client)
         n = len(self._flex)
-        return np.stack([q[:n], np.zeros(n), q[n:]], axis=1)
+        return np.array([(states[i][0], 0.0, states[n + i][0]) for i in range(n)], dtype=float)
 
     def sample_flexure(self, t: float) -> np.ndarray | None:
         """One sample (V) of the 8 fibre channels of every distal flexure (§3.3.2, eq. 3.3)."""

@@ -44,7 +44,8 @@ def _quantise(v: np.ndarray, bits: int | None, vref: float) -> np.ndarray:
     if not bits:
         return v
     lsb = vref / (2**bits)
-    return np.clip(np.round(v / lsb), 0, 2**bits - 1) * lsb
+    # = np.clip(., 0, 2**bits - 1) (NaN propagates alike) without its wrapper's overhead
+    return np.minimum(np.maximum(np.round(v / lsb), 0.0), 2**bits - 1) * lsb
 
 
 def _finite(x: np.ndarray, shape_tail: tuple[int, ...], what: str) -> np.ndarray:
@@ -134,8 +135,18 @@ class _OpticalFlexureModel:
     def joint_length_m(self) -> float:
         return self.params.joint_length_m
 
+    @property
+    def adc_vref(self) -> float:
+        """The ADC's reference voltage (full scale of the quantisation)."""
+        raise NotImplementedError
+
     def _build_unit(self) -> None:
         raise NotImplementedError
+
+    def _measure(self, v: np.ndarray) -> np.ndarray:
+        """Noise (from this unit's stream) and ADC quantisation of noise-free volts ``v``."""
+        v = v + self.rng.normal(0.0, self.params.noise_v, v.shape)
+        return _quantise(v, self.params.adc_bits, self.adc_vref)
 
 
 class PhototransistorFlexureModel(_OpticalFlexureModel):
@@ -194,10 +205,9 @@ class PhototransistorFlexureModel(_OpticalFlexureModel):
         R, p = constant_rate_pose(matrix_to_rotvec(euler_xyz_to_matrix(t)), self.joint_length_m)
         return self.expected_from_pose(R, p)
 
-    def _measure(self, v: np.ndarray) -> np.ndarray:
-        pp = self.params
-        v = v + self.rng.normal(0.0, pp.noise_v, v.shape)
-        return _quantise(v, pp.adc_bits, pp.vcc)
+    @property
+    def adc_vref(self) -> float:
+        return self.params.vcc
 
     def sample_batch(self, theta_xyz: np.ndarray) -> np.ndarray:
         """Measured voltages (n, 4) (noise + ADC) for Euler angles (n, 3)."""
@@ -219,28 +229,46 @@ class PhototransistorFlexureModel(_OpticalFlexureModel):
 FIBRE_GEOMETRY = ("corner_x", "embed", "depth", "tip_offset", "gain", "ambient", "sigma")
 
 
-def fibre_spot_offset(fp, g: dict[str, np.ndarray], d: np.ndarray) -> np.ndarray:
-    """Light-spot displacement (n, 4) across each PT pair [m] (p1, p2, d1, d2)."""
-    L = fp.joint_length_m
+def fibre_constants(fp, g: dict[str, np.ndarray]) -> dict[str, np.ndarray | float]:
+    """The terms of `fibre_expected` that depend on the design ``fp`` and the units' geometry
+    ``g`` only (a sensor bank computes them once, not per sample)."""
+    sig = np.repeat(g["sigma"], 2, axis=-1)
+    ref_sigma = fp.fibre_radius_m + fp.cavity_depth_m * np.tan(np.arcsin(fp.fibre_na)) / 2
+    return {
+        "joint_length": fp.joint_length_m, "embed": g["embed"], "half_embed": 0.5 * g["embed"],
+        "corner_x": g["corner_x"], "depth": g["depth"], "tip_offset": g["tip_offset"],
+        "pts": np.tile([fp.pt_half_spacing_m, -fp.pt_half_spacing_m], 4),  # PT a +y, b -y
+        "two_sigma_sq": 2 * sig**2,
+        # Gaussian spot; its peak falls as the spot spreads (power conserved over sigma^2)
+        "spread": (ref_sigma / sig) ** 2,
+        "peak_gain": fp.peak_v * g["gain"], "ambient": g["ambient"], "v_max": fp.v_max,
+    }
+
+
+def _spot_offset(c: dict, d: np.ndarray) -> np.ndarray:
+    L = c["joint_length"]
     kx = d[:, [0, 0, 2, 2]] / L  # local flexion rate at that end, rad/m
     kz = d[:, [1, 1, 3, 3]] / L  # local twist rate
     # fibre tip slope in the pair's plane: bend over its embedded length + the shear of a
     # fibre at lateral offset x under twist (a point at (x, z) moves by τ z x in y)
-    slope = kx * g["embed"] + kz * g["corner_x"]
-    return g["depth"] * np.tan(slope) + 0.5 * g["embed"] * slope + g["tip_offset"]
+    slope = kx * c["embed"] + kz * c["corner_x"]
+    return c["depth"] * np.tan(slope) + c["half_embed"] * slope + c["tip_offset"]
 
 
-def fibre_expected(fp, g: dict[str, np.ndarray], d: np.ndarray) -> np.ndarray:
-    """Noise-free, unquantised voltages (n, 8) of units ``g`` for deformations d (n, 4)."""
-    u = fibre_spot_offset(fp, g, d)  # (n, 4)
-    sig = np.repeat(g["sigma"], 2, axis=-1)
-    pts = np.tile([fp.pt_half_spacing_m, -fp.pt_half_spacing_m], 4)  # PT a at +y, b at -y
-    uu = np.repeat(u, 2, axis=1)
-    ref_sigma = fp.fibre_radius_m + fp.cavity_depth_m * np.tan(np.arcsin(fp.fibre_na)) / 2
-    # Gaussian spot; its peak falls as the spot spreads (power conserved over sigma^2)
-    irr = np.exp(-((uu - pts) ** 2) / (2 * sig**2)) * (ref_sigma / sig) ** 2
-    ir = fp.peak_v * g["gain"] * irr + g["ambient"]
-    return fp.v_max * np.tanh(ir / fp.v_max)  # output saturates below the supply
+def fibre_spot_offset(fp, g: dict[str, np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Light-spot displacement (n, 4) across each PT pair [m] (p1, p2, d1, d2)."""
+    return _spot_offset(fibre_constants(fp, g), d)
+
+
+def fibre_expected(fp, g: dict[str, np.ndarray], d: np.ndarray,
+                   constants: dict | None = None) -> np.ndarray:
+    """Noise-free, unquantised voltages (n, 8) of units ``g`` for deformations d (n, 4);
+    ``constants``: `fibre_constants(fp, g)` if the caller keeps them."""
+    c = constants if constants is not None else fibre_constants(fp, g)
+    uu = np.repeat(_spot_offset(c, d), 2, axis=1)  # (n, 4) -> one column per PT
+    irr = np.exp(-((uu - c["pts"]) ** 2) / c["two_sigma_sq"]) * c["spread"]
+    ir = c["peak_gain"] * irr + c["ambient"]
+    return c["v_max"] * np.tanh(ir / c["v_max"])  # output saturates below the supply
 
 
 @dataclass
@@ -315,10 +343,9 @@ class FibreFlexureModel(_OpticalFlexureModel):
         d = _finite(deformation, (4,), "deformation").reshape(-1, 4)
         return fibre_expected(self.params, self.geometry(), d)
 
-    def _measure(self, v: np.ndarray) -> np.ndarray:
-        fp = self.params
-        v = v + self.rng.normal(0.0, fp.noise_v, v.shape)
-        return _quantise(v, fp.adc_bits, fp.v_supply)
+    @property
+    def adc_vref(self) -> float:
+        return self.params.v_supply
 
     def sample_batch(self, deformation: np.ndarray) -> np.ndarray:
         """Measured voltages (n, 8) (noise + ADC) for deformations (n, 4)."""

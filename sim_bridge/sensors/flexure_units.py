@@ -55,6 +55,7 @@ class FlexureSensorBank:
         if any(u.params != self.units[0].params for u in self.units):
             raise ConfigError("a flexure sensor bank's units share one nominal design")
         self._geometry: dict[str, np.ndarray] | None = None
+        self._fibre_constants: dict | None = None
         n = self.units[0].n_channels if self.units else 0
         self.channels = tuple(f"{j}/{k}" for j in self.joints for k in range(n))
 
@@ -62,12 +63,18 @@ class FlexureSensorBank:
         """Joint angles (n_joints, 3) [θx flexion, θy lateral, θz twist] rad -> volts row.
 
         Every unit in one vectorised pass (`_expected`); each unit's noise still comes from its
-        own stream, drawn in unit order, so this equals sampling the units one by one.
+        own stream, drawn in unit order, and the ADC quantisation is elementwise, so this equals
+        sampling the units one by one (`_OpticalFlexureModel._measure`).
         """
+        from sim_bridge.sensors.flexure_optics import _quantise
+
         if not self.units:
             return np.zeros(0)
         clean = self._expected(np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3))
-        return np.concatenate([u._measure(clean[i:i + 1])[0] for i, u in enumerate(self.units)])
+        shape = (1, clean.shape[1])
+        noise = np.concatenate([u.rng.normal(0.0, u.params.noise_v, shape) for u in self.units])
+        first = self.units[0]
+        return _quantise(clean + noise, first.params.adc_bits, first.adc_vref).reshape(-1)
 
     def _expected(self, t: np.ndarray) -> np.ndarray:
         """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
@@ -78,11 +85,14 @@ class FlexureSensorBank:
             self._geometry = {k: np.stack([getattr(u, k) for u in self.units]) for k in keys}
         params = self.units[0].params
         if self.sensor_type == "fibre":
+            if self._fibre_constants is None:
+                self._fibre_constants = fo.fibre_constants(params, self._geometry)
+            if not np.isfinite(t).all():
+                raise ConfigError("flexure joint angles contain NaN or inf")
             # each simulated flexure is one lumped segment: a uniform rate along the joint
-            from grasp_nodes.core.flexure_kinematics import deformation_from_segments
-
-            d = fo._finite(deformation_from_segments(t[:, None, :]), (4,), "deformation")
-            return fo.fibre_expected(params, self._geometry, d)
+            # (`deformation_from_segments` of one segment: [θx, θz, θx, θz])
+            d = t[:, [0, 2, 0, 2]]
+            return fo.fibre_expected(params, self._geometry, d, self._fibre_constants)
         from grasp_nodes.core.flexure_kinematics import (
             constant_rate_pose,
             euler_xyz_to_matrix,
