@@ -295,22 +295,30 @@ class Arm:
         anti-windup-clamped integral, F = kp err + ki I + kd (ref_vel - qd) + gravity, clamped
         to the force limit; one getJointStates and one setJointMotorControlArray call."""
         states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
-        q = self._q = [s[0] for s in states]
-        qd = self._qd = [s[1] for s in states]
+        self._q = [s[0] for s in states]
+        self._qd = [s[1] for s in states]
         if self.mode == "position":
             self._advance_reference(dt)
         backlash = self._has_backlash
         integral = self._integral
-        forces = [0.0] * 4
-        for k, (kp, ki, kd, f_lim, i_lim, offset, half_bl, grav) in enumerate(self._gains):
-            err = self._ref[k] - (q[k] - offset)
-            if backlash:
-                sign = 1.0 if err > 0.0 else (-1.0 if err < 0.0 else 0.0)
-                err = sign * max(abs(err) - half_bl, 0.0)
-            i = min(max(integral[k] + err * dt, -i_lim), i_lim)
+        forces = []
+        # clamps as conditionals: = min(max(x, -lim), lim) (NaN alike), at a fraction of the
+        # cost of the builtins' calls
+        for k, (st, ref, ref_vel, (kp, ki, kd, f_lim, i_lim, offset, half_bl, grav)) in (
+                enumerate(zip(states, self._ref, self._ref_vel, self._gains, strict=True))):
+            err = ref - (st[0] - offset)
+            if backlash:  # = sign(err) * max(|err| - backlash / 2, 0)
+                if err > half_bl:
+                    err = err - half_bl
+                elif err < -half_bl:
+                    err = -(-err - half_bl)
+                else:
+                    err = 0.0
+            i = integral[k] + err * dt
+            i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
             integral[k] = i
-            force = kp * err + ki * i + kd * (self._ref_vel[k] - qd[k])
+            force = kp * err + ki * i + kd * (ref_vel - st[1])
             force += grav
-            forces[k] = min(max(force, -f_lim), f_lim)
+            forces.append(f_lim if force > f_lim else (-f_lim if force < -f_lim else force))
         p.setJointMotorControlArray(self.body, self._ids, p.TORQUE_CONTROL, forces=forces,
                                     physicsClientId=self.client)

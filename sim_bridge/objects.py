@@ -359,10 +359,18 @@ class FixedMount:
 
     def true_wrench(self) -> np.ndarray:
         """Noise-free, tared load on the sensor in the mount frame (ground truth)."""
-        reaction = np.array(p.getJointState(self.body_id, 0, physicsClientId=self.client)[2])
+        return self.wrenches_from_reactions([self.reaction()])[0]
+
+    def reaction(self) -> tuple[float, ...]:
+        """pybullet's raw reaction (6 numbers) on the plate's joint, this step: the cheap read
+        a 1 kHz loop stores, turned into wrenches later by `wrenches_from_reactions`."""
+        return p.getJointState(self.body_id, 0, physicsClientId=self.client)[2]
+
+    def wrenches_from_reactions(self, reactions) -> np.ndarray:
+        """True wrenches (n, 6) of n `reaction` reads, each as `true_wrench` at its step."""
         # pybullet reports the reaction on the plate's joint in the joint frame; the load the
         # plate puts on the sensor is its negative.
-        return -reaction - self._tare
+        return -np.asarray(reactions, dtype=float).reshape(-1, 6) - self._tare
 
     def update(self) -> None:
         """Release the peg once the object is lifted past it (call after each physics step)."""

@@ -376,7 +376,6 @@ class SimWorld:
                                              rng=np.random.default_rng(seeds[1]))
         n_piezo = -(-n_steps // self._div["piezo"])
         self._piezo_force_buf = np.zeros((n_piezo, len(self._pad_names)))
-        self._wrench_buf = np.zeros((-(-n_steps // self._div["ft"]), 6))
         self._object_link_forces = np.zeros(len(links))
         self._object_force = np.zeros(3)
 
@@ -420,49 +419,56 @@ class SimWorld:
         taxel_t: list[float] = []
         flex_rows: list[np.ndarray] = []
         flex_t: list[float] = []
-        n_piezo = n_ft = 0
-        pf_buf, w_buf = self._piezo_force_buf, self._wrench_buf
+        n_piezo = 0
+        pf_buf = self._piezo_force_buf
+        reactions: list[tuple[float, ...]] = []  # the F/T's raw reads, wrenches once per tick
+        # what samples on which step, decided once per tick (0 = not sampled); the loop body
+        # runs 1000 times per simulated second, so every lookup moved out of it counts (#17)
         piezo_div = div["piezo"] if sensors and self._piezo is not None else 0
         taxel_div = div["taxel"] if sensors and self._baro is not None else 0
+        ft_div = div["ft"] if sensors and mount is not None else 0
+        encoder_joints = hand.info().encoder_joints
+        encoder_div = div["encoder"] if sensors and encoder_joints else 0
+        servo_div = div["servo"] if sensors else 0
+        flex_div = div["flexure"] if sensors else 0
+        arm_control, actuate, step = arm.control, hand.apply_actuation, p.stepSimulation
+        contacts = p.getContactPoints
+        update = mount.update if mount is not None else None
+        reaction = mount.reaction if ft_div else None
         last = t0_step + self._n_steps
         points: tuple = ()
-        for _ in range(self._n_steps):
-            arm.control(dt)
-            hand.apply_actuation(dt)
-            p.stepSimulation(physicsClientId=client)
-            self.step_count += 1
-            s = self.step_count
-            t = s * dt
+        for s in range(t0_step + 1, last + 1):
+            arm_control(dt)
+            actuate(dt)
+            step(physicsClientId=client)
+            self.step_count = s
             # the one contact query of a step, made only where a sensor samples it (piezo,
             # taxels) or the tick ends (ground truth of the last step): a pure query
             if (s == last or (piezo_div and s % piezo_div == 0)
                     or (taxel_div and s % taxel_div == 0)):
-                points = p.getContactPoints(bodyA=body, physicsClientId=client)
-            if mount is not None:
-                mount.update()  # releases the peg once the object is lifted past it
-                if sensors and s % div["ft"] == 0:
-                    w_buf[n_ft] = mount.true_wrench()  # noise: once per tick, below
-                    n_ft += 1
-            if not sensors:
-                continue
-            if self._piezo is not None and s % div["piezo"] == 0:
+                points = contacts(bodyA=body, physicsClientId=client)
+            if update is not None:
+                update()  # releases the peg once the object is lifted past it
+                if ft_div and s % ft_div == 0:
+                    reactions.append(reaction())  # noise: once per tick, below
+            if piezo_div and s % piezo_div == 0:
                 pf_buf[n_piezo] = hand.link_normal_forces(points)[self._pad_slots]
                 n_piezo += 1
-            if s % div["encoder"] == 0 and hand.info().encoder_joints:
+            if encoder_div and s % encoder_div == 0:
                 q = np.round(hand.encoder_angles() / self._encoder_step) * self._encoder_step
-                encoders.append(JointSample(hand.info().encoder_joints, t, q))
-            if self._baro is not None and s % div["taxel"] == 0:
+                encoders.append(JointSample(encoder_joints, s * dt, q))
+            if taxel_div and s % taxel_div == 0:
                 taxel_rows.append(self._baro.sample(hand.link_contact_profile(points)))
-                taxel_t.append(t)
-            if div["servo"] and s % div["servo"] == 0:
-                sample = hand.sample_servos(t)
+                taxel_t.append(s * dt)
+            if servo_div and s % servo_div == 0:
+                sample = hand.sample_servos(s * dt)
                 if sample is not None:
                     servos.append(sample)
-            if div["flexure"] and s % div["flexure"] == 0:
-                row = hand.sample_flexure(t)
+            if flex_div and s % flex_div == 0:
+                row = hand.sample_flexure(s * dt)
                 if row is not None:
                     flex_rows.append(np.asarray(row, dtype=float))
-                    flex_t.append(t)
+                    flex_t.append(s * dt)
         self.tick += 1
         self._record_object_contacts(points, obj_id)
         t_end = self.step_count * dt
@@ -479,11 +485,12 @@ class SimWorld:
             volts = self._piezo.sample_batch(pf_buf[:n_piezo])
             batch.piezo = SampleBatch(self._pad_names, first_t(div["piezo"]),
                                       div["piezo"] * dt, volts)
-        if mount is not None and n_ft:
+        if reactions:
             # the tick's true wrenches through the F/T model at once (the same noise draws,
             # in the same order, as sample by sample)
             batch.wrench = SampleBatch(WRENCH_NAMES, first_t(div["ft"]), div["ft"] * dt,
-                                       mount.sensor.measure_batch(w_buf[:n_ft]))
+                                       mount.sensor.measure_batch(
+                                           mount.wrenches_from_reactions(reactions)))
         if taxel_rows:
             batch.taxels = SampleBatch(self._baro.taxel_names, taxel_t[0], div["taxel"] * dt,
                                        np.vstack(taxel_rows))

@@ -82,7 +82,8 @@ class RX28Servo:
     def step(self, dt: float, tension: float) -> None:
         """Advance one physics step with the tendon pulling back on the spool with ``tension``."""
         drive = self.kp * (self.target - self.angle) - self.kd * self.speed
-        drive = min(max(drive, -self.limit), self.limit)
+        limit = self.limit  # clamp = min(max(drive, -limit), limit)
+        drive = limit if drive > limit else (-limit if drive < -limit else drive)
         self.load = tension * self.r
         # back-EMF damping is implicit (stable for any step), the rest explicit
         free = self.speed + dt * (drive - self.load) / self.inertia
@@ -257,8 +258,11 @@ class IhyHand(SimHand):
                 qf, qfd = states[n + i][0], states[n + i][1]
                 stretch = servo.angle * servo.r - r_p * qp - r_d * qf
                 rate = servo.speed * servo.r - r_p * qpd - r_d * qfd
-            # a slack tendon transmits nothing; a taut one never pushes (T >= 0)
-            tension = max(0.0, k_t * stretch + c_t * rate) if stretch > 0.0 else 0.0
+            # a slack tendon transmits nothing; a taut one never pushes (T >= 0):
+            # T = max(0, k_t e + c_t de/dt) if e > 0 else 0
+            tension = k_t * stretch + c_t * rate if stretch > 0.0 else 0.0
+            if not tension > 0.0:
+                tension = 0.0
             self._tension[f] = tension
             servo.step(dt, tension)
             torques[i] = r_p * tension - (k_p * qp + pre_p) - c_p * qpd
@@ -271,7 +275,8 @@ class IhyHand(SimHand):
         # fourth motor: rate-limited position servo, torque-limited (pybullet motor constraint)
         max_speed, torque_limit = self._preshape_k
         step = max_speed * dt
-        self._preshape_cmd += min(max(self._preshape_target - self._preshape_cmd, -step), step)
+        move = self._preshape_target - self._preshape_cmd  # clamped to [-step, step]
+        self._preshape_cmd += step if move > step else (-step if move < -step else move)
         if self._preshape_cmd != self._preshape_sent:
             # a pybullet motor keeps its target between steps: re-sending an unchanged one
             # changes nothing, so only a moving preshape costs the calls
