@@ -9,7 +9,9 @@ control, hand actuation and every sensor (piezo / taxels / encoders / servos / f
 (Stepping the scene with nothing driving it is not the same scene: the arm falls and the grasp
 opens; holding it with pybullet's built-in motors adds solver rows and is slower than ours.)
 Target (issue #17): ratio >= 0.8. Each figure twice: wall time, and the thread's CPU time
-(robust against other processes on a shared machine).
+(robust against other processes on a shared machine). The ``*_cpu_same_run`` entries take the
+baseline from the run they divide (the stepping time inside it): two runs seconds apart on a
+loaded 2-core machine differ in CPU time per step by up to 40 %, more than the effect measured.
 """
 
 from __future__ import annotations
@@ -64,9 +66,14 @@ def _time_full(world: SimWorld, n_ticks: int) -> np.ndarray:
     return np.array([time.perf_counter() - t0, time.thread_time() - c0])
 
 
-def _time_stepping_only(world: SimWorld, n_ticks: int) -> np.ndarray:
-    """Replay the same (deterministic) trajectory, summing only the stepSimulation time
-    ([wall s, CPU s])."""
+def _time_with_stepping(world: SimWorld, n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """Run the same (deterministic) trajectory, timing the whole run AND, inside it, only the
+    stepSimulation calls: ([wall s, CPU s] of the run, [wall s, CPU s] of the stepping).
+
+    The stepping time is the baseline of both ratios. Its run total gives the same-run ratio
+    (stepping / total of ONE run: both under the same machine load, which on a shared machine
+    moves between two runs by more than the effect measured; the timer calls count against
+    the scene, so that ratio errs low)."""
     import pybullet as p  # after sim_bridge.world: imported with its banner silenced
 
     original = p.stepSimulation
@@ -80,10 +87,10 @@ def _time_stepping_only(world: SimWorld, n_ticks: int) -> np.ndarray:
 
     p.stepSimulation = timed
     try:
-        _time_full(world, n_ticks)
+        total = _time_full(world, n_ticks)
     finally:
         p.stepSimulation = original
-    return spent
+    return total, spent
 
 
 def run() -> dict:
@@ -95,10 +102,12 @@ def run() -> dict:
         hand = _load(world)
         full = _time_full(world, n_ticks)
         _load(world)  # same seed, same commands: the identical trajectory again
-        bare = _time_stepping_only(world, n_ticks)
+        full_timed, bare = _time_with_stepping(world, n_ticks)
         world.config.sensors = False
         _load(world)
         control_only = _time_full(world, n_ticks)
+        _load(world)
+        control_timed, control_bare = _time_with_stepping(world, n_ticks)
     finally:
         world.close()
     sim_time = n_steps * cfg.physics_dt
@@ -118,6 +127,16 @@ def run() -> dict:
             "value": rtf_ctrl[k], "unit": "x real time", "baseline": rtf_bare[k],
             "ratio": rtf_ctrl[k] / rtf_bare[k],
             "note": f"arm PID + hand actuation + contact query, sensors off; {clock} time",
+        }
+    # the same ratios with the baseline measured inside the same run (see _time_with_stepping)
+    for name, total, stepping, what in (
+            ("all_sensors", full_timed, bare, "every sensor"),
+            ("control_only", control_timed, control_bare, "sensors off")):
+        out[f"sim_realtime_factor_{name}_cpu_same_run"] = {
+            "value": sim_time / total[1], "unit": "x real time",
+            "baseline": sim_time / stepping[1], "ratio": stepping[1] / total[1],
+            "note": f"{scene}, {what}; CPU time; baseline = the stepSimulation time inside the "
+                    "same run (same load; its timer calls count against the scene)",
         }
     return out
 

@@ -503,8 +503,8 @@ class SimWorld:
 
     def _record_object_contacts(self, points, obj_id: int) -> None:
         """Ground truth of the hand's contact forces on the object (last physics step)."""
-        forces = np.zeros(len(self.hand.info().links))
-        total = np.zeros(3)
+        forces = [0.0] * len(self.hand.info().links)
+        t0 = t1 = t2 = 0.0  # in scalar floats, the operations of the 3-vector form
         slot = self.hand._link_slot
         for cp in points:
             if cp[2] != obj_id:
@@ -516,10 +516,15 @@ class SimWorld:
             forces[k] += fn
             # contactNormalOnB points from the object (B) to the hand (A): the force on the
             # object is -fn n; friction on the object is opposite to the friction on A.
-            total -= fn * np.asarray(cp[7])
-            total -= cp[10] * np.asarray(cp[11]) + cp[12] * np.asarray(cp[13])
-        self._object_link_forces = forces
-        self._object_force = total
+            n, f1, d1, f2, d2 = cp[7], cp[10], cp[11], cp[12], cp[13]
+            t0 -= fn * n[0]
+            t1 -= fn * n[1]
+            t2 -= fn * n[2]
+            t0 -= f1 * d1[0] + f2 * d2[0]
+            t1 -= f1 * d1[1] + f2 * d2[1]
+            t2 -= f1 * d1[2] + f2 * d2[2]
+        self._object_link_forces = np.array(forces, dtype=float)
+        self._object_force = np.array([t0, t1, t2])
 
     def joint_names(self) -> tuple[str, ...]:
         return ARM_JOINTS

@@ -171,6 +171,7 @@ class SimHand(ABC):
         self.link_index: dict[str, int] = {}
         self._sensor_link_ids: np.ndarray = np.zeros(0, dtype=int)
         self._encoder_ids: list[int] = []
+        self._link_axes: list[tuple[float, float, float]] = []
         self._link_slot: dict[int, int] = {}
 
     # ----------------------------------------------------------------- description
@@ -240,6 +241,7 @@ class SimHand(ABC):
         sensor_links = [lk.name for lk in self.info().links]
         self._sensor_link_ids = np.array([link_index[n] for n in sensor_links], dtype=int)
         self._link_slot = {int(li): k for k, li in enumerate(self._sensor_link_ids)}
+        self._link_axes = [tuple(float(v) for v in self.link_axis(n)) for n in sensor_links]
         self.reset()
 
     def reset(self) -> None:  # noqa: B027 - optional hook
@@ -328,13 +330,19 @@ class SimHand(ABC):
         ids = [int(self._sensor_link_ids[k]) for k in slots]
         states = p.getLinkStates(self.body, ids, physicsClientId=self.client)
         for k, st in zip(slots, states, strict=True):
-            origin = np.asarray(st[4])
-            rot = np.asarray(p.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            name = links[k].name
-            axis = self.link_axis(name)
+            o0, o1, o2 = st[4]
+            m = p.getMatrixFromQuaternion(st[5])  # row-major link rotation R
+            a0, a1, a2 = self._link_axes[k]
+            entries = profile[links[k].name]
             for pos, force in by_slot[k]:
-                local = rot.T @ (np.asarray(pos) - origin)
-                profile[name].append((float(local @ axis), float(force)))
+                # ((R.T @ (pos - origin)) @ axis) in scalar floats, summed in the order numpy
+                # sums these 3-vectors (checked bit-equal): 3-vector numpy calls cost more
+                # than the arithmetic
+                d0, d1, d2 = pos[0] - o0, pos[1] - o1, pos[2] - o2
+                l0 = m[0] * d0 + m[3] * d1 + m[6] * d2
+                l1 = m[1] * d0 + m[4] * d1 + m[7] * d2
+                l2 = m[2] * d0 + m[5] * d1 + m[8] * d2
+                entries.append((l0 * a0 + l1 * a1 + l2 * a2, float(force)))
         return profile
 
     def encoder_angles(self) -> np.ndarray:
