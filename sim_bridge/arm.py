@@ -288,13 +288,25 @@ class Arm:
             ref[3] += math.copysign(step, dyaw)
             rv[3] = math.copysign(self.p.yaw_speed, dyaw)
 
+    @property
+    def joint_ids(self) -> list[int]:
+        """pybullet ids of the x, y, z, yaw joints (the order of `pid`'s states and forces)."""
+        return self._ids
+
     def control(self, dt: float) -> None:
-        """One PID update (read joints, advance the reference, apply joint forces).
+        """One PID update (read joints, advance the reference, apply joint forces): one
+        getJointStates and one setJointMotorControlArray call around `pid`."""
+        states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
+        p.setJointMotorControlArray(self.body, self._ids, p.TORQUE_CONTROL,
+                                    forces=self.pid(dt, states), physicsClientId=self.client)
+
+    def pid(self, dt: float, states: tuple | list) -> list[float]:
+        """Joint forces of one PID update from the joints' getJointStates tuples ``states``
+        (the world reads arm and hand in one call); advances the reference by ``dt``.
 
         Per joint: err = ref - (q - offset) (dead band of width backlash around the reference),
         anti-windup-clamped integral, F = kp err + ki I + kd (ref_vel - qd) + gravity, clamped
-        to the force limit; one getJointStates and one setJointMotorControlArray call."""
-        states = p.getJointStates(self.body, self._ids, physicsClientId=self.client)
+        to the force limit."""
         self._q = [s[0] for s in states]
         self._qd = [s[1] for s in states]
         if self.mode == "position":
@@ -320,5 +332,4 @@ class Arm:
             force = kp * err + ki * i + kd * (ref_vel - st[1])
             force += grav
             forces.append(f_lim if force > f_lim else (-f_lim if force < -f_lim else force))
-        p.setJointMotorControlArray(self.body, self._ids, p.TORQUE_CONTROL, forces=forces,
-                                    physicsClientId=self.client)
+        return forces

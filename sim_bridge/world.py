@@ -6,7 +6,8 @@ sensor at its own rate inside the tick (design.md): piezo and mount F/T at 1 kHz
 encoders at 200 Hz (14 bit, §6.3), taxels at 100 Hz, servo encoders at 20 Hz (§6.3; the hand
 quantises, 0.3° for the i-HY servos), flexure sensors at the hand's rate.
 
-Per physics step the world does: arm PID, hand actuation, stepSimulation, mount update and its
+Per physics step the world does: one joint-state read of arm + hand, arm PID and hand actuation
+from it, one torque write for both, stepSimulation, mount update and its
 true F/T wrench (noise and quantisation for the whole tick at once), and where a sensor samples
 that step ONE getContactPoints(bodyA=arm+hand) shared by every contact sensor (piezo per-link
 normal forces at 1 kHz, taxel spreads at 100 Hz) and by the ground truth of the tick's last
@@ -431,15 +432,22 @@ class SimWorld:
         encoder_div = div["encoder"] if sensors and encoder_joints else 0
         servo_div = div["servo"] if sensors else 0
         flex_div = div["flexure"] if sensors else 0
-        arm_control, actuate, step = arm.control, hand.apply_actuation, p.stepSimulation
+        # arm + hand joints: one state read and one torque write per step (hands/base.py)
+        joint_ids = arm.joint_ids + hand.actuation_ids
+        n_arm = len(arm.joint_ids)
+        pid, actuate, step = arm.pid, hand.actuate, p.stepSimulation
+        read_joints, apply_torques, torque_mode = (p.getJointStates, p.setJointMotorControlArray,
+                                                   p.TORQUE_CONTROL)
         contacts = p.getContactPoints
         update = mount.update if mount is not None else None
         reaction = mount.reaction if ft_div else None
         last = t0_step + self._n_steps
         points: tuple = ()
         for s in range(t0_step + 1, last + 1):
-            arm_control(dt)
-            actuate(dt)
+            states = read_joints(body, joint_ids, physicsClientId=client)
+            forces = pid(dt, states[:n_arm])
+            forces += actuate(dt, states[n_arm:])
+            apply_torques(body, joint_ids, torque_mode, forces=forces, physicsClientId=client)
             step(physicsClientId=client)
             self.step_count = s
             # the one contact query of a step, made only where a sensor samples it (piezo,

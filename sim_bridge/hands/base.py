@@ -26,9 +26,13 @@ How a hand lives in the simulation (all of this is binding for every hand module
 * After loading, the world calls `bind(client, body_id, joint_index, link_index)` (names ->
   pybullet indices of the whole multibody). A hand disables pybullet's default velocity motors
   of its joints in `bind` (the base class does it for `self.joint_names()`).
-* Every physics step the world calls `apply_actuation(dt)`: the hand reads its joint states and
-  applies real torques: tendon tension -> joint torques (tendons only pull: T = max(0, ...)),
-  spring joints -> -k (q - q_rest) - c qd, servo PD (i-HY). No kinematic teleporting.
+* Every physics step the hand applies real torques to its `actuated_joints()`: tendon tension
+  -> joint torques (tendons only pull: T = max(0, ...)), spring joints -> -k (q - q_rest) - c qd,
+  servo PD (i-HY). No kinematic teleporting. The hand computes them in `actuate(dt, states)`
+  from those joints' ``getJointStates`` tuples; the world reads arm + hand joints in ONE
+  getJointStates call per step and applies arm forces + hand torques in ONE
+  setJointMotorControlArray call (issue #17: a pybullet call costs more than the arithmetic).
+  `apply_actuation(dt)` does read, `actuate`, apply for the hand alone.
 * Every physics step the world makes ONE ``getContactPoints(bodyA=arm)`` call and hands the raw
   tuples to `link_normal_forces(points)` (piezo pads, 1 kHz) and, at taxel rate, to
   `link_contact_profile(points)` (barometer taxels, position along each link). The base class
@@ -171,6 +175,8 @@ class SimHand(ABC):
         self.link_index: dict[str, int] = {}
         self._sensor_link_ids: np.ndarray = np.zeros(0, dtype=int)
         self._encoder_ids: list[int] = []
+        #: pybullet ids of `actuated_joints()` (set in `bind`)
+        self.actuation_ids: list[int] = []
         self._link_axes: list[tuple[float, float, float]] = []
         self._link_slot: dict[int, int] = {}
 
@@ -238,6 +244,7 @@ class SimHand(ABC):
             p.setCollisionFilterPair(body_id, body_id, link_index[a], link_index[b], 0,
                                      physicsClientId=client)
         self._encoder_ids = [joint_index[n] for n in self.info().encoder_joints]
+        self.actuation_ids = [joint_index[n] for n in self.actuated_joints()]
         sensor_links = [lk.name for lk in self.info().links]
         self._sensor_link_ids = np.array([link_index[n] for n in sensor_links], dtype=int)
         self._link_slot = {int(li): k for k, li in enumerate(self._sensor_link_ids)}
@@ -270,9 +277,24 @@ class SimHand(ABC):
     def accept_command(self, cmd: HandCmd) -> None:
         """Store an already validated command."""
 
+    def actuated_joints(self) -> list[str]:
+        """Names of the joints `actuate` reads and returns torques for, in its order."""
+        return []
+
     @abstractmethod
+    def actuate(self, dt: float, states: tuple | list) -> list[float]:
+        """Joint torques (N*m) for the coming physics step (springs, tendons, servos), one per
+        `actuated_joints()` entry, from their ``p.getJointStates`` tuples ``states``. Advances
+        the hand's actuator state by ``dt``; may command other motors itself (i-HY preshape)."""
+
     def apply_actuation(self, dt: float) -> None:
-        """Apply joint torques for the coming physics step (springs, tendons, servos)."""
+        """Read the actuated joints, `actuate`, apply the torques (the hand alone)."""
+        ids = self.actuation_ids
+        states = p.getJointStates(self.body, ids, physicsClientId=self.client) if ids else ()
+        torques = self.actuate(dt, states)
+        if ids:
+            p.setJointMotorControlArray(self.body, ids, p.TORQUE_CONTROL, forces=torques,
+                                        physicsClientId=self.client)
 
     # ----------------------------------------------------------------- helpers for subclasses
     def joint_states(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -282,15 +304,6 @@ class SimHand(ABC):
         q = np.fromiter((s[0] for s in states), float, len(ids))
         qd = np.fromiter((s[1] for s in states), float, len(ids))
         return q, qd
-
-    def apply_torques(self, names: list[str], torques: np.ndarray) -> None:
-        p.setJointMotorControlArray(
-            self.body,
-            [self.joint_index[n] for n in names],
-            p.TORQUE_CONTROL,
-            forces=[float(t) for t in torques],
-            physicsClientId=self.client,
-        )
 
     # ----------------------------------------------------------------- sensing
     def link_normal_forces(self, points: list | tuple) -> np.ndarray:

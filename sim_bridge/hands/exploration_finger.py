@@ -43,12 +43,13 @@ class ExplorationFinger(SimHand):
     def accept_command(self, cmd: HandCmd) -> None:
         """Nothing to actuate: the finger is passive."""
 
-    def apply_actuation(self, dt: float) -> None:
-        if self.stiff:
-            return
-        q, qd = self.joint_states(self._joints)
-        torque = -self.k["joint_k_nm_per_rad"] * q - self.k["joint_damping_nms_per_rad"] * qd
-        self.apply_torques(self._joints, torque)
+    def actuated_joints(self) -> list[str]:
+        return list(self._joints)  # none when stiff
+
+    def actuate(self, dt: float, states: tuple | list) -> list[float]:
+        """The passive joint's spring-damper torque."""
+        k, c = self.k["joint_k_nm_per_rad"], self.k["joint_damping_nms_per_rad"]
+        return [float(-k * s[0] - c * s[1]) for s in states]
 
     def encoder_angles(self) -> np.ndarray:
         """Angle across the joint at the §4.3.4 sensor precision (0.5°)."""

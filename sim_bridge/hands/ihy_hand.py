@@ -137,7 +137,6 @@ class IhyHand(SimHand):
             "k_twist", "c_twist"))
         self._preshape_k = (float(ps["max_speed"]), float(ps["torque_limit"]))
         self._servo_list = [self._servos[f] for f in self.fingers]
-        self._spring_ids: list[int] = []
         self._flex_twist_ids: list[int] = []
         self._preshape_motors: list[tuple[int, float]] = []
         self._preshape_sent: float | None = None
@@ -174,7 +173,6 @@ class IhyHand(SimHand):
     ) -> None:
         """Base binding, then the rubber friction of the palm and finger surfaces (§5.3)."""
         super().bind(client, body_id, joint_index, link_index)
-        self._spring_ids = [joint_index[n] for n in self._spring_joints]
         self._flex_twist_ids = [joint_index[n] for n in self._flex + self._twist]
         self._preshape_motors = [(joint_index[f"{f}_preshape"], float(self._preshape_sign[f]))
                                  for f in self._preshape_fingers]
@@ -233,17 +231,21 @@ class IhyHand(SimHand):
         """The fourth motor's current (rate-limited) position command, rad."""
         return self._preshape_cmd
 
-    def apply_actuation(self, dt: float) -> None:
+    def actuated_joints(self) -> list[str]:
+        """Proximal, flexion, twist joints (spring and tendon torques); the preshape motors are
+        position-controlled by pybullet (`actuate` sends their targets)."""
+        return list(self._spring_joints)
+
+    def actuate(self, dt: float, states: tuple | list) -> list[float]:
         """Tendons, springs and servos of one physics step; the fourth motor's target.
 
-        One getJointStates and one setJointMotorControlArray call; per finger, in scalar
+        ``states``: getJointStates of `actuated_joints()`. Per finger, in scalar
         floats (3 fingers: cheaper than numpy's per-call overhead, the same IEEE operations):
         tendon stretch e = s - r_p q_p - r_d q_d and T = max(0, k_t e + c_t de/dt) if e > 0,
         the servo step under that load, then the joint torques
         tau_p = r_p T - (k_p q_p + preload_p) - c_p qd_p (proximal),
         tau_d = r_d T - (k_d q_d + preload_d) - c_d qd_d (flexion), -k_tw q_tw - c_tw qd_tw.
         """
-        states = p.getJointStates(self.body, self._spring_ids, physicsClientId=self.client)
         r_p, r_d, k_t, c_t = self._tendon_k
         k_p, pre_p, c_p, k_d, pre_d, c_d, k_tw, c_tw = self._spring_k
         n = len(self._servo_list)
@@ -270,8 +272,6 @@ class IhyHand(SimHand):
                 torques[n + i] = r_d * tension - (k_d * qf + pre_d) - c_d * qfd
                 qt, qtd = states[2 * n + i][0], states[2 * n + i][1]
                 torques[2 * n + i] = -k_tw * qt - c_tw * qtd
-        p.setJointMotorControlArray(self.body, self._spring_ids, p.TORQUE_CONTROL,
-                                    forces=torques, physicsClientId=self.client)
         # fourth motor: rate-limited position servo, torque-limited (pybullet motor constraint)
         max_speed, torque_limit = self._preshape_k
         step = max_speed * dt
@@ -287,6 +287,7 @@ class IhyHand(SimHand):
                     maxVelocity=max_speed, physicsClientId=self.client,
                 )
             self._preshape_sent = self._preshape_cmd
+        return torques
 
     # ----------------------------------------------------------------- sensing
     def sample_servos(self, t: float) -> JointSample | None:

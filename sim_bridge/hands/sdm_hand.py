@@ -131,8 +131,13 @@ class SdmHand(SimHand):
         """Tension in each finger's tendon: the differential splits T equally (Fig. 1.3)."""
         return self.tension / len(self.fingers)
 
-    def apply_actuation(self, dt: float) -> None:
-        q, qd = self.joint_states(self._joints)
+    def actuated_joints(self) -> list[str]:
+        return list(self._joints)
+
+    def actuate(self, dt: float, states: tuple | list) -> list[float]:
+        """Differential tendon (tension or spool position mode) + joint springs, one step."""
+        q = np.fromiter((s[0] for s in states), float, len(states))
+        qd = np.fromiter((s[1] for s in states), float, len(states))
         n = len(self.fingers)
         excursion = self._r_vec[:n] * q[:n]
         if not self.stiff:
@@ -148,7 +153,7 @@ class SdmHand(SimHand):
         self.tension = min(max(0.0, self.tension), self.k["max_tension_n"])  # tendons only pull
         t_f = self.finger_tension()
         torques = t_f * self._r_vec - self._k_vec * q - self._c_vec * qd
-        self.apply_torques(self._joints, torques)
+        return torques.tolist()
 
     # ----------------------------------------------------------------- sensing
     def flexure_channels(self) -> tuple[str, ...]:

@@ -66,6 +66,10 @@ class BarometerTaxelModel:
         for i, link in enumerate(self.link_names):
             self._by_link.setdefault(link, np.zeros(0, dtype=int))
             self._by_link[link] = np.append(self._by_link[link], i)
+        # per link: its taxels' indices and positions (column), gathered once, not per sample
+        self._link_taxels = {link: (idx, self.positions_m[idx][:, None])
+                             for link, idx in self._by_link.items()}
+        self._drift_step = float(np.sqrt(self.period) * self.drift_pa_per_sqrt_s)
 
     @property
     def n_taxels(self) -> int:
@@ -75,18 +79,18 @@ class BarometerTaxelModel:
         """Noise-free normal force (N) each taxel transmits from the given contacts."""
         out = np.zeros(self.n_taxels)
         for link, contacts in link_contacts.items():
-            idx = self._by_link.get(link)
-            if idx is None or len(contacts) == 0:
+            if len(contacts) == 0 or link not in self._link_taxels:
                 continue
+            idx, taxel_pos = self._link_taxels[link]
             c = np.asarray(contacts, dtype=float).reshape(-1, 2)
             pos, force = c[:, 0], np.maximum(c[:, 1], 0.0)
-            d = self.positions_m[idx][:, None] - pos[None, :]
+            d = taxel_pos - pos[None, :]
             out[idx] += np.exp(-0.5 * (d / self.spread_m) ** 2) @ force
         return out
 
     def sample(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
         """One reading per taxel in Pa (raw: offset + drift + signal + noise, quantised)."""
-        step = np.sqrt(self.period) * self.drift_pa_per_sqrt_s
+        step = self._drift_step
         self._drift += self.rng.normal(0.0, step, self.n_taxels)
         self._common += float(self.rng.normal(0.0, step))
         signal = self.true_forces(link_contacts) / self.newton_per_pa
@@ -94,4 +98,4 @@ class BarometerTaxelModel:
         p = p + self.rng.normal(0.0, self.noise_pa, self.n_taxels)
         if self.quantization_pa > 0:
             p = np.round(p / self.quantization_pa) * self.quantization_pa
-        return np.clip(p, *RANGE_PA)
+        return np.minimum(np.maximum(p, RANGE_PA[0]), RANGE_PA[1])  # = np.clip, less overhead
