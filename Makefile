@@ -21,8 +21,10 @@ PYTEST_ARGS ?=
 # Two workers (each claims its own ROS domain in test/conftest.py; loadfile keeps a module's
 # shared graph on one worker). Measured on a clean clone, load ~3: 27.3 min for the whole suite
 # (session 5), 15.3 min (927 tests, session 6); serially 58 min (CI of stop 20).
-# `make test PYTEST_XDIST=` runs it serially.
-PYTEST_XDIST ?= -n 2 --dist loadfile
+# `make test PYTEST_XDIST=` runs it serially. --no-loadscope-reorder: modules go out in the
+# order test/conftest.py sorts them (the `long` ones first), not xdist's most-tests-first, which
+# left the few-test, minutes-long modules (colcon build, SDM basin) for the end, run alone.
+PYTEST_XDIST ?= -n 2 --dist loadfile --no-loadscope-reorder
 # This machine's environment sets PYTHONDONTWRITEBYTECODE=1: then every test process and every
 # node a test launches recompiles the package from source and pytest re-rewrites every test
 # module's asserts (~20 s of a collection). Bytecode caches are wanted here.

@@ -12,3 +12,25 @@ localhost_dds_env(os.environ)
 _SESSION_DOMAIN = claim_domain_id()
 os.environ["ROS_DOMAIN_ID"] = str(_SESSION_DOMAIN.id)
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def _module_estimate_s(item) -> float:
+    marker = item.get_closest_marker("long")
+    return float(marker.args[0]) if marker is not None and marker.args else 0.0
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Longest modules first, by their ``long(seconds)`` marker, the rest in collection order.
+
+    `make test` runs two xdist workers with ``--dist loadfile --no-loadscope-reorder``, which
+    hand out whole modules in this order. xdist's default order (most tests first) put the
+    few-test, minutes-long modules (the colcon build, the SDM basin grid) at the very end,
+    where one worker ran them alone while the other had finished; started first, they run
+    beside the many short modules and the workers end together (longest-first scheduling).
+    Only the order changes: every test still runs, each module's own order is kept.
+    """
+    estimate: dict[str, float] = {}
+    for item in items:
+        module = item.nodeid.split("::", 1)[0]
+        estimate[module] = max(estimate.get(module, 0.0), _module_estimate_s(item))
+    items.sort(key=lambda item: -estimate[item.nodeid.split("::", 1)[0]])  # stable

@@ -27,6 +27,11 @@ def workspace(tmp_path_factory):
     # The ROS underlay here is the venv (PyPI wheels) instead of /opt/ros/jazzy.
     env["AMENT_PREFIX_PATH"] = str(VENV)
     env["CMAKE_PREFIX_PATH"] = str(VENV)
+    # colcon-cmake runs make with -jN -lN (N = cores) unless MAKEFLAGS sets the jobs: the load
+    # limit -lN keeps make at one job whenever the machine's load exceeds N, which on these
+    # 2 shared cores is always during the suite (the other xdist worker, the simulations), and
+    # made the interfaces build serial. -jN alone is the same build with N compile jobs.
+    env["MAKEFLAGS"] = f"-j{os.cpu_count() or 2}"
     proc = subprocess.run(
         [*COLCON_BUILD, "--cmake-args", "-DBUILD_TESTING=OFF",
          f"-DPython3_EXECUTABLE={VENV / 'bin' / 'python'}"],
@@ -38,7 +43,7 @@ def workspace(tmp_path_factory):
 # The module's workspace fixture builds the C++ interfaces (colcon, ~3 min quiet, 18 min at load
 # 10): the suite-wide 300 s limit would cut the build, not catch a hang; the build's own
 # subprocess timeout (900 s) does that.
-pytestmark = pytest.mark.timeout(960)
+pytestmark = [pytest.mark.timeout(960), pytest.mark.long(180)]
 
 
 def _in_prefix(ws: Path, env: dict, command: str, **kw) -> subprocess.CompletedProcess:

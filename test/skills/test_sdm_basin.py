@@ -8,13 +8,14 @@ doubling" the basin; reactive unbalanced forces 3-5 N. This test samples a coars
 
 from __future__ import annotations
 
+import json
 from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
 from grasp_nodes.experiments.trial import run_trial
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(110)]
 SKILLS = ("feed_forward_grasp", "reactive_align_grasp")
 # x >= 0 only (symmetry in x assumed, §2.4). Each object's 3 x 3 grid reaches past the
 # simulated feed-forward basin on every side, so the cell counts compare basin areas rather
@@ -29,25 +30,29 @@ GRIDS = {"pvc_tube": ((0.0, 0.08, 0.16), (-0.10, 0.0, 0.08)),
 MIN_RATIO = {"pvc_tube": 2.0, "wood_block": 2.0}
 
 
-def _trial(job):
+def _trial(job) -> tuple[tuple, dict]:
     skill, obj, dx, dy = job
-    r = run_trial(skill, obj, offset=(dx, dy), seed=1)
-    return job, bool(r["success"]), float(r["max_planar_force_n"])
+    return job, run_trial(skill, obj, offset=(dx, dy), seed=1)
 
 
-def _grid(obj: str) -> dict:
-    xs, ys = GRIDS[obj]
-    jobs = [(s, obj, x, y) for s in SKILLS for x in xs for y in ys]
+@pytest.fixture(scope="module")
+def basin() -> dict:
+    """Both objects' grids in one pool of 2 (the module's tests share the one run): reactive
+    trials first, as they last longest (~10 s simulated vs ~5), so the two processes end
+    together instead of one finishing the last long trial alone."""
+    jobs = [(s, obj, x, y) for obj, (xs, ys) in GRIDS.items()
+            for s in reversed(SKILLS) for x in xs for y in ys]
     with ProcessPoolExecutor(2) as pool:
-        return {job: (ok, f) for job, ok, f in pool.map(_trial, jobs)}
+        return dict(pool.map(_trial, jobs))
 
 
 @pytest.mark.parametrize("obj", [
     "pvc_tube",
     "wood_block",
 ])
-def test_reactive_basin_is_at_least_double_with_lower_force(obj):
-    res = _grid(obj)
+def test_reactive_basin_is_at_least_double_with_lower_force(basin, obj):
+    res = {job: (bool(r["success"]), float(r["max_planar_force_n"]))
+           for job, r in basin.items() if job[1] == obj}
     for (skill, _, x, y), (ok, f) in sorted(res.items()):
         print(f"{obj} {skill:22s} dx={x:+.2f} dy={y:+.2f} success={ok} max_force={f:.1f} N")
     n_ok = {s: sum(ok for (sk, *_), (ok, _) in res.items() if sk == s) for s in SKILLS}
@@ -73,3 +78,13 @@ def test_reactive_basin_is_at_least_double_with_lower_force(obj):
     # while closing, so it measures ~8-15 N (docs/status.md): only the thesis' relation is
     # asserted here, reactive below feed-forward
     assert ra_max < ff_max
+
+
+def test_both_sdm_skills_succeed_from_the_zero_position(basin):
+    """§2.4: from the zero position (the grid's (0, 0) cell) both skills lift the tube."""
+    for skill in SKILLS:
+        r = basin[(skill, "pvc_tube", 0.0, 0.0)]
+        print(skill, r["outcome"], r["max_planar_force_n"], r["object_rise_m"])
+        assert r["success"], r
+        assert r["object_rise_m"] > 0.05
+        json.dumps(r)

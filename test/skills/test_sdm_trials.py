@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from grasp_nodes.cli.main import main
@@ -14,13 +12,8 @@ pytestmark = pytest.mark.integration
 TUBE = "pvc_tube"  # 48 mm PVC tube (§2.4)
 
 
-def test_both_sdm_skills_succeed_from_the_zero_position():
-    for skill in ("feed_forward_grasp", "reactive_align_grasp"):
-        r = run_trial(skill, TUBE, seed=1)
-        print(skill, r["outcome"], r["max_planar_force_n"], r["object_rise_m"])
-        assert r["success"], r
-        assert r["object_rise_m"] > 0.05
-        json.dumps(r)
+# From the zero position both skills lift the tube: test_sdm_basin.py asserts it on its grid's
+# (0, 0) cell, the same trial (seed 1), instead of running it a second time.
 
 
 @pytest.mark.parametrize("offset", [(0.0, 0.04), (0.08, 0.04)])
