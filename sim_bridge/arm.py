@@ -116,7 +116,7 @@ def validate_arm_cmd(cmd: ArmCmd) -> None:
         target = np.asarray(cmd.target, dtype=float).reshape(-1)
         if target.size != 4:
             raise CommandError(f"arm target must be [x, y, z, yaw], got {cmd.target!r}")
-        if not np.all(np.isfinite(target)):
+        if not np.isfinite(target).all():
             raise CommandError(f"arm target must be finite, got {target.tolist()}")
 
 
@@ -220,8 +220,9 @@ class Arm:
 
     # ------------------------------------------------------------------ commands
     def clamp_to_workspace(self, target: np.ndarray) -> np.ndarray:
-        clamped = np.clip(target, self.p.workspace_lo, self.p.workspace_hi)
-        if not np.array_equal(clamped, target):
+        # = np.clip (finite targets: validated), without its wrapper's cost at every tick
+        clamped = np.minimum(np.maximum(target, self.p.workspace_lo), self.p.workspace_hi)
+        if (clamped != target).any():
             # a controller re-sends its goal every tick: warn once per distinct target
             key = tuple(np.round(target, 4).tolist())
             if key != self._last_clamped:

@@ -57,6 +57,10 @@ class RX28Servo:
     semi-implicitly with the physics step.
     """
 
+    # fixed attributes: the 1 kHz loop reads and writes them (slots are faster than a dict)
+    __slots__ = ("_damping", "_damping_dt", "angle", "back_emf", "inertia", "kd", "kp", "limit",
+                 "load", "r", "speed", "stall", "target")
+
     def __init__(self, servo: dict) -> None:
         self.r = float(servo["r_spool"])
         self.kp, self.kd = float(servo["kp"]), float(servo["kd"])
@@ -81,16 +85,17 @@ class RX28Servo:
 
     def step(self, dt: float, tension: float) -> None:
         """Advance one physics step with the tendon pulling back on the spool with ``tension``."""
-        drive = self.kp * (self.target - self.angle) - self.kd * self.speed
+        speed = self.speed
+        drive = self.kp * (self.target - self.angle) - self.kd * speed
         limit = self.limit  # clamp = min(max(drive, -limit), limit)
         drive = limit if drive > limit else (-limit if drive < -limit else drive)
-        self.load = tension * self.r
+        load = self.load = tension * self.r
         # back-EMF damping is implicit (stable for any step), the rest explicit
-        free = self.speed + dt * (drive - self.load) / self.inertia
+        free = speed + dt * (drive - load) / self.inertia
         if dt != self._damping_dt:  # the divisor depends on dt only: computed once per dt
             self._damping_dt, self._damping = dt, 1.0 + dt * self.back_emf / self.inertia
-        self.speed = free / self._damping
-        self.angle += dt * self.speed
+        speed = self.speed = free / self._damping
+        self.angle += dt * speed
 
 
 class IhyHand(SimHand):

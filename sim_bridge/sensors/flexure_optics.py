@@ -242,6 +242,9 @@ def fibre_constants(fp, g: dict[str, np.ndarray]) -> dict[str, np.ndarray | floa
         # Gaussian spot; its peak falls as the spot spreads (power conserved over sigma^2)
         "spread": (ref_sigma / sig) ** 2,
         "peak_gain": fp.peak_v * g["gain"], "ambient": g["ambient"], "v_max": fp.v_max,
+        # the same per PT (each spot offset falls on the 2 PTs of its pair): (n, 8)
+        **{f"{k}_pt": np.repeat(g[k] if k != "half_embed" else 0.5 * g["embed"], 2, axis=-1)
+           for k in ("embed", "half_embed", "corner_x", "depth", "tip_offset")},
     }
 
 
@@ -265,8 +268,23 @@ def fibre_expected(fp, g: dict[str, np.ndarray], d: np.ndarray,
     """Noise-free, unquantised voltages (n, 8) of units ``g`` for deformations d (n, 4);
     ``constants``: `fibre_constants(fp, g)` if the caller keeps them."""
     c = constants if constants is not None else fibre_constants(fp, g)
-    uu = np.repeat(_spot_offset(c, d), 2, axis=1)  # (n, 4) -> one column per PT
-    irr = np.exp(-((uu - c["pts"]) ** 2) / c["two_sigma_sq"]) * c["spread"]
+    return _volts(c, np.repeat(_spot_offset(c, d), 2, axis=1))  # one column per PT
+
+
+def fibre_expected_uniform(c: dict, flexion: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """`fibre_expected` of a uniform deformation d = [θx, θz, θx, θz] per unit (one lumped
+    segment; ``flexion``, ``twist``: (n, 1) rad), on the per-PT constants of
+    `fibre_constants` ``c``: the same operations per element, fewer array calls (a hand's
+    sensor bank samples at 100 Hz-1 kHz)."""
+    L = c["joint_length"]
+    slope = (flexion / L) * c["embed_pt"] + (twist / L) * c["corner_x_pt"]
+    u = c["depth_pt"] * np.tan(slope) + c["half_embed_pt"] * slope + c["tip_offset_pt"]
+    return _volts(c, u)
+
+
+def _volts(c: dict, u: np.ndarray) -> np.ndarray:
+    """Voltages (n, 8) of spot offsets ``u`` (n, 8: each PT's pair offset)."""
+    irr = np.exp(-((u - c["pts"]) ** 2) / c["two_sigma_sq"]) * c["spread"]
     ir = c["peak_gain"] * irr + c["ambient"]
     return c["v_max"] * np.tanh(ir / c["v_max"])  # output saturates below the supply
 

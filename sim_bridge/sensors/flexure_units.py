@@ -91,8 +91,7 @@ class FlexureSensorBank:
                 raise ConfigError("flexure joint angles contain NaN or inf")
             # each simulated flexure is one lumped segment: a uniform rate along the joint
             # (`deformation_from_segments` of one segment: [θx, θz, θx, θz])
-            d = t[:, [0, 2, 0, 2]]
-            return fo.fibre_expected(params, self._geometry, d, self._fibre_constants)
+            return fo.fibre_expected_uniform(self._fibre_constants, t[:, 0:1], t[:, 2:3])
         from grasp_nodes.core.flexure_kinematics import (
             constant_rate_pose,
             euler_xyz_to_matrix,
