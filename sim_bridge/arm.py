@@ -308,18 +308,17 @@ class Arm:
         Per joint: err = ref - (q - offset) (dead band of width backlash around the reference),
         anti-windup-clamped integral, F = kp err + ki I + kd (ref_vel - qd) + gravity, clamped
         to the force limit."""
-        self._q = [s[0] for s in states]
-        self._qd = [s[1] for s in states]
+        q = self._q = [s[0] for s in states]
+        qd = self._qd = [s[1] for s in states]
         if self.mode == "position":
             self._advance_reference(dt)
         backlash = self._has_backlash
-        integral = self._integral
+        integral, ref, ref_vel = self._integral, self._ref, self._ref_vel
         forces = []
         # clamps as conditionals: = min(max(x, -lim), lim) (NaN alike), at a fraction of the
         # cost of the builtins' calls
-        for k, (st, ref, ref_vel, (kp, ki, kd, f_lim, i_lim, offset, half_bl, grav)) in (
-                enumerate(zip(states, self._ref, self._ref_vel, self._gains, strict=True))):
-            err = ref - (st[0] - offset)
+        for k, (kp, ki, kd, f_lim, i_lim, offset, half_bl, grav) in enumerate(self._gains):
+            err = ref[k] - (q[k] - offset)
             if backlash:  # = sign(err) * max(|err| - backlash / 2, 0)
                 if err > half_bl:
                     err = err - half_bl
@@ -330,7 +329,7 @@ class Arm:
             i = integral[k] + err * dt
             i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
             integral[k] = i
-            force = kp * err + ki * i + kd * (ref_vel - st[1])
+            force = kp * err + ki * i + kd * (ref_vel[k] - qd[k])
             force += grav
             forces.append(f_lim if force > f_lim else (-f_lim if force < -f_lim else force))
         return forces

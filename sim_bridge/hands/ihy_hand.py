@@ -123,7 +123,8 @@ class IhyHand(SimHand):
         self._servos = {f: RX28Servo(sv) for f in self.fingers}
         self._preshape_target = 0.0
         self._preshape_cmd = 0.0
-        self._tension = dict.fromkeys(self.fingers, 0.0)
+        self._tension = [0.0] * len(self.fingers)  # per finger, in `fingers` order
+        self._finger_slot = {f: i for i, f in enumerate(self.fingers)}
         self._l_tip = g["distal_length"] - g["flexure_length"]
         # joint name lists in a fixed order for one getJointStates call per step
         self._prox = [f"{f}_proximal" for f in self.fingers]
@@ -195,7 +196,7 @@ class IhyHand(SimHand):
         self._preshape_target = 0.0
         self._preshape_cmd = 0.0
         self._preshape_sent = None
-        self._tension = dict.fromkeys(self.fingers, 0.0)
+        self._tension = [0.0] * len(self.fingers)
 
     def validate_command(self, cmd: HandCmd) -> None:
         if cmd.mode == "tension":
@@ -226,7 +227,7 @@ class IhyHand(SimHand):
     # ----------------------------------------------------------------- actuation
     def tendon_tension(self, finger: str) -> float:
         """Tendon tension (N) applied in the last step (ground truth)."""
-        return self._tension[finger]
+        return self._tension[self._finger_slot[finger]]
 
     def servo_travel(self, finger: str) -> float:
         """True spool travel (m) of a finger's servo."""
@@ -253,10 +254,12 @@ class IhyHand(SimHand):
         """
         r_p, r_d, k_t, c_t = self._tendon_k
         k_p, pre_p, c_p, k_d, pre_d, c_d, k_tw, c_tw = self._spring_k
-        n = len(self._servo_list)
+        servos, tensions = self._servo_list, self._tension
+        n = len(servos)
         stiff = self.stiff
         torques = [0.0] * len(states)
-        for i, (f, servo) in enumerate(zip(self.fingers, self._servo_list, strict=True)):
+        for i in range(n):
+            servo = servos[i]
             qp, qpd = states[i][0], states[i][1]
             if stiff:  # the flexure is locked: the tendon spans the proximal joint only
                 stretch = servo.angle * servo.r - r_p * qp
@@ -270,7 +273,7 @@ class IhyHand(SimHand):
             tension = k_t * stretch + c_t * rate if stretch > 0.0 else 0.0
             if not tension > 0.0:
                 tension = 0.0
-            self._tension[f] = tension
+            tensions[i] = tension
             servo.step(dt, tension)
             torques[i] = r_p * tension - (k_p * qp + pre_p) - c_p * qpd
             if not stiff:

@@ -97,5 +97,5 @@ class BarometerTaxelModel:
         p = self.offset_pa + self._drift + self._common + signal
         p = p + self.rng.normal(0.0, self.noise_pa, self.n_taxels)
         if self.quantization_pa > 0:
-            p = np.round(p / self.quantization_pa) * self.quantization_pa
+            p = (p / self.quantization_pa).round() * self.quantization_pa
         return np.minimum(np.maximum(p, RANGE_PA[0]), RANGE_PA[1])  # = np.clip, less overhead

@@ -48,13 +48,14 @@ class ForceTorqueSensorModel:
     def period_s(self) -> float:
         return 1.0 / self.rate_hz
 
-    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(sigma, resolution, divisor) per axis, rebuilt only when a figure was changed."""
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(sigma, resolution, divisor, quantised?) per axis, rebuilt only when a figure was
+        changed."""
         key = (self.noise_sigma_n, self.noise_sigma_nm, self.resolution_n, self.resolution_nm)
         if getattr(self, "_cached_key", None) != key:
             sigma = np.array([self.noise_sigma_n] * 3 + [self.noise_sigma_nm] * 3)
             res = np.array([self.resolution_n] * 3 + [self.resolution_nm] * 3)
-            self._cached = (sigma, res, np.where(res > 0, res, 1.0))
+            self._cached = (sigma, res, np.where(res > 0, res, 1.0), res > 0)
             self._cached_key = key
         return self._cached
 
@@ -69,11 +70,11 @@ class ForceTorqueSensorModel:
         """Readings (n, 6) of n consecutive true wrenches (n, 6): the same noise draws, in the
         same order, as n calls of `measure` (the world samples a control tick at once)."""
         w = np.asarray(wrenches, dtype=float)
-        if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
+        if w.ndim != 2 or w.shape[1] != 6 or not np.isfinite(w).all():
             raise SensorError(f"F/T model needs finite (n, 6) wrenches, got shape {w.shape}")
-        sigma, res, div = self._arrays()
+        sigma, res, div, quantised = self._arrays()
         noisy = w + sigma * self.rng.standard_normal(w.shape)
-        return np.where(res > 0, np.round(noisy / div) * res, noisy)
+        return np.where(quantised, (noisy / div).round() * res, noisy)
 
 
 def median_filter(samples: np.ndarray, window: int = MEDIAN_WINDOW) -> np.ndarray:
