@@ -126,7 +126,9 @@ def test_contact_relative_close_holds_the_tape_roll_where_compliant_open_loop_fa
     What the simulation does (session 3, after the closing pre-grasp height was fixed to keep
     the fingertips' closing sweep off the table, docs/parameters.md): 2 cells each -
     contact-relative holds at y +40 mm where open-loop is ejected, open-loop holds at x +40 mm
-    where contact-relative slips, both are pushed away at y -40 mm. Session 2, with the tips
+    where contact-relative slips, both are pushed away at y -40 mm (session 7: at x +40 mm
+    contact-relative ends `missed`, f0 and f1 met each other and the roll was not lifted; at
+    y -40 mm it is ejected). Session 2, with the tips
     sweeping down to the table, gave 4 vs 2 ("strictly more", asserted then). The thesis'
     larger admissible offset is therefore not reproduced now; docs/status.md says so."""
     jobs = [(s, c) for s in TAPE_CONTROLLERS for c in TAPE_EDGE_CELLS]
