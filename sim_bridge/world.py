@@ -463,7 +463,7 @@ class SimWorld:
                 pf_buf[n_piezo] = hand.link_normal_forces(points)[self._pad_slots]
                 n_piezo += 1
             if encoder_div and s % encoder_div == 0:
-                q = np.round(hand.encoder_angles() / self._encoder_step) * self._encoder_step
+                q = (hand.encoder_angles() / self._encoder_step).round() * self._encoder_step
                 encoders.append(JointSample(encoder_joints, s * dt, q))
             if taxel_div and s % taxel_div == 0:
                 taxel_rows.append(self._baro.sample(hand.link_contact_profile(points)))

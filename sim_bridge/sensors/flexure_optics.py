@@ -45,7 +45,7 @@ def _quantise(v: np.ndarray, bits: int | None, vref: float) -> np.ndarray:
         return v
     lsb = vref / (2**bits)
     # = np.clip(., 0, 2**bits - 1) (NaN propagates alike) without its wrapper's overhead
-    return np.minimum(np.maximum(np.round(v / lsb), 0.0), 2**bits - 1) * lsb
+    return np.minimum(np.maximum((v / lsb).round(), 0.0), 2**bits - 1) * lsb
 
 
 def _finite(x: np.ndarray, shape_tail: tuple[int, ...], what: str) -> np.ndarray:
