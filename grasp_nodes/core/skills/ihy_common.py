@@ -171,12 +171,19 @@ def fingertip_end_contact(hand: HandInfo, contacts, finger: str,
     it; tactile_contact puts the centroid at the taxels above the release floor), and its
     proximal link is free. With the finger open, that is the tip end resting on something
     below it, not its palmar face against an object's side."""
+    return _only_end_taxel_contact(hand, contacts, finger, 1, sources)
+
+
+def _only_end_taxel_contact(hand: HandInfo, contacts, finger: str, link_index: int,
+                            sources: frozenset[str]) -> bool:
+    """`finger` touches, and only with the distal-most taxel of its link `link_index` (by
+    taxels: the centroid at that taxel); no other link of it touches."""
     touching = False
     for n, s in contacts.links.items():
         lk = hand.link(n)
         if lk.finger != finger or not link_touching(s, sources):
             continue
-        if lk.index != 1 or not lk.taxel_positions_m or "tactile" not in s.sources:
+        if lk.index != link_index or not lk.taxel_positions_m or "tactile" not in s.sources:
             return False
         if not s.location_along_link >= max(lk.taxel_positions_m) - 1e-9:  # NaN: not at the end
             return False
@@ -275,17 +282,7 @@ def knuckle_rest_contact(hand: HandInfo, contacts, finger: str,
     it rests on the object's top (sim, objects 4 and 12 of `grasp generality --seed 3`: the
     contact normal is the palm normal within 2 deg); the palmar face against the object's
     side is, for an outward-pointing link, first met near the pin."""
-    touching = False
-    for n, s in contacts.links.items():
-        lk = hand.link(n)
-        if lk.finger != finger or not link_touching(s, sources):
-            continue
-        if lk.index != 0 or not lk.taxel_positions_m or "tactile" not in s.sources:
-            return False
-        if not s.location_along_link >= max(lk.taxel_positions_m) - 1e-9:
-            return False
-        touching = True
-    return touching
+    return _only_end_taxel_contact(hand, contacts, finger, 0, sources)
 
 
 class ContactRelativeClose:
