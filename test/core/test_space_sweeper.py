@@ -31,7 +31,7 @@ from grasp_nodes.core.space_sweeper import (
 from grasp_nodes.core.space_sweeper.finger_geometry import classify_cells
 from grasp_nodes.core.space_sweeper.metrics import contact_error, state_counts
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.long(65)]  # the two 2-D thesis runs
 
 VMIN, VMAX = [-0.12, -0.12], [0.12, 0.12]
 FINGER = FingerModel()  # proximal 60 mm, distal 50 mm, 5 mm radius capsules

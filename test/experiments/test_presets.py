@@ -124,6 +124,7 @@ def test_ch5_forces_puts_the_cylinder_on_the_ft_mount():
 
 
 @pytest.mark.integration
+@pytest.mark.long(55)
 def test_reproduce_ch5_forces_quick_reports_three_forces(tmp_path):
     import re
 

@@ -26,7 +26,7 @@ from grasp_nodes.experiments.trial_ros import TrialSession, run_trial_ros, trial
 ros_domain = launch_fixtures.ros_domain
 start_graph = launch_fixtures.start_graph
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(50)]
 
 SHORT = {"timeout_s": 0.4}  # the skill's own limit (s of sim time), cut short on both paths
 

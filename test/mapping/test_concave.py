@@ -23,7 +23,7 @@ from grasp_nodes.experiments.mapping import explore
 
 from .test_grasp_map import TrueFinger, _contacts_csv
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(45)]
 
 RES = 0.002  # coarse nodes to keep the run short (thesis §4.3.4: 1 mm)
 GAP_HALF_X = 0.020  # u_channel inner walls at x = +-20 mm (object frame)

@@ -20,7 +20,7 @@ from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
 from grasp_nodes.core.space_sweeper.map_io import load_map
 from grasp_nodes.experiments.mapping import explore
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(60)]
 
 THESIS = {"block": (0.0009, 3000), "cylinder": (0.0005, 3000)}  # §4.3.4: error (m), nodes
 BLOCK = "box:x=0.06,y=0.04,z=0.15,px=0.01,py=0.02,yaw=0.3"

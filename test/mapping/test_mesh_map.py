@@ -25,7 +25,7 @@ from sim_bridge.objects import parse_object_spec, spawn_object
 
 from .test_grasp_map import TrueFinger, _contact_nodes, _contacts_csv
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(50)]
 
 RES = 0.002  # coarse nodes to keep the run short (thesis §4.3.4: 1 mm)
 ARM, SIDE, HEIGHT = 0.020, 0.060, 0.10  # L: two 20 mm wide arms, 60 x 60 mm outside, 100 mm tall
