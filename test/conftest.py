@@ -20,17 +20,28 @@ def _module_estimate_s(item) -> float:
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    """Longest modules first, by their ``long(seconds)`` marker, the rest in collection order.
+    """Longest modules first, by their ``long(seconds)`` marker; then the other modules that
+    start processes or scenes; the fast `unit`-only modules last, in collection order.
 
     `make test` runs two xdist workers with ``--dist loadfile --no-loadscope-reorder``, which
     hand out whole modules in this order. xdist's default order (most tests first) put the
     few-test, minutes-long modules (the colcon build, the SDM basin grid) at the very end,
     where one worker ran them alone while the other had finished; started first, they run
-    beside the many short modules and the workers end together (longest-first scheduling).
-    Only the order changes: every test still runs, each module's own order is kept.
+    beside the many shorter modules, and the small unit modules at the end let the two workers
+    end together (longest-first scheduling). Only the order changes: every test still runs,
+    each module's own order is kept.
     """
     estimate: dict[str, float] = {}
+    unit_only: dict[str, bool] = {}
     for item in items:
         module = item.nodeid.split("::", 1)[0]
         estimate[module] = max(estimate.get(module, 0.0), _module_estimate_s(item))
-    items.sort(key=lambda item: -estimate[item.nodeid.split("::", 1)[0]])  # stable
+        is_unit = item.get_closest_marker("unit") is not None \
+            and item.get_closest_marker("integration") is None
+        unit_only[module] = unit_only.get(module, True) and is_unit
+
+    def key(item) -> tuple[float, bool]:
+        module = item.nodeid.split("::", 1)[0]
+        return -estimate[module], unit_only[module]
+
+    items.sort(key=key)  # stable
