@@ -308,10 +308,17 @@ class SimHand(ABC):
     # ----------------------------------------------------------------- sensing
     def link_normal_forces(self, points: list | tuple) -> np.ndarray:
         """Summed contact normal force (N) per link of ``info().links`` from raw contact tuples."""
-        out = np.zeros(len(self._sensor_link_ids))
-        for k, _pos, force in self._sensed_contacts(points):
-            out[k] += force
-        return out
+        out = [0.0] * len(self._sensor_link_ids)  # floats: the same sums as a numpy += loop
+        slot, body = self._link_slot, self.body
+        for cp in points:  # = _sensed_contacts without its positions (1 kHz piezo pads)
+            k = slot.get(cp[_CP_LINK_A])
+            if k is not None:
+                out[k] += cp[_CP_NORMAL_FORCE]
+            if cp[_CP_BODY_B] == body:
+                k = slot.get(cp[_CP_LINK_B])
+                if k is not None:
+                    out[k] += cp[_CP_NORMAL_FORCE]
+        return np.array(out)
 
     def _sensed_contacts(self, points: list | tuple):
         """(sensor slot, contact position, normal force) of every contact a sensed link takes.

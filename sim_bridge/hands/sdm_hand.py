@@ -67,6 +67,8 @@ class SdmHand(SimHand):
                                + ([] if stiff else [merged["distal_damping_nms_per_rad"]] * n))
         self._r_vec = np.array([merged["proximal_pulley_r_m"]] * n
                                + ([] if stiff else [merged["distal_pulley_r_m"]] * n))
+        self._r_list, self._k_list, self._c_list = (v.tolist() for v in (
+            self._r_vec, self._k_vec, self._c_vec))  # floats for the 1 kHz loop (`actuate`)
         self._setup_flexure_sensors()
         self.reset()
 
@@ -135,25 +137,37 @@ class SdmHand(SimHand):
         return list(self._joints)
 
     def actuate(self, dt: float, states: tuple | list) -> list[float]:
-        """Differential tendon (tension or spool position mode) + joint springs, one step."""
-        q = np.fromiter((s[0] for s in states), float, len(states))
-        qd = np.fromiter((s[1] for s in states), float, len(states))
+        """Differential tendon (tension or spool position mode) + joint springs, one step.
+
+        Scalar floats on plain lists (4 joints: cheaper than numpy's per-call overhead), in
+        the order of the vector form: excursion = mean(r_p q_p + r_d q_d) over the fingers,
+        T clamped to [0, max_tension] (tendons only pull), tau_j = T/n r_j - k_j q_j - c_j qd_j.
+        """
+        k = self.k
+        r, kk, c = self._r_list, self._k_list, self._c_list
         n = len(self.fingers)
-        excursion = self._r_vec[:n] * q[:n]
-        if not self.stiff:
-            excursion = excursion + self._r_vec[n:] * q[n:]
-        self._excursion = float(np.mean(excursion))
+        stiff = self.stiff
+        total = 0.0  # = np.mean's sum: 0.0 + e_0 + e_1 ...
+        for i in range(n):
+            excursion = r[i] * states[i][0]
+            if not stiff:
+                excursion = excursion + r[n + i] * states[n + i][0]
+            total += excursion
+        self._excursion = total / n
         if self.mode == "tension":
-            alpha = 1.0 - math.exp(-dt / self.k["tension_tau_s"])
+            alpha = 1.0 - math.exp(-dt / k["tension_tau_s"])
             self.tension += alpha * (self.setpoint - self.tension)
         else:  # position: spool travel drives the tendon through the series spring
-            step = self.k["spool_speed_m_s"] * dt
-            self.spool += float(np.clip(self.setpoint - self.spool, -step, step))
-            self.tension = self.k["series_k_n_per_m"] * (self.spool - self._excursion)
-        self.tension = min(max(0.0, self.tension), self.k["max_tension_n"])  # tendons only pull
+            step = k["spool_speed_m_s"] * dt
+            move = self.setpoint - self.spool  # clamped to [-step, step]
+            self.spool += step if move > step else (-step if move < -step else move)
+            self.tension = k["series_k_n_per_m"] * (self.spool - self._excursion)
+        # tendons only pull: = min(max(0, T), max_tension)
+        tension = self.tension if self.tension > 0.0 else 0.0
+        max_t = k["max_tension_n"]
+        self.tension = max_t if max_t < tension else tension
         t_f = self.finger_tension()
-        torques = t_f * self._r_vec - self._k_vec * q - self._c_vec * qd
-        return torques.tolist()
+        return [t_f * r[j] - kk[j] * st[0] - c[j] * st[1] for j, st in enumerate(states)]
 
     # ----------------------------------------------------------------- sensing
     def flexure_channels(self) -> tuple[str, ...]:
