@@ -29,7 +29,7 @@ from grasp_nodes.launch import claim_domain_id
 ros_domain = launch_fixtures.ros_domain
 start_module_graph = launch_fixtures.start_module_graph
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(200)]
 
 CONTROL_PERIOD_S = 0.01  # docs/design.md: 10 ms control tick, one /control/command per tick
 

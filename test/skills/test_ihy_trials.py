@@ -14,7 +14,7 @@ from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
 from grasp_nodes.core.skills.runner import run_skill
 from grasp_nodes.experiments.trial import plan_trial, run_trial
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.long(85)]
 
 
 @pytest.mark.parametrize("skill", ["surface_grasp", "pinch_grasp", "contact_relative_close",
