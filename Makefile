@@ -91,13 +91,22 @@ chromium:
 	         "test_index_html_renders_in_headless_chromium will be skipped"; }; \
 	fi
 
-test: setup chromium
+# The mapper's numba kernels compiled into numba's cache (beside their sources) once per change
+# of them, before the suite: otherwise every test worker and mapper node that starts before
+# the cache exists compiles them again (~30-40 s of CPU each, measured).
+NUMBA_SOURCES := $(addprefix grasp_nodes/core/space_sweeper/,tree_kernels.py finger_geometry.py warm_kernels.py)
+$(STAMPS)/numba-cache: $(STAMPS)/editable $(NUMBA_SOURCES)
+	@echo "[setup] compiling the space_sweeper kernels into numba's cache"
+	@$(PY) -m grasp_nodes.core.space_sweeper.warm_kernels
+	@touch $@
+
+test: setup chromium $(STAMPS)/numba-cache
 	@$(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
-test-unit: setup
+test-unit: setup $(STAMPS)/numba-cache
 	@$(PY) -m pytest -q -m unit $(PYTEST_XDIST) $(PYTEST_ARGS)
 
-test-integration: setup chromium
+test-integration: setup chromium $(STAMPS)/numba-cache
 	@$(PY) -m pytest -q -m integration $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 demo: setup
