@@ -37,7 +37,8 @@ WAIT_S = 120.0
 @pytest.fixture
 def realtime_sim(ros_probe):
     sim = SimBridgeNode(context=ros_probe.context, parameter_overrides=[
-        Parameter("hand", value="ihy"), Parameter("object", value="tape_roll"), Parameter("mount", value="fixed"),
+        Parameter("hand", value="ihy"), Parameter("object", value="tape_roll"),
+        Parameter("mount", value="fixed"),
         Parameter("pacing", value="realtime"), Parameter("real_time_factor", value=RTF)])
     executor = make_executor([sim], context=ros_probe.context)
     executor.add_node(sim)
@@ -62,7 +63,7 @@ def test_the_arm_runs_the_latest_command_while_the_stepping_timer_is_always_due(
     lags: list[int] = []
 
     def goal_of(tick: int) -> np.ndarray:
-        return np.r_[start + [0.0, 0.0, -TICK_STEP_M * tick], 0.0]
+        return np.r_[start + np.array([0.0, 0.0, -TICK_STEP_M * tick]), 0.0]
 
     def answer(tick: SimTick) -> None:
         held = sim.world.arm.goal  # the answer the arm runs now (a read, racing the stepper)
@@ -76,5 +77,6 @@ def test_the_arm_runs_the_latest_command_while_the_stepping_timer_is_always_due(
     assert probe.spin_until(lambda: len(lags) >= TICKS, WAIT_S), \
         f"{len(lags)} ticks saw an arm under a position command"
     late = sorted(lags[TICKS // 2:])
-    print(f"answer lag in ticks: median {late[len(late) // 2]}, max {late[-1]}")
-    assert late[len(late) // 2] <= MAX_LAG_TICKS, f"the arm runs answers {late} ticks old"
+    median = late[len(late) // 2]
+    print(f"answer lag in ticks: median {median}, max {late[-1]}")
+    assert median <= MAX_LAG_TICKS, f"the arm runs answers {median} ticks old (median)"
