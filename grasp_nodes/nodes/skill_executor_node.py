@@ -62,6 +62,7 @@ import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_interfaces.msg import ContactState, ControlCommand, SkillFeedback
+from grasp_interfaces.msg import ObjectEstimate as ObjectEstimateMsg
 from grasp_interfaces.msg import SkillResult as SkillResultMsg
 from grasp_interfaces.srv import RunSkill, SceneChange
 from rcl_interfaces.msg import SetParametersResult
@@ -71,6 +72,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError, SkillError
@@ -86,7 +88,14 @@ from grasp_nodes.core.skills.gripper_motion import GripperGoal, GripperMotion
 from grasp_nodes.core.skills.runner import RunnerCancel, SkillRun
 from grasp_nodes.core.skills.safe_stop import safe_stop_cmd
 from grasp_nodes.nodes.contact_msgs import contact_state_from_msg
+from grasp_nodes.nodes.estimate_msgs import (
+    ESTIMATE_FRAME,
+    estimate_from_msg,
+    estimate_msg,
+    estimate_transform,
+)
 from grasp_nodes.nodes.param_declare import declare_schema
+from grasp_nodes.nodes.robot_frames import LATCHED_QOS, TF_QOS
 from grasp_nodes.nodes.runtime import BlockingServiceHost, node_main, wall_timer
 from grasp_nodes.nodes.scene_change import SERVICE as SCENE_CHANGE_SERVICE
 from grasp_nodes.nodes.skill_actions import SkillActions
@@ -221,7 +230,8 @@ class SkillExecutorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("skill_executor", **kwargs)
         declare_schema(self, PARAMS, self._on_set_parameters)
-        self._world_frame = frame_prefix(str(self.get_parameter("frame_prefix").value)) + "world"
+        self._frame_prefix = frame_prefix(str(self.get_parameter("frame_prefix").value))
+        self._world_frame = self._frame_prefix + "world"
         self._hand_name = ""
         self._hand = None
         self._set_hand(self.get_parameter("hand").value)
@@ -246,6 +256,10 @@ class SkillExecutorNode(Node):
         self._cmd_pub = self.create_publisher(ControlCommand, rc.wire("command"), QOS)
         self._state_pub = self.create_publisher(SkillFeedback, "skills/state", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # what the last skill started from perception (or a caller's estimate) believed
+        self._estimate_pub = self.create_publisher(ObjectEstimateMsg, "perception/object_estimate",
+                                                   LATCHED_QOS)
+        self._tf_pub = self.create_publisher(TFMessage, "/tf", TF_QOS)
         self._intake = _IntakeStats()
         self._subscribe_inputs(ticks)
         # steady clock, not the node's ROS clock: with use_sim_time:=true that stops with the
@@ -598,7 +612,19 @@ class SkillExecutorNode(Node):
         self._check_gate()
         self._wait_for_scene()
         skill, skill_request = self._prepare(name, request)
-        return self._launch(skill, skill_request)
+        run = self._launch(skill, skill_request)
+        if skill_request.estimate is not None:
+            self._publish_estimate(skill_request.estimate)
+        return run
+
+    def _publish_estimate(self, estimate: ObjectEstimate) -> None:
+        """The estimate a started skill aims at: a message in the world frame and the frame
+        <prefix>object_estimate on /tf (nodes/estimate_msgs)."""
+        stamp = self.get_clock().now().to_msg()
+        self._estimate_pub.publish(estimate_msg(estimate, self._world_frame, stamp))
+        child = self._frame_prefix + ESTIMATE_FRAME
+        tf = TFMessage(transforms=[estimate_transform(estimate, self._world_frame, child, stamp)])
+        self._tf_pub.publish(tf)
 
     def start_gripper(self, goal: GripperGoal) -> _Run:
         """Start a GripperCommand motion (core.skills.gripper_motion) like a skill, with the
@@ -708,7 +734,7 @@ class SkillExecutorNode(Node):
             skill_request = SkillRequest(target=target, params=overrides, timeout_s=timeout)
         else:
             if request.has_object_estimate:
-                estimate = _estimate_from_msg(request.object_estimate)
+                estimate = estimate_from_msg(request.object_estimate)
             else:
                 estimate = self._perceive()
             skill_request = SkillRequest(estimate=estimate, params=overrides, timeout_s=timeout)
@@ -866,17 +892,6 @@ def _parse_overrides(names, values) -> dict:
             raise SkillError(f"parameter {key!r}: value {text[:40]!r} is not a YAML scalar "
                              f"({type(exc).__name__})") from None
     return out
-
-
-def _estimate_from_msg(msg):
-    values = (msg.centroid.x, msg.centroid.y, msg.major_axis_yaw_rad)
-    if not all(math.isfinite(v) for v in values):
-        raise SkillError(f"object estimate must be finite, got {values}")
-    return ObjectEstimate(centroid_xy=(msg.centroid.x, msg.centroid.y),
-                          major_axis_yaw=msg.major_axis_yaw_rad,
-                          major_axis_length=msg.major_axis_length_m,
-                          minor_axis_length=msg.minor_axis_length_m,
-                          height_m=msg.height_m)
 
 
 def result_msg(result: SkillResult) -> SkillResultMsg:

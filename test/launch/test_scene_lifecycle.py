@@ -18,15 +18,23 @@ from pathlib import Path
 
 import launch_fixtures
 import pytest
-from grasp_interfaces.msg import ArmCommand, ControlCommand, SimTick, SkillFeedback
+from grasp_interfaces.msg import (
+    ArmCommand,
+    ControlCommand,
+    ObjectEstimate,
+    SimTick,
+    SkillFeedback,
+)
 from grasp_interfaces.srv import LoadScene, ResetScene, RunSkill
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import trial_graph
 from grasp_nodes.launch import load_graph
+from grasp_nodes.nodes.robot_frames import LATCHED_QOS, TF_QOS
 
 ros_domain = launch_fixtures.ros_domain
 ros_probe = launch_fixtures.ros_probe
@@ -36,6 +44,7 @@ pytestmark = pytest.mark.integration
 
 DEFAULT_GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
 ANSWER_S = 300.0  # wall bound for any answer: "never answered" is the failure looked for
+WRENCH_CENTROID_M = 0.06  # the L-shaped wrench's blob centroid lies off its origin (at 0, 0)
 TICK_TIMEOUT_S = 1.0  # the executor's watchdog in the stall test (default 5 s)
 
 
@@ -67,6 +76,12 @@ class GraphClient:
         node.create_subscription(SkillFeedback, "/skills/state", self.states.append, 100)
         node.create_subscription(ControlCommand, "/control/command", self.commands.append, deep)
         node.create_subscription(Image, "/camera/overhead/image_raw", self.images.append, 10)
+        self.estimates: list[ObjectEstimate] = []
+        self.estimate_frames: list = []  # /tf transforms to object_estimate
+        node.create_subscription(ObjectEstimate, "/perception/object_estimate",
+                                 self.estimates.append, LATCHED_QOS)
+        node.create_subscription(TFMessage, "/tf", lambda m: self.estimate_frames.extend(
+            t for t in m.transforms if t.child_frame_id == "object_estimate"), TF_QOS)
         self._clients: dict[str, object] = {}
         self._states_before_run = 0
 
@@ -142,6 +157,13 @@ def test_default_graph_load_scene_reset_and_busy_scene_changes(start_graph, ros_
     grasp = graph.wait(graph.run_async("surface_grasp", RunSkill.Request()))
     _assert_accepted(grasp, "success")
     print(f"after load_scene: {grasp.result.outcome} in {grasp.result.duration_s:.2f} s sim")
+    # what perception believed, in the TF tree: a message in world and the frame on /tf
+    assert graph.probe.spin_until(lambda: graph.estimates and graph.estimate_frames, 10.0)
+    est, frame = graph.estimates[-1], graph.estimate_frames[-1]
+    assert est.header.frame_id == frame.header.frame_id == "world"
+    assert math.hypot(est.centroid.x, est.centroid.y) < WRENCH_CENTROID_M, est.centroid
+    t = frame.transform.translation
+    assert (t.x, t.y, t.z) == (est.centroid.x, est.centroid.y, est.centroid.z)
 
     # the wrench is in the hand now (painted out of the image): after the reset perception
     # must see the reset scene's own image, rendered at its tick 0, not the last one before
