@@ -54,7 +54,7 @@ contact_detector:
       wall_timeout_s: 0.5          # wall-time silence -> WARN on /diagnostics (stale in timer mode)
       wall_error_s: 2.0            # wall-time silence -> ERROR on /diagnostics
     diagnostics_period_s: 0.5
-    frame_id: hand
+    frame_id: palm                 # the hand's root link in the URDF / TF tree
     frame_prefix: ""           # before frame_id ('left/'); graph.yaml: the namespace
     flexure_calibration_file: ""   # "" = config/flexure_calibration.yaml
     qos_depth: 100

@@ -108,7 +108,7 @@ def shift_stamp(msg, epoch_start_sec: int):
 
 # ---- sensors -> messages -------------------------------------------------------------------
 
-def piezo_msg(batch: SampleBatch, frame_id: str = "hand") -> PiezoArray:
+def piezo_msg(batch: SampleBatch, frame_id: str = "palm") -> PiezoArray:
     msg = PiezoArray()
     msg.header.stamp = to_time(batch.t_first)
     msg.header.frame_id = frame_id
@@ -120,7 +120,7 @@ def piezo_msg(batch: SampleBatch, frame_id: str = "hand") -> PiezoArray:
 
 
 def taxel_msg(batch: SampleBatch, hand: HandInfo, newton_per_pa: float,
-              frame_id: str = "hand") -> TaxelArray:
+              frame_id: str = "palm") -> TaxelArray:
     where = {t: (link.name, pos) for link in hand.links
              for t, pos in zip(link.taxels, link.taxel_positions_m, strict=False)}
     msg = TaxelArray()
@@ -136,7 +136,7 @@ def taxel_msg(batch: SampleBatch, hand: HandInfo, newton_per_pa: float,
     return msg
 
 
-def flexure_msg(batch: SampleBatch, sensor_type: str, frame_id: str = "hand") -> FlexureSignals:
+def flexure_msg(batch: SampleBatch, sensor_type: str, frame_id: str = "palm") -> FlexureSignals:
     joints = list(dict.fromkeys(n.split("/")[0] for n in batch.names))
     msg = FlexureSignals()
     msg.header.stamp = to_time(batch.t_first)

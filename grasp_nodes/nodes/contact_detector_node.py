@@ -99,7 +99,8 @@ PARAMS = ParamSchema("contact_detector", (
               "/diagnostics, s", lo=1e-3, hi=600.0),
     ParamSpec("diagnostics_period_s", 0.5, "period of /diagnostics, s", lo=0.01, hi=10.0,
               read_only=True),
-    ParamSpec("frame_id", "hand", "frame_id of /contacts and /hand/joint_angles",
+    ParamSpec("frame_id", "palm", "frame_id of /contacts and /hand/joint_angles: the hand's "
+              "root link in the URDF / TF tree (each contact names its own link)",
               read_only=True),
     ParamSpec("frame_prefix", "", "put before frame_id ('left/', robot_state_publisher's "
               "frame_prefix): the graph's namespace, so two hands' frames differ", read_only=True),

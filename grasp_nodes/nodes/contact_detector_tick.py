@@ -295,7 +295,7 @@ def check_input(checker: MessageChecker, kind: str, msg, hand_part: bool = True)
 
 
 def detect_tick(detector: HandContactDetector, batch: SensorBatch,
-                extra_stale: tuple[str, ...] = (), frame_id: str = "hand",
+                extra_stale: tuple[str, ...] = (), frame_id: str = "palm",
                 epoch_start_sec: int = 0) -> tuple[HandContactState, ContactState]:
     """One detector update and its /contacts message (tick and epoch of the batch, stamped in
     ROS time); raises one of DETECTOR_ERRORS."""
@@ -306,7 +306,7 @@ def detect_tick(detector: HandContactDetector, batch: SensorBatch,
 
 
 def joint_angles_msg(flexure_angles: FlexureAngles | None, batch: SensorBatch,
-                     frame_id: str = "hand", epoch_start_sec: int = 0) -> JointState | None:
+                     frame_id: str = "palm", epoch_start_sec: int = 0) -> JointState | None:
     """/hand/joint_angles of a tick (None: no flexure sensors or no flexure samples)."""
     if flexure_angles is None or batch.flexure is None or batch.flexure.n_samples == 0:
         return None

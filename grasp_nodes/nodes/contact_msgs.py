@@ -58,7 +58,7 @@ def link_contact_msg(state: LinkContactState) -> LinkContact:
 
 
 def contact_state_msg(state: HandContactState, extra_stale: tuple[str, ...] = (),
-                      frame_id: str = "hand") -> ContactState:
+                      frame_id: str = "palm") -> ContactState:
     """The message for one update; `extra_stale` adds inputs the node itself found silent."""
     msg = ContactState()
     msg.header.stamp = to_time(state.t)
