@@ -10,7 +10,8 @@ launch_ros use `grasp launch hand:=sdm object:=pvc_tube` instead.
 Arguments: those config/graph.yaml declares (hand, object, mount, pacing, use_sim_time,
 namespace: every node's namespace and frame_prefix, docs/design.md "Names") and
 the launchers' own (grasp_nodes.launch.arguments.LAUNCHER_ARGUMENTS): record:=DIR also runs
-bag_recorder into DIR, viz:=true the Foxglove server viz_bridge (not required). A required
+bag_recorder into DIR, viz:=true the Foxglove server viz_bridge and contact_markers (not
+required). A required
 node's exit shuts the whole graph down, as `grasp launch` does.
 
 Keep DDS on loopback the same way the Python launcher does by exporting
@@ -84,9 +85,10 @@ def launch_graph(context, *_args, **_kwargs):
             actions.append(RegisterEventHandler(
                 OnProcessExit(target_action=node, on_exit=[EmitEvent(event=Shutdown())])))
     if LaunchConfiguration("viz").perform(context) == "true":
-        from grasp_nodes.cli.viz_cli import viz_node_spec  # not required: never stops the graph
+        from grasp_nodes.cli.viz_cli import viz_node_specs  # not required: never stop the graph
 
-        actions.append(node_action(viz_node_spec(namespace=values.get("namespace", ""))))
+        actions += [node_action(spec) for spec in viz_node_specs(
+            namespace=values.get("namespace", ""), hand=values.get("hand", "ihy"))]
     record = LaunchConfiguration("record").perform(context)
     if record:
         ns = normalise_namespace(values.get("namespace", ""))  # beside the graph's nodes

@@ -80,10 +80,12 @@ def launch_request(items: list[str], record: str | None = None, viz_port: int | 
     if viz_port is None and own["viz"] == "true":
         viz_port = 8765
     if viz_port is not None:
-        from grasp_nodes.cli.viz_cli import viz_node_spec
+        from grasp_nodes.cli.viz_cli import viz_node_specs
 
-        viz = viz_node_spec(port=viz_port, namespace=graph.argument_values.get("namespace", ""))
-        graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz))
+        values = graph.argument_values
+        viz = viz_node_specs(port=viz_port, namespace=values.get("namespace", ""),
+                             hand=values.get("hand", "ihy"))
+        graph = dataclasses.replace(graph, nodes=(*graph.nodes, *viz))
     return graph, record, viz_port
 
 

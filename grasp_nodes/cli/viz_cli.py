@@ -45,6 +45,20 @@ def viz_node_spec(host: str = "127.0.0.1", port: int = 8765, namespace: str = ""
                     required=False)
 
 
+def viz_node_specs(host: str = "127.0.0.1", port: int = 8765, namespace: str = "",
+                   hand: str = "ihy") -> tuple:
+    """What `viz:=true` adds to a graph (both launchers): viz_bridge and contact_markers (the
+    contacts and taxel loads as MarkerArrays on the URDF links, for the 3D view), in the
+    graph's namespace with its frame prefix; neither is required."""
+    from grasp_nodes.core.config_files import CONFIG_DIR
+    from grasp_nodes.launch import NodeSpec
+
+    markers = NodeSpec("contact_markers", "grasp_nodes.nodes.contact_markers_node:main",
+                       namespace=namespace, param_files=(CONFIG_DIR / "contact_markers.yaml",),
+                       parameters={"hand": hand, "frame_prefix": namespace}, required=False)
+    return viz_node_spec(host, port, namespace), markers
+
+
 def _viz(args: argparse.Namespace) -> int:
     from grasp_nodes.core.errors import ConfigError
     from grasp_nodes.viz.server import ServerOptions

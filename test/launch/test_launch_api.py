@@ -448,7 +448,8 @@ def _launch_ros_nodes(monkeypatch, values: dict[str, str]) -> tuple[list, list]:
     nodes = [a for a in launched if type(a).__name__ == "Node"]
     handlers = [a for a in launched if type(a).__name__ == "RegisterEventHandler"]
     assert len(handlers) == sum(1 for n in nodes if n.kwargs["name"] not in
-                                ("viz_bridge", "bag_recorder"))  # required -> shutdown
+                                ("viz_bridge", "contact_markers", "bag_recorder"))
+    # required -> shutdown
     return declared, nodes
 
 
@@ -528,8 +529,11 @@ def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_pa
     _, nodes = _launch_ros_nodes(monkeypatch, {"viz": "true", "record": str(tmp_path / "b"),
                                                "namespace": namespace})
     extra = {n.kwargs["name"]: n.kwargs for n in nodes[4:]}
-    assert set(extra) == {"viz_bridge", "bag_recorder"}
+    assert set(extra) == {"viz_bridge", "contact_markers", "bag_recorder"}
     assert extra["viz_bridge"]["parameters"] == [{"host": "127.0.0.1", "port": 8765}]
+    markers = extra["contact_markers"]["parameters"]
+    assert markers[0].endswith("contact_markers.yaml")
+    assert markers[1] == {"hand": "ihy", "frame_prefix": namespace}
     assert extra["bag_recorder"]["arguments"] == ["-o", str(tmp_path / "b")]
     for kw in extra.values():  # beside the graph's nodes, in its namespace
         assert kw.get("namespace", "") == (f"/{namespace}" if namespace else "")
@@ -563,7 +567,8 @@ def test_grasp_launch_namespace_argument_puts_every_node_and_its_frames_in_it():
     graph, _, _ = launch_request(["namespace:=left", "viz:=true"])
     assert [n.fqn for n in graph.nodes] == ["/left/sim_bridge", "/left/contact_detector",
                                             "/left/space_sweeper", "/left/skill_executor",
-                                            "/left/viz_bridge"]
+                                            "/left/viz_bridge", "/left/contact_markers"]
+    assert graph.node("/left/contact_markers").parameters["frame_prefix"] == "left"
     sim = graph.node("/left/sim_bridge")
     assert sim.parameters["frame_prefix"] == "left"
     assert [sim.resolve(t) for t in sim.wait_topics] == [
@@ -580,10 +585,11 @@ def test_grasp_launch_arguments_reach_the_graph_like_the_launch_ros_ones():
     graph, record, viz = launch_request(["hand:=sdm", "object:=pvc_tube", "record:=/tmp/x",
                                          "viz:=true"])
     assert {n.name: n.parameters["hand"] for n in graph.nodes if n.name != "viz_bridge"} == \
-        dict.fromkeys(["sim_bridge", "contact_detector", "space_sweeper", "skill_executor"],
-                      "sdm")
+        dict.fromkeys(["sim_bridge", "contact_detector", "space_sweeper", "skill_executor",
+                       "contact_markers"], "sdm")
     assert graph.node("sim_bridge").parameters["object"] == "pvc_tube"
-    assert (record, viz, graph.nodes[-1].name) == ("/tmp/x", 8765, "viz_bridge")
+    assert (record, viz, [n.name for n in graph.nodes[-2:]]) == (
+        "/tmp/x", 8765, ["viz_bridge", "contact_markers"])
     assert graph.argument_values["hand"] == "sdm"
     default = load_graph(ROOT / "config" / "graph.yaml", check_files=False)
     assert graph_from_dict(default.to_dict(), check_files=False) == default  # round trip
