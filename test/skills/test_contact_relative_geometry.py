@@ -11,7 +11,6 @@ import pytest
 
 from grasp_nodes.core.contact_fusion import HandContactState, LinkContactState
 from grasp_nodes.core.hand_description import hand_info
-from grasp_nodes.core.hand_port import SensorBatch
 from grasp_nodes.core.skills import SkillRequest, make_skill
 from grasp_nodes.core.skills.ihy_common import (
     CloseGeometry,
@@ -21,6 +20,7 @@ from grasp_nodes.core.skills.ihy_common import (
     preshape_meeting_travel,
 )
 from grasp_nodes.core.skills.runner import run_skill
+from skills.test_skill_units import FakePort  # the scripted port of the skill unit tests
 
 pytestmark = pytest.mark.unit
 
@@ -191,32 +191,20 @@ def test_a_knuckle_contact_once_the_link_points_inward_stops_the_finger():
     assert tr.s["f2"] == pytest.approx(at + TIGHTEN, abs=2 * RATE * DT)
 
 
-class _TravelPort:
+class _TravelPort(FakePort):
     """Arm already at the target; the contact stream is a function of the last travel
     command (the fingers follow it at once)."""
 
-    control_period = 0.01
-
     def __init__(self) -> None:
-        self.hand, self.k = IHY, 0
+        super().__init__(IHY)
         self.pose = np.array([0.0, 0.0, 0.2, 0.0])
         self.travel = dict.fromkeys(IHY.fingers, 0.0)
-
-    def now(self) -> float:
-        return self.k * self.control_period
-
-    def read(self) -> SensorBatch:
-        return SensorBatch(self.k, self.now(), arm_pose=self.pose.copy(),
-                           arm_velocity=np.zeros(4))
 
     def send(self, cmd) -> None:
         if cmd.arm.mode == "position":
             self.pose[:3] = cmd.arm.target[:3]
         for f in IHY.fingers:
             self.travel[f] = float(cmd.hand.setpoints.get(f"{f}_tendon", self.travel[f]))
-
-    def advance(self) -> None:
-        self.k += 1
 
 
 class _TravelDetector:
