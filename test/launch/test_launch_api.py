@@ -308,14 +308,20 @@ def test_run_cli_ctrl_c_stops_every_node_and_exits_zero(cli_launcher):
     assert not any("died" in s for s in cli_launcher.seen), cli_launcher.seen
 
 
+KILLED_LAUNCHER_STOP_S = 30.0
+
+
 def test_killed_launcher_takes_its_nodes_with_it(cli_launcher):
     children = cli_launcher.wait_ready()
     cli_launcher.proc.kill()  # no handler, no atexit: only PR_SET_PDEATHSIG is left
     cli_launcher.finish()
-    _, alive = psutil.wait_procs(children, timeout=10.0)
+    # the bound is the nodes' own stop (SIGTERM from PR_SET_PDEATHSIG -> drain, destroy,
+    # rclpy.shutdown, interpreter exit): 10 s once ran out on a clean-clone CI run at load ~6
+    _, alive = psutil.wait_procs(children, timeout=KILLED_LAUNCHER_STOP_S)
+    survivors = [(p.cmdline()[-6:], p.status(), p.num_threads()) for p in alive]
     for proc in alive:
         proc.kill()
-    assert alive == [], [p.cmdline() for p in alive]
+    assert alive == [], survivors
 
 
 SCRIPT = """\
