@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 import pytest
 
@@ -40,7 +41,7 @@ def _trial(job):
 
 def test_compliant_fingers_hold_the_bottle_over_more_orientations_than_stiff():
     jobs = [(h, y) for h in HANDS for y in YAWS_DEG]
-    with ProcessPoolExecutor(2) as pool:
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         res = {job: (ok, outcome, rise) for job, ok, outcome, rise in pool.map(_trial, jobs)}
     for (hand, yaw), (_ok, outcome, rise) in sorted(res.items()):
         print(f"{hand:9s} yaw {yaw:+4d} deg: {outcome:12s} rise {rise * 1000:5.1f} mm")

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 import numpy as np
 import pytest
@@ -132,7 +133,7 @@ def test_contact_relative_close_holds_the_tape_roll_where_compliant_open_loop_fa
     sweeping down to the table, gave 4 vs 2 ("strictly more", asserted then). The thesis'
     larger admissible offset is therefore not reproduced now; docs/status.md says so."""
     jobs = [(s, c) for s in TAPE_CONTROLLERS for c in TAPE_EDGE_CELLS]
-    with ProcessPoolExecutor(2) as pool:
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         res = {job: (ok, outcome) for job, ok, outcome in pool.map(_tape_trial, jobs)}
     for (skill, (dx, dy)), (ok, outcome) in sorted(res.items()):
         print(f"{skill:22s} dx={dx * 1000:+.0f} dy={dy * 1000:+.0f} mm held={ok} {outcome}")

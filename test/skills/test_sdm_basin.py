@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 import pytest
 
@@ -42,7 +43,7 @@ def basin() -> dict:
     together instead of one finishing the last long trial alone."""
     jobs = [(s, obj, x, y) for obj, (xs, ys) in GRIDS.items()
             for s in reversed(SKILLS) for x in xs for y in ys]
-    with ProcessPoolExecutor(2) as pool:
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         return dict(pool.map(_trial, jobs))
 
 
