@@ -415,7 +415,9 @@ class SimBridgeNode(Node):
             self.get_logger().warning(f"malformed command: {exc}", throttle_duration_sec=1.0)
             return
         if self.get_parameter("pacing").value != "lockstep":
-            with self._cmd_lock:  # the epoch is checked where the command is used
+            if int(msg.epoch) != self._epoch:
+                return  # a late answer for a scene that is gone must not replace a current one
+            with self._cmd_lock:  # checked again where it is used: the scene may change between
                 self._latest_cmd = (int(msg.epoch), cmd)
             return
         with self._world_lock:

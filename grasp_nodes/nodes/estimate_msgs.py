@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from grasp_interfaces.msg import ObjectEstimate as ObjectEstimateMsg
 
 from grasp_nodes.core.errors import SkillError
 from grasp_nodes.core.perception import ObjectEstimate
+from grasp_nodes.core.urdf import rpy_matrix, transform
 from grasp_nodes.nodes.robot_frames import transform_msg
 
 ESTIMATE_FRAME = "object_estimate"
@@ -59,10 +59,7 @@ def estimate_transform(est: ObjectEstimate, parent: str, child: str,
                        stamp: Time) -> TransformStamped:
     """The estimate as a frame: origin at the centroid (half the height up, on the table if
     the height is unknown), x along the major axis, z up."""
-    c, s = math.cos(est.major_axis_yaw), math.sin(est.major_axis_yaw)
-    pose = np.eye(4)
-    pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-    pose[:3, 3] = [est.centroid_xy[0], est.centroid_xy[1], _centre_z(est)]
+    pose = transform((*est.centroid_xy, _centre_z(est)), rpy_matrix((0.0, 0.0, est.major_axis_yaw)))
     return transform_msg(parent, child, pose, stamp)
 
 

@@ -24,10 +24,8 @@ from typing import ClassVar
 
 from grasp_nodes.core.skills.base import Param, register
 from grasp_nodes.core.skills.ihy_common import (
-    CONTROL_DT,
     OVERHEAD_PARAMS,
     CloseGeometry,
-    ContactRelativeClose,
     OverheadIhySkill,
     finger_in_contact,
     preshape_param,
@@ -50,10 +48,8 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     }
 
     def on_arrived(self, t: float) -> None:
-        self.crc = ContactRelativeClose(
-            self.tr, self.hand.fingers, self.p["close_rate_m_s"], self.p["beyond_m"],
-            self.p["tighten_m"], CONTROL_DT, sources=self.src,
-            geometry=CloseGeometry.of(self.hand, self.tr.preshape))
+        self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"],
+                                      geometry=CloseGeometry.of(self.hand, self.tr.preshape))
         self.goto("close", t)
 
     def _on_close(self, batch, contacts, t):
@@ -64,17 +60,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             self.goto("settle", t)
         return self.hold_move(batch, contacts)
 
-    def _on_lift(self, batch, contacts, t):
-        arm = self.lift.step(batch, contacts, t)
-        if self.lift.finished:
-            empty = self._holds_nothing(contacts)
-            if empty:
-                self.finish("missed", empty, t)
-            else:
-                self.finish("success", self.LIFTED, t)
-        return arm, self.tr.cmd()
-
-    def _holds_nothing(self, contacts) -> str:
+    def holds_nothing(self, contacts) -> str:
         """Why the lifted hand holds nothing ("" if it may hold the object): only the preshape
         fingers that met each other read contact (module doc)."""
         met = self.crc.met

@@ -588,12 +588,14 @@ class OverheadIhySkill(Skill):
         self.tr.preshape = preshape_rad
         self.move = GuardedMove(goal, self.p["approach_speed_m_s"])
 
-    def contact_close(self, fingers, beyond_m: float,
-                      sources: frozenset[str] | None = None) -> ContactRelativeClose:
-        """A §5.4.3 close of `fingers` at the skill's rate and tightening (sources: self.src)."""
+    def contact_close(self, fingers, beyond_m: float, sources: frozenset[str] | None = None,
+                      geometry: CloseGeometry | None = None) -> ContactRelativeClose:
+        """A §5.4.3 close of `fingers` at the skill's rate and tightening (sources: self.src;
+        geometry: ContactRelativeClose's proprioceptive rules, off when None)."""
         return ContactRelativeClose(self.tr, fingers, self.p["close_rate_m_s"], beyond_m,
                                     self.p["tighten_m"], CONTROL_DT,
-                                    sources=self.src if sources is None else sources)
+                                    sources=self.src if sources is None else sources,
+                                    geometry=geometry)
 
     def on_arrived(self, t: float) -> None:
         """The approach move ended: go to the skill's first working state."""
@@ -618,8 +620,17 @@ class OverheadIhySkill(Skill):
     def _on_lift(self, batch, contacts, t):
         arm = self.lift.step(batch, contacts, t)
         if self.lift.finished:
-            self.finish("success", self.LIFTED, t)
+            empty = self.holds_nothing(contacts)
+            if empty:
+                self.finish("missed", empty, t)
+            else:
+                self.finish("success", self.LIFTED, t)
         return arm, self.tr.cmd()
+
+    def holds_nothing(self, contacts) -> str:
+        """Why the lifted hand holds nothing, judged from the skill's own sensing ("": it may
+        hold the object, the default)."""
+        return ""
 
 
 class DescendingIhySkill(OverheadIhySkill):
