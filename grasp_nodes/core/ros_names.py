@@ -60,7 +60,3 @@ def frame_prefix(text: str) -> str:
     body = text.strip("/")
     return f"{body}/" if body else ""
 
-
-def prefixed(prefix: str, frame: str) -> str:
-    """`frame` with `prefix` (already `frame_prefix`-normalised) in front: 'left/' + 'world'."""
-    return f"{prefix}{frame}"

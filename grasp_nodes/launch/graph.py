@@ -40,6 +40,7 @@ from typing import Any
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.ros_names import normalise_namespace
 from grasp_nodes.launch.arguments import (
     LaunchArgument,
     arguments_from_dict,
@@ -354,16 +355,10 @@ def _check_entry(entry: Any, node: str) -> None:
 
 
 def _normalise_namespace(namespace: Any, node: str) -> str:
-    if not isinstance(namespace, str):
-        raise ConfigError(f"node {node!r}: namespace must be a string")
-    if namespace in ("", "/"):
-        return ""
-    ns = namespace if namespace.startswith("/") else "/" + namespace
-    ns = ns.rstrip("/")
-    for token in ns.split("/")[1:]:
-        if not _NAME_RE.match(token):
-            raise ConfigError(f"node {node!r}: namespace {namespace!r} is not a valid ROS name")
-    return ns
+    try:
+        return normalise_namespace(namespace)
+    except ConfigError as exc:
+        raise ConfigError(f"node {node!r}: {exc}") from None
 
 
 def _check_ros_name(name: Any, what: str) -> None:
