@@ -29,7 +29,7 @@ def default_profile() -> Path:
     """The loopback-only Fast DDS profile: the source tree's, else the installed share one."""
     candidates = [PROJECT_ROOT / "config" / PROFILE_NAME,
                   Path(sys.prefix) / "share" / "grasp_nodes" / "config" / PROFILE_NAME]
-    try:
+    try:  # ament_index exists only where ROS is installed as a distro (not on every pip venv)
         from ament_index_python.packages import get_package_share_directory
 
         candidates.append(Path(get_package_share_directory("grasp_nodes")) / "config"

@@ -1,5 +1,6 @@
 """sim_bridge: pybullet simulation of hands, arm, objects and sensors (ROS-free but node.py)."""
 
+import ctypes as _ctypes
 import os as _os
 import sys as _sys
 
@@ -8,9 +9,7 @@ def _flush_c_stdio() -> None:
     """fflush(NULL): without it a block-buffered C stdout (a pipe, a file: sweep workers,
     `--json` into a file) prints the banner at exit, after fd 1 was restored."""
     try:
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
+        _ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError):  # no C library to ask: the banner may still show
         pass
 

@@ -45,7 +45,9 @@ from sim_bridge import objects
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_geometry, validate_arm_cmd
 from sim_bridge.hands.base import SimHand, create_hand
 from sim_bridge.object_bounds import check_object_bounds
+from sim_bridge.sensors.barometer import BarometerTaxelModel
 from sim_bridge.sensors.camera import render_overhead
+from sim_bridge.sensors.piezo_film import PiezoFilmModel
 from sim_bridge.urdf_builder import write_temp_urdf
 
 log = logging.getLogger(__name__)
@@ -366,13 +368,9 @@ class SimWorld:
         seeds = rng.integers(2**63, size=3)
         self._camera_rng = np.random.default_rng(seeds[2])
         if self._pad_names:
-            from sim_bridge.sensors.piezo_film import PiezoFilmModel
-
             self._piezo = PiezoFilmModel(self._pad_names, rate_hz=cfg.piezo_rate_hz,
                                          rng=np.random.default_rng(seeds[0]))
         if self._taxels:
-            from sim_bridge.sensors.barometer import BarometerTaxelModel
-
             self._baro = BarometerTaxelModel(self._taxels, rate_hz=cfg.taxel_rate_hz,
                                              rng=np.random.default_rng(seeds[1]))
         n_piezo = -(-n_steps // self._div["piezo"])

@@ -36,7 +36,7 @@ def _parse_sets(items: list[str] | None) -> dict:
     return params
 
 
-def _add_exec_args(p: argparse.ArgumentParser) -> None:
+def add_exec_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="parallel trials (default 1)")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local process pool or dask.distributed (default local)")
@@ -198,7 +198,7 @@ def add_experiment_subcommands(subparsers) -> None:
     p.add_argument("--object", required=True, help="object spec (catalog name or shape:...)")
     p.add_argument("--hand", default=None, help="sdm | ihy | ihy_stiff (default: the skill's)")
     _add_grid_args(p, required=True)
-    _add_exec_args(p)
+    add_exec_args(p)
     p.add_argument("--out", required=True, help="output directory (resumed if it exists)")
     p.set_defaults(func=cmd_sweep)
 
@@ -211,7 +211,7 @@ def add_experiment_subcommands(subparsers) -> None:
     r.add_argument("--report-only", action="store_true",
                    help="with 'all': rewrite OUT/REPORT.md and OUT/index.html from the "
                    "results already in OUT")
-    _add_exec_args(r)
+    add_exec_args(r)
     r.set_defaults(func=cmd_reproduce)
 
     b = subparsers.add_parser("budget", help="variation budget of a skill's basin (§6.2)")
@@ -220,7 +220,7 @@ def add_experiment_subcommands(subparsers) -> None:
     b.add_argument("--hand", default=None)
     b.add_argument("--results", default=None, help="an existing sweep DIR (else run --x ...)")
     _add_grid_args(b, required=False)
-    _add_exec_args(b)
+    add_exec_args(b)
     b.add_argument("--centroid-sigma", type=float, default=None, help="perception centroid, mm")
     b.add_argument("--axis-sigma", type=float, default=None, help="perception major axis, deg")
     b.add_argument("--arm-sigma", type=float, default=None, help="arm positioning, mm")

@@ -8,7 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from grasp_nodes.cli.experiment_cli import _add_exec_args
+from grasp_nodes.cli.experiment_cli import add_exec_args
+
+# The handler imports the benchmark inside the function on purpose (start-up time: `grasp`
+# registers every subcommand and must not load pybullet or numba for the ones it does not run).
 
 
 def cmd_generality(args: argparse.Namespace) -> int:
@@ -43,7 +46,7 @@ def add_generality_subcommands(subparsers) -> None:
     p.add_argument("--n", type=int, default=30, help="objects per skill (default 30)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--out", required=True, help="output directory (resumed if it exists)")
-    _add_exec_args(p)
+    add_exec_args(p)
     p.set_defaults(func=cmd_generality)
 
 

@@ -9,7 +9,12 @@ layout config/foxglove_layout.json.
 
 from __future__ import annotations
 
+# Handlers import their machinery inside the function on purpose (start-up time: `grasp`
+# registers every subcommand and must not load rclpy, foxglove-sdk or the launcher for the
+# ones it does not run).
 import argparse
+import os
+import signal
 
 
 def add_viz_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -69,8 +74,6 @@ def _viz(args: argparse.Namespace) -> int:
         return _viz_bag(args, server)
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError(f"--domain-id must be 0..232, got {args.domain_id}")
-    import os
-
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     from grasp_nodes.nodes import viz_bridge_node
@@ -81,8 +84,6 @@ def _viz(args: argparse.Namespace) -> int:
 
 
 def _viz_bag(args: argparse.Namespace, server) -> int:
-    import signal
-
     from grasp_nodes.bag.player import PlayOptions
     from grasp_nodes.viz.bag_view import BagView
 

@@ -280,7 +280,7 @@ def _as_recording(source: Recording | str | Path | dict, sensor_type: str | None
     return load_recording(source, sensor_type)
 
 
-def _report_dict(report: CalibrationReport) -> dict:
+def report_dict(report: CalibrationReport) -> dict:
     out: dict = {"note": report.note.strip("() "), "n_samples": report.n_samples}
     for r in report.rows:
         out[r.axis] = {
@@ -340,7 +340,7 @@ def write_calibration_yaml(
     if produced_by:
         entry["produced_by"] = produced_by
     if report is not None:
-        entry["evaluation"] = _report_dict(report)
+        entry["evaluation"] = report_dict(report)
     section[calibration.sensor_type] = entry
     lines = [
         "Flexure joint-angle sensor calibrations (thesis ch. 3, §3.2.1 and §3.3.3), written by",

@@ -14,7 +14,7 @@ CONFIDENCE = 0.95
 def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE,
                     ) -> tuple[float, float] | None:
     """Wilson score interval of a binomial proportion (scipy); None without trials."""
-    from scipy.stats import binomtest
+    from scipy.stats import binomtest  # scipy.stats costs ~0.3 s of import; only reports need it
 
     if n <= 0:
         return None

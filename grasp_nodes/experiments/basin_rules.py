@@ -86,9 +86,9 @@ def hand_geometry(hand: str) -> HandGeometry:
     """Probe the simulated hand at its open stop (no object): distal-link strips across the
     palm (palm lateral axis = world y at yaw 0) relative to the palm centre, and the arm's
     horizontal error (config/sim.yaml profile of the hand's arm)."""
-    import pybullet as p
+    import pybullet as p  # the simulator only where a trial runs
 
-    from sim_bridge.world import SimConfig, SimWorld
+    from sim_bridge.world import SimConfig, SimWorld  # the simulator only where a trial runs
 
     arm = ARMS.get(hand.split("_")[0])
     if arm is None:
@@ -181,6 +181,7 @@ def far_reach(info: HandInfo, s0: float, depth_lo: float) -> float:
     negative = past the palm centre (inf: never that deep). The tip may start above depth_lo
     and dip below it while closing (the open splay); the scan ends where it rises above again
     or the proximal joint reaches its closing stop (proximal_max)."""
+    # skill modules: ~1.2 s of import
     from grasp_nodes.core.skills.ihy_common import free_finger_angles, free_fingertip
 
     best, s = math.inf, float(s0)
@@ -204,7 +205,7 @@ def _closing_margin(geo: HandGeometry, start: float, reach: float, a: float) -> 
 
 
 def _surface(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
-    from grasp_nodes.core.skills.ihy_common import free_fingertip
+    from grasp_nodes.core.skills.ihy_common import free_fingertip  # skill modules: ~1.2 s of import
 
     s0 = p["preshape_travel_m"]
     start, depth = free_fingertip(geo.info, s0)
@@ -216,7 +217,7 @@ def _surface(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
 
 
 def _open_hand(geo: HandGeometry, p: dict, a: float, b: float, h: float, skill: str) -> tuple:
-    from grasp_nodes.core.skills.base import get_skill_class
+    from grasp_nodes.core.skills.base import get_skill_class  # skill registry: ~1.2 s of import
     from grasp_nodes.core.skills.ihy_common import free_fingertip, pregrasp_height
 
     cls = get_skill_class(skill)
@@ -230,8 +231,8 @@ def _open_hand(geo: HandGeometry, p: dict, a: float, b: float, h: float, skill: 
 
 
 def _pinch(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
-    from grasp_nodes.core.skills.ihy_common import free_fingertip
-    from grasp_nodes.core.skills.pinch_grasp import PINCH_FINGERS
+    from grasp_nodes.core.skills.ihy_common import free_fingertip  # skill modules: ~1.2 s of import
+    from grasp_nodes.core.skills.pinch_grasp import PINCH_FINGERS  # skill modules: ~1.2 s of import
 
     lo, hi = geo.strips[PINCH_FINGERS[0]]
     z_f, w = abs(lo + hi) / 2, hi - lo
@@ -252,7 +253,7 @@ GRASP_RULES = {"surface_straddle": _surface, "open_hand_enclose": _open_hand,
 
 def object_basin(basin, skill: str, hand: str, obj) -> ObjectBasin:
     """The basin `basin` (object_classes.Basin) computed for one sampled object."""
-    from grasp_nodes.experiments.trial import cls_defaults
+    from grasp_nodes.experiments.trial import cls_defaults  # trial machinery: ~1.5 s of import
 
     if basin.rule in (None, "measured"):
         return ObjectBasin(basin.rule or "static", basin.frame, tuple(basin.x), tuple(basin.y),

@@ -18,6 +18,7 @@ from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.launch import launch
 from grasp_nodes.launch.graph import load_graph
+from grasp_nodes.launch.recording import GraphRecorder
 
 DEFAULT_GRAPH = CONFIG_DIR / "graph.yaml"
 
@@ -36,8 +37,6 @@ def run_demo(skill: str = "surface_grasp", graph: str | Path | None = None,
         say(f"graph ready on ROS_DOMAIN_ID={running.domain_id}")
         recorder = None
         if record is not None:
-            from grasp_nodes.launch.recording import GraphRecorder
-
             recorder = GraphRecorder(record, running.domain_id,
                                      {"command": "grasp demo", "skill": skill}, running.log.say)
             recorder.wait_recording()  # the held tick 0 is re-sent: nothing lost

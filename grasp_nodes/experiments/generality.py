@@ -104,7 +104,7 @@ def default_skills(catalog: ClassCatalog | None = None) -> tuple[str, ...]:
 
 def validate_spec(spec: GeneralitySpec) -> ClassCatalog:
     """Unknown skills, skills without a class, bad N: an error before anything is written."""
-    from grasp_nodes.core.skills.base import get_skill_class
+    from grasp_nodes.core.skills.base import get_skill_class  # skill registry: ~1.2 s of import
 
     if not isinstance(spec.n, int) or isinstance(spec.n, bool) or spec.n < 1:
         raise ConfigError(f"--n must be an integer >= 1 (got {spec.n!r})")
@@ -210,7 +210,7 @@ def execute_task(trial_fn: str | None, task: dict) -> dict:
 
 def mcnemar_p(only_a: int, only_b: int) -> float:
     """Exact two-sided McNemar test on the discordant pairs (binomial, p = 1/2)."""
-    from scipy.stats import binomtest
+    from scipy.stats import binomtest  # scipy.stats: ~0.3 s of import, only for the statistics
 
     n = only_a + only_b
     return 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
@@ -433,6 +433,7 @@ def _write_results(out: Path, spec: GeneralitySpec, catalog: ClassCatalog,
     results = {"generality": spec.to_dict(), "fingerprint": spec.fingerprint(),
                "summary": summarize(spec, catalog, trials), "trials": trials}
     if plot:
+        # matplotlib only when a plot is asked (~2.5 s)
         from grasp_nodes.experiments.generality_plot import plot_generality
 
         tmp = out / f".{PLOT_FILE}.tmp{os.getpid()}.png"
@@ -547,7 +548,7 @@ def _run_tasks(pool, spec: GeneralitySpec, todo: list[dict], finished: dict, log
 def _progress(total: int, initial: int, enabled: bool):
     import sys
 
-    from tqdm import tqdm
+    from tqdm import tqdm  # progress bar only when shown
 
     return tqdm(total=total, initial=initial, unit="trial", file=sys.stderr,
                 disable=not enabled, dynamic_ncols=True, desc="generality")

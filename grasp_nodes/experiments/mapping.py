@@ -58,7 +58,7 @@ class Placement:
 def object_placement(spec) -> Placement:
     """Placement of a parsed ObjectSpec of any shape (primitive, compound, mesh): the extent
     comes from the object's actual geometry (`sim_bridge.object_geometry.footprint`)."""
-    from sim_bridge.object_geometry import footprint
+    from sim_bridge.object_geometry import footprint  # the simulator only where a trial runs
 
     x, y, z, yaw = spec.pose
     fp = footprint(spec)
@@ -82,7 +82,7 @@ def world_to_object(centre: np.ndarray, yaw: float) -> np.ndarray:
 def truth_sdf(spec, T_wo: np.ndarray, dims: int, z_world: float) -> Callable:
     """Ground-truth signed distance in the map frame (metrics only, never fed to the map):
     trimesh's signed distance to the object's true surface (`object_geometry`)."""
-    from sim_bridge.object_geometry import SignedDistance
+    from sim_bridge.object_geometry import SignedDistance  # the simulator only where a trial runs
 
     to_object = SignedDistance(spec)
 
@@ -102,9 +102,9 @@ def explore(object_spec: str, dims: int = 2, resolution: float = 0.001, seed: in
 
     `probe(world, batch)` is called every tick (tests/judges only: it may read ground truth,
     nothing it does reaches the map)."""
-    from sim_bridge.objects import parse_object_spec
-    from sim_bridge.sim_port import SimHandPort
-    from sim_bridge.world import SimConfig, SimWorld
+    from sim_bridge.objects import parse_object_spec  # the simulator only where a trial runs
+    from sim_bridge.sim_port import SimHandPort  # the simulator only where a trial runs
+    from sim_bridge.world import SimConfig, SimWorld  # the simulator only where a trial runs
 
     if dims not in (2, 3):
         raise MapError(f"--dims must be 2 or 3, got {dims!r}")

@@ -166,7 +166,7 @@ def _polygon(rng: np.random.Generator, sides: tuple[int, int]) -> np.ndarray:
 
 
 def _mesh(e: dict[str, float], rng: np.random.Generator, sides: tuple[int, int]) -> Geometry:
-    import trimesh
+    import trimesh  # ~1 s of import, only for the mesh shapes
 
     outline = _polygon(rng, sides) * np.array([e["length"], e["width"]])
     h = e["height"]
@@ -233,7 +233,7 @@ def _geometry(cls: ObjectClass, kind: str, e: dict[str, float],
 
 def footprint_hull(outline: np.ndarray) -> tuple[tuple[float, float], ...]:
     """The outline's convex hull (counter-clockwise), rounded to the spec's 0.1 mm."""
-    from scipy.spatial import ConvexHull
+    from scipy.spatial import ConvexHull  # scipy.spatial only for footprints (import time)
 
     pts = np.asarray(outline, dtype=float)
     hull = pts[ConvexHull(pts).vertices]

@@ -266,7 +266,7 @@ def get_preset(name: str) -> Preset:
 
 
 def condition_spec(c: Condition, quick: bool) -> SweepSpec:
-    from grasp_nodes.experiments.trial import default_mount
+    from grasp_nodes.experiments.trial import default_mount  # trial machinery: ~1.5 s of import
 
     x, y, yaw = c.quick_grid if quick else c.grid
     mount = None if c.mount is None or c.mount == default_mount(c.hand) else c.mount
@@ -325,7 +325,7 @@ def hand_mass_range(hand: str) -> dict:
 
 def skill_default_hand(skill: str) -> str:
     try:
-        from grasp_nodes.core.skills.base import get_skill_class
+        from grasp_nodes.core.skills.base import get_skill_class  # skill registry: ~1.2 s of import
 
         return get_skill_class(skill).hands[0]
     except Exception:  # skill not registered in this build: the i-HY is the ch. 5/6 hand
@@ -564,6 +564,7 @@ def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bo
                         trial_fn=trial_fn, progress=progress,
                         start_method=start_method).results
         runs.append((c, spec, load_results(sub) if res is None else res))
+    # matplotlib only when a plot is asked (~2.5 s)
     from grasp_nodes.experiments.basin_plot import plot_comparison
 
     tmp = out / f".comparison.tmp{os.getpid()}.png"

@@ -153,8 +153,9 @@ def paired_direction(better: dict, worse: dict, metric: str) -> dict:
     """Does `better` beat `worse` (results dicts) on the trials both ran (same offset and
     repeat, hence the same seed)? metric "success": exact McNemar on the discordant pairs;
     "force": Wilcoxon signed-rank on the paired disturbance forces (lower is better)."""
-    from scipy.stats import wilcoxon
+    from scipy.stats import wilcoxon  # scipy.stats: ~0.3 s of import, only for the statistics
 
+    # generality pulls the sampler (trimesh)
     from grasp_nodes.experiments.generality import mcnemar_p
 
     a = {_pair_key(t): t for t in better["trials"]}
@@ -313,6 +314,7 @@ def _figure(preset_dir: Path, loaded: dict, rel: str) -> str | None:
         results = [d["results"] for d in loaded["conditions"]]
         if any(r is None for r in results):
             return None
+        # matplotlib only when a plot is asked (~2.5 s)
         from grasp_nodes.experiments.basin_plot import plot_comparison
 
         tmp = preset_dir / f".{FIGURE_FILE}.tmp{os.getpid()}.png"
@@ -328,7 +330,7 @@ def _stale(path: Path, sources: list[Path]) -> bool:
 def _forces_figure(preset_dir: Path, preset: pr.Preset, loaded: dict, rel: str) -> str | None:
     """The preset's force strip plot, (re)drawn when missing or older than its results;
     None when a condition is not finished or no trial recorded a force."""
-    from grasp_nodes.experiments import force_plot
+    from grasp_nodes.experiments import force_plot  # matplotlib only when a plot is asked (~2.5 s)
 
     results = [d["results"] for d in loaded["conditions"]]
     if any(r is None for r in results) or not force_plot.has_forces(results):
@@ -379,7 +381,7 @@ def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
 def write_report(out_dir: str | os.PathLike, names: list[str] | None = None) -> Path:
     """(Re)write DIR/REPORT.md and DIR/index.html (the same report as an offline page) from
     the results under DIR; returns the path of REPORT.md."""
-    from grasp_nodes.experiments.report_html import write_html
+    from grasp_nodes.experiments.report_html import write_html  # markdown-it only for the HTML page
 
     out = Path(out_dir)
     if not out.is_dir():

@@ -124,21 +124,21 @@ def make_tasks(spec: SweepSpec) -> list[dict]:
 
 def validate_spec(spec: SweepSpec, check_object: bool = True) -> None:
     """Reject unknown skill/hand/object names and bad numbers before anything is written."""
-    from grasp_nodes.core.skills.base import SKILLS
+    from grasp_nodes.core.skills.base import SKILLS  # skill registry: ~1.2 s of import
 
     known = sorted(set(KNOWN_SKILLS) | set(SKILLS))
     if spec.skill not in known:
         raise SkillError(f"unknown skill {spec.skill!r}; skills: {', '.join(known)}")
     if spec.hand is not None:  # a described hand (config/hands/, '_stiff' allowed), parsed
         load_hand_description(spec.hand)
-    from grasp_nodes.experiments.trial import MOUNTS
+    from grasp_nodes.experiments.trial import MOUNTS  # trial machinery: ~1.5 s of import
 
     if spec.mount is not None and spec.mount not in MOUNTS:
         raise SpecError(f"unknown mount {spec.mount!r}; mounts: {', '.join(MOUNTS)}")
     if not isinstance(spec.seeds, int) or spec.seeds < 1:
         raise ConfigError(f"--seeds must be an integer >= 1 (got {spec.seeds!r})")
     if check_object:
-        from sim_bridge.objects import parse_object_spec
+        from sim_bridge.objects import parse_object_spec  # the simulator only where a trial runs
 
         parse_object_spec(spec.object_spec)
 
@@ -290,7 +290,7 @@ def _worker_main(conn, preload: tuple[str, ...]) -> None:
     """
     _import_preload(preload)
     try:
-        from sim_bridge import world_pool
+        from sim_bridge import world_pool  # the simulator only where a trial runs
 
         world_pool.enable_reuse()
     except ImportError:  # no simulator: the trial functions do not need one
@@ -458,6 +458,7 @@ class _DaskExecutor:
     def __init__(self, workers: int, scheduler: str | None = None, client=None,
                  connect_timeout_s: float = 5.0):
         try:
+            # dask is optional (the local pool needs none)
             from distributed import Client, LocalCluster
         except ImportError as exc:
             raise ConfigError("executor 'dask' needs dask.distributed "
@@ -481,6 +482,7 @@ class _DaskExecutor:
             self.client = Client(self._cluster)
 
     def run(self, fn: Callable, args_list: list[tuple]) -> Iterable[tuple[tuple, Any, Exception]]:
+        # dask is optional (the local pool needs none)
         from distributed import as_completed as dask_completed
 
         futures = {}
@@ -620,7 +622,7 @@ class SweepOutcome:
 
 
 def _progress(total: int, initial: int, enabled: bool):
-    from tqdm import tqdm
+    from tqdm import tqdm  # progress bar only when shown
 
     return tqdm(total=total, initial=initial, unit="trial", file=sys.stderr,
                 disable=not enabled, dynamic_ncols=True, desc="sweep")
@@ -636,6 +638,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, workers: int = 1,
     if validate:
         validate_spec(spec)
         if trial_fn is None:  # bad skill parameter overrides fail here, before any process
+            # skill registry: ~1.2 s of import
             from grasp_nodes.core.skills.base import get_skill_class
 
             cls = get_skill_class(spec.skill)
@@ -697,6 +700,7 @@ def _write_results(out: Path, spec: SweepSpec, finished: dict[int, dict], plot: 
     results = {"sweep": spec.to_dict(), "fingerprint": spec.fingerprint(),
                "summary": summarize(spec.grid, trials), "trials": trials}
     if plot:
+        # matplotlib only when a plot is asked (~2.5 s)
         from grasp_nodes.experiments.basin_plot import plot_basin
 
         tmp = out / f".{PLOT_FILE}.tmp{os.getpid()}.png"

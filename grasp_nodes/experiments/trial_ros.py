@@ -22,6 +22,7 @@ from grasp_nodes.core.errors import SkillError
 from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.experiments.trial import TrialPlan, plan_trial, trial_record
 from grasp_nodes.launch import GraphSpec, NodeSpec, launch
+from grasp_nodes.launch.recording import GraphRecorder
 
 CONFIG = CONFIG_DIR
 READY_TIMEOUT_S = 90.0
@@ -65,8 +66,6 @@ def run_trial_ros(skill: str, object_spec: str, hand: str | None = None,
         running.wait_ready(READY_TIMEOUT_S)
         recorder = None
         if record:
-            from grasp_nodes.launch.recording import GraphRecorder
-
             recorder = GraphRecorder(record, running.domain_id, _run_metadata(plan),
                                      running.log.say)
             recorder.wait_recording()  # the held tick 0 is re-sent: nothing lost

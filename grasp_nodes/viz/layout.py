@@ -23,6 +23,7 @@ the layout for it (the shipped file is the one without a namespace).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import foxglove.layouts as fl
@@ -114,8 +115,6 @@ def build_layout(namespace: str = "") -> fl.Layout:
 
 
 def layout_json(namespace: str = "") -> str:
-    import json
-
     return json.dumps(json.loads(build_layout(namespace).to_json()), indent=2) + "\n"
 
 

@@ -40,7 +40,7 @@ from grasp_nodes.core.flexure_kinematics import (
 DEG = np.pi / 180.0
 
 
-def _quantise(v: np.ndarray, bits: int | None, vref: float) -> np.ndarray:
+def quantise(v: np.ndarray, bits: int | None, vref: float) -> np.ndarray:
     if not bits:
         return v
     lsb = vref / (2**bits)
@@ -146,7 +146,7 @@ class _OpticalFlexureModel:
     def _measure(self, v: np.ndarray) -> np.ndarray:
         """Noise (from this unit's stream) and ADC quantisation of noise-free volts ``v``."""
         v = v + self.rng.normal(0.0, self.params.noise_v, v.shape)
-        return _quantise(v, self.params.adc_bits, self.adc_vref)
+        return quantise(v, self.params.adc_bits, self.adc_vref)
 
 
 class PhototransistorFlexureModel(_OpticalFlexureModel):

@@ -19,7 +19,9 @@ import yaml
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.flexure_calibration import unit_calibrations
+from grasp_nodes.core.flexure_calibration_tool import report_dict, write_calibration_yaml
 from grasp_nodes.core.hand_port import HandInfo
+from sim_bridge.sensors.flexure_optics import quantise
 
 if TYPE_CHECKING:
     from sim_bridge.hands.base import SimHand
@@ -66,15 +68,13 @@ class FlexureSensorBank:
         own stream, drawn in unit order, and the ADC quantisation is elementwise, so this equals
         sampling the units one by one (`_OpticalFlexureModel._measure`).
         """
-        from sim_bridge.sensors.flexure_optics import _quantise
-
         if not self.units:
             return np.zeros(0)
         clean = self._expected(np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3))
         shape = (1, clean.shape[1])
         noise = np.concatenate([u.rng.normal(0.0, u.params.noise_v, shape) for u in self.units])
         first = self.units[0]
-        return _quantise(clean + noise, first.params.adc_bits, first.adc_vref).reshape(-1)
+        return quantise(clean + noise, first.params.adc_bits, first.adc_vref).reshape(-1)
 
     def _expected(self, t: np.ndarray) -> np.ndarray:
         """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
@@ -126,8 +126,6 @@ def write_flexure_unit_calibrations(hand: SimHand, path: Path | None = None,
     table). The per-type section (the fallback of `FlexureAngles` for joints without a unit
     calibration) is set to the unit of the hand's first sensed joint. Returns {joint: unit section}.
     """
-    from grasp_nodes.core.flexure_calibration_tool import _report_dict, write_calibration_yaml
-
     info = hand.info()
     cfg = getattr(hand, "flexure_config", None)
     if not info.flexure_joints or cfg is None:
@@ -146,7 +144,7 @@ def write_flexure_unit_calibrations(hand: SimHand, path: Path | None = None,
             f"sim_bridge.sensors.flexure_units.write_flexure_unit_calibrations("
             f"{hand.base_name!r}): "
             f"= grasp calibrate-flexure --sensor {cfg['type']} --simulate {n} --seed {seed}")
-        entry["evaluation"] = _report_dict(report)
+        entry["evaluation"] = report_dict(report)
         units[joint] = entry
         first = first or (cal, entry["produced_by"], report)
     path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
