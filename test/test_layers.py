@@ -9,6 +9,7 @@ simulator's own driver, sim_bridge.node).
 
 from __future__ import annotations
 
+import ast
 import configparser
 import subprocess
 import sys
@@ -90,3 +91,27 @@ def test_the_blocking_finder_does_block():
     out = subprocess.run([sys.executable, "-c", WITHOUT_PYBULLET, "sim_bridge.world"],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 1 and "made unimportable" in out.stdout, out.stdout + out.stderr
+
+
+def _private_imports(path: Path, root: Path = ROOT) -> list[str]:
+    """`from M import _name` of a module's private name in the file at ``path``."""
+    tree = ast.parse(path.read_text(), str(path))
+    return [f"{path.relative_to(root)}:{node.lineno}: from {node.module} import {alias.name}"
+            for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
+            for alias in node.names
+            if alias.name.startswith("_") and not alias.name.startswith("__")]
+
+
+def test_no_module_imports_another_modules_private_names():
+    """Issue #12 part 3: a private name (leading underscore) stays in its module; what another
+    module needs is public, so its owner knows it is used."""
+    found = [hit for package in PACKAGES for path in sorted((ROOT / package).rglob("*.py"))
+             for hit in _private_imports(path)]
+    assert not found, "\n".join(found)
+
+
+def test_the_private_import_check_finds_one(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("import os\nfrom grasp_nodes.core.stats import _hidden, wilson_interval\n")
+    assert _private_imports(probe, tmp_path) == [
+        "probe.py:2: from grasp_nodes.core.stats import _hidden"]
