@@ -1,9 +1,14 @@
 # Contact detector defaults, with their reasons. The values are those of the one table,
-# grasp_nodes.core.contact_fusion.DETECTOR_PARAMS (+ the node's PARAMS for the section below);
+# grasp_nodes.nodes.contact_detector_node.PARAMS: the detector's own
+# (grasp_nodes.core.contact_fusion.DETECTOR_PARAMS: piezo, truth_table, tactile, deflection,
+# stale.*_timeout_s) and the node-level ones (hand ... qos_reliable, at the end).
 # test/test_param_schema.py checks every key is a parameter with a valid value equal to the
 # default. ROS 2 flattens the nesting to dotted names, e.g. "piezo.snr_threshold"; those are
 # the names SetThreshold accepts.
-contact_detector:
+# One section, `/**/contact_detector`: the wildcard matches the node in any namespace
+# (/contact_detector, /left/contact_detector). A bare `contact_detector:` key would be the
+# node /contact_detector only, so an edit there would not reach a namespaced graph's detector.
+/**/contact_detector:
   ros__parameters:
     piezo:
       # §2.2: signal/noise = |LPF_500Hz(x)| / LPF_0.1Hz(|x|), thresholded to a binary contact.
@@ -39,23 +44,18 @@ contact_detector:
       encoders_timeout_s: 0.05     # 200 Hz
       servos_timeout_s: 0.25       # 20 Hz
       flexure_timeout_s: 0.05
-
-# Node-level parameters of grasp_nodes/nodes/contact_detector_node.py. A separate section (the
-# wildcard matches the node in any namespace; ROS merges both sections) keeps the detector
-# section above identical to contact_fusion.DETECTOR_PARAMS. `hand` is the one value that is
-# not the node's default (sdm): the default graph simulates the i-HY.
-/**/contact_detector:
-  ros__parameters:
+      # node level (contact_detector_node.PARAMS): wall-time silence, any tick source
+      wall_timeout_s: 0.5          # wall-time silence -> WARN on /diagnostics (stale in timer mode)
+      wall_error_s: 2.0            # wall-time silence -> ERROR on /diagnostics
+    # Node-level parameters of grasp_nodes/nodes/contact_detector_node.py. `hand` is the one
+    # value that is not the node's default (sdm): the default graph simulates the i-HY.
     hand: ihy                      # a described hand, config/hands/ (+ "_stiff"); live
     tick_source: sim_tick          # sim_tick: assemble ticks from /sim/tick; timer: hardware
     timer_period_s: 0.01           # timer mode tick = design.md control period (10 ms)
     tick_timeout_s: 0.2            # wall s before an incomplete announced tick is processed
-    stale:
-      wall_timeout_s: 0.5          # wall-time silence -> WARN on /diagnostics (stale in timer mode)
-      wall_error_s: 2.0            # wall-time silence -> ERROR on /diagnostics
     diagnostics_period_s: 0.5
     frame_id: palm                 # the hand's root link in the URDF / TF tree
-    frame_prefix: ""           # before frame_id ('left/'); graph.yaml: the namespace
+    frame_prefix: ""               # before frame_id ('left/'); graph.yaml: the namespace
     flexure_calibration_file: ""   # "" = config/flexure_calibration.yaml
     qos_depth: 100
     qos_reliable: true

@@ -290,7 +290,7 @@ def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
 
     detector = ContactDetectorProcessor(hand, {k: v for k, v in params.items()
                                                if k in DEFAULT_PARAMS},
-                                        str(params.get("frame_id", "hand")))
+                                        str(params.get("frame_id", "palm")))
     processors: list[Any] = [detector]
     try:
         mapper = SpaceSweeperProcessor(hand)

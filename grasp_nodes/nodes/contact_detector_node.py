@@ -19,7 +19,7 @@ Parameters (PARAMS, one table): every detector parameter of contact_fusion.DETEC
 under its dotted name (config/contact_detector.yaml), changeable at run time and validated (a
 bad value is rejected with the reason, the old one kept); `hand` (a described hand,
 config/hands/; switching rebuilds the detector and keeps the old one on error); node-level ones
-in the YAML's `/**/contact_detector` section.
+beside them in the YAML's one `/**/contact_detector` section (any namespace).
 Services: `~/zero_tactile` (std_srvs/Trigger), `~/set_threshold` (grasp_interfaces/SetThreshold,
 sets the ROS parameter through the same validation).
 
@@ -80,7 +80,7 @@ TICK_SOURCES = ("sim_tick", "timer")
 TIMER_BUFFER = 200  # messages per kind held between two timer ticks (bounded)
 
 # The node's parameters: the detector's (contact_fusion.DETECTOR_PARAMS) and the node-level
-# ones (the YAML's `/**/contact_detector` section); test/test_param_schema.py holds
+# ones (both in the YAML's one `/**/contact_detector` section); test/test_param_schema.py holds
 # config/contact_detector.yaml to this table.
 PARAMS = ParamSchema("contact_detector", (
     *DETECTOR_PARAMS,

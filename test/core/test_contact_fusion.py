@@ -109,8 +109,13 @@ def hit(links, t_on, force=0.6, rise=0.002, pos=0.03):
 
 
 def test_yaml_matches_defaults():
+    """The file's one section (`/**/contact_detector`: any namespace) holds every detector
+    parameter at its default; the rest of the section is the node's (test_param_schema)."""
     with open(Path(__file__).resolve().parents[2] / "config" / "contact_detector.yaml") as fh:
-        assert flatten_ros_params(yaml.safe_load(fh)) == DEFAULT_PARAMS
+        doc = yaml.safe_load(fh)
+    assert list(doc) == ["/**/contact_detector"]
+    flat = flatten_ros_params(doc, "/**/contact_detector")
+    assert {k: v for k, v in flat.items() if k in DEFAULT_PARAMS} == DEFAULT_PARAMS
 
 
 def test_sharp_single_link_vs_broad_multi_link():

@@ -14,6 +14,7 @@ import time
 import launch_fixtures
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_interfaces.msg import (
     ContactState,
@@ -424,3 +425,28 @@ def test_timer_tick_source_without_sim_tick(start_graph, ros_probe):
     ros_probe.spin_until(lambda: False, 0.8)
     assert feed.contacts[-1].error_state == ContactState.ERROR_SENSOR_STALE
     assert set(feed.contacts[-1].stale_inputs) == {"/hand/piezo", "/hand/flexure"}
+
+
+@pytest.mark.integration
+def test_namespaced_detector_takes_the_param_file(start_graph, ros_probe, tmp_path):
+    """config/contact_detector.yaml's section reaches the node in any namespace: a copy with
+    other values (a detector threshold, a node-level read-only value) given to a detector in
+    namespace 'left' is what /left/contact_detector runs. A bare `contact_detector:` key
+    (the file's detector section before session 8) would leave the defaults here."""
+    doc = yaml.safe_load(CONFIG.read_text())
+    params = doc["/**/contact_detector"]["ros__parameters"]
+    params["tactile"]["threshold_n"] = 0.05
+    params["piezo"]["snr_threshold"] = 9.0
+    params["qos_depth"] = 50
+    edited = tmp_path / "contact_detector.yaml"
+    edited.write_text(yaml.safe_dump(doc))
+    running = start_graph(GraphSpec(nodes=(NodeSpec(
+        "contact_detector", "grasp_nodes.nodes.contact_detector_node:main", namespace="left",
+        param_files=(edited,), parameters={"hand": "sdm"}, wait_topics=("contacts",)),)))
+    running.wait_ready(timeout=30)
+    res = ros_probe.call(GetParameters, "/left/contact_detector/get_parameters",
+                         GetParameters.Request(names=["tactile.threshold_n",
+                                                      "piezo.snr_threshold", "qos_depth"]))
+    assert res is not None, "no /left/contact_detector/get_parameters"
+    got = [res.values[0].double_value, res.values[1].double_value, res.values[2].integer_value]
+    assert got == [0.05, 9.0, 50]
