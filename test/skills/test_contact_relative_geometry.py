@@ -179,12 +179,14 @@ def test_a_palmar_proximal_contact_at_the_start_still_stops_the_finger():
 
 def test_a_knuckle_contact_once_the_link_points_inward_stops_the_finger():
     """Past the free close's outward travel the knuckle is no longer the link's lowest
-    corner: a first contact there is the palmar face, and stops the finger."""
+    corner: a first contact there is the palmar face, and stops the finger. (f0 touches the
+    object too: with the thumb alone on it the close would go on to pull it to the centre.)"""
     knuckle = _taxels("f2_proximal")[-1]
     at = GEO.outward_travel_m + 0.001
 
     def contacts(s):
-        return {"f2_proximal": knuckle} if s["f2"] >= at else {}
+        where = {"f0_distal": _taxels("f0_distal")[1]} if s["f0"] >= 0.005 else {}
+        return {"f2_proximal": knuckle, **where} if s["f2"] >= at else where
 
     crc, tr = _close(contacts)
     assert crc.stopped["f2"] == "contact"
@@ -249,3 +251,113 @@ def test_the_skill_lifts_when_the_thumb_holds_the_object_too():
     res = run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
                     SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
     assert res.outcome == "success", res.reason
+
+
+# ---- the pull towards the centre (§5.4.3's missing capability) ---------------------------
+
+
+def test_centre_travel_is_where_the_free_fingertip_reaches_the_palm_centre():
+    s = GEO.centre_travel_m
+    assert free_fingertip(IHY, s)[0] <= 0.0 < free_fingertip(IHY, s - 1e-4)[0]
+    assert GEO.sides == (("f0", "f1"), ("f2",))
+
+
+def test_the_thumb_on_the_object_pulls_it_to_the_met_pair_which_waits():
+    """Session 7, object 12 at its offset: the thumb stopped on the object at 1.5 mm, f0 and
+    f1 met each other at the meeting travel short of it (stopped there, as one finger
+    opposing the thumb) and nothing was held. Now the thumb keeps closing while the pair
+    holds, until the object pushed onto f0 parts it from f1 (sim: f1's contact ended, f0
+    read on) at 7 mm; then all tighten. The old rule tightened where they stopped."""
+    s_meet, tip = GEO.meeting_travel_m, _taxels("f0_distal")[-1]
+
+    def contacts(s):
+        where = {}
+        if s["f2"] >= 0.0015:
+            where["f2_distal"] = _taxels("f2_distal")[0]
+        if s["f0"] >= s_meet and s["f1"] >= s_meet:
+            where["f0_distal"] = tip
+            if s["f2"] < 0.007:  # the object arrives at f0's tip and parts it from f1
+                where["f1_distal"] = tip
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.pulled is not None and crc.pulled["ended"] == "contact"
+    assert crc.pulled["fingers"] == ["f2"] and crc.pulled["waiting"] == ["f0", "f1"]
+    assert crc.pulled["new_contacts"] == {"f0": ["f1 released"]}
+    assert crc.pulled["from_m"]["f2"] == pytest.approx(0.0015, abs=2 * RATE * DT)
+    assert tr.s["f2"] == pytest.approx(0.007 + TIGHTEN, abs=2 * RATE * DT)
+    assert tr.s["f0"] == pytest.approx(s_meet + TIGHTEN, abs=2 * RATE * DT)  # it held
+    old, old_tr = _close(contacts, geometry=None)
+    assert old.pulled is None
+    assert old_tr.s["f2"] == pytest.approx(0.0015 + TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_the_pair_on_the_object_pulls_it_to_the_thumb_at_its_limit():
+    """Session 7, object 3 at its offset: f0 and f1's palmar faces on it at 0 mm, the thumb
+    went to the limit 10 mm past them without touching; lifted by two fingers and thrown
+    out in the shake. Now the pair keeps closing until the thumb reads a contact (sim: its
+    proximal taxel 4 at 4.3 mm of the pair's travel)."""
+    face = _taxels("f0_proximal")[3]
+
+    def contacts(s):
+        where = {}
+        if s["f0"] < 0.003:
+            where.update({"f0_proximal": face, "f1_proximal": face})
+        if s["f0"] >= 0.0043:
+            where["f2_proximal"] = _taxels("f2_proximal")[3]
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped == {"f0": "contact", "f1": "contact", "f2": "limit"}
+    assert crc.pulled["fingers"] == ["f0", "f1"] and crc.pulled["ended"] == "contact"
+    assert crc.pulled["new_contacts"] == {"f2": ["f2_proximal#3"]}
+    assert tr.s["f0"] == pytest.approx(0.0043 + TIGHTEN, abs=2 * RATE * DT)
+    assert tr.s["f2"] == pytest.approx(BEYOND + TIGHTEN, abs=2 * RATE * DT)  # held
+    _, old_tr = _close(contacts, geometry=None)
+    assert old_tr.s["f0"] == pytest.approx(TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_the_pull_ends_at_the_centre_travel_when_the_other_side_reads_nothing():
+    face = _taxels("f0_proximal")[3]
+
+    def contacts(s):
+        return {"f0_proximal": face, "f1_proximal": face}
+
+    crc, tr = _close(contacts)
+    assert crc.pulled["ended"] == "bound"
+    assert crc.pulled["bound_m"] == GEO.centre_travel_m
+    assert tr.s["f0"] == pytest.approx(GEO.centre_travel_m + TIGHTEN, abs=1e-9)
+
+
+def test_no_pull_when_both_sides_stopped_on_the_object():
+    def contacts(s):
+        where = {}
+        if s["f2"] >= 0.004:
+            where["f2_distal"] = _taxels("f2_distal")[1]
+        if s["f0"] >= 0.005:
+            where["f0_distal"] = _taxels("f0_distal")[1]
+        return where
+
+    crc, tr = _close(contacts)
+    assert crc.stopped["f2"] == crc.stopped["f0"] == "contact"
+    assert crc.pulled is None
+    assert tr.s["f2"] == pytest.approx(0.004 + TIGHTEN, abs=2 * RATE * DT)
+
+
+def test_the_skill_records_the_pull():
+    face = _taxels("f0_proximal")[3]
+
+    def contacts(s):
+        where = {}
+        if s["f0"] < 0.003:
+            where.update({"f0_proximal": face, "f1_proximal": face})
+        if s["f0"] >= 0.0043:
+            where["f2_proximal"] = _taxels("f2_proximal")[3]
+        return where
+
+    port = _TravelPort()
+    res = run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
+                    SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
+    assert res.outcome == "success", res.reason
+    assert res.extra["pulled"]["ended"] == "contact"
+    assert res.extra["pulled"]["fingers"] == ["f0", "f1"]

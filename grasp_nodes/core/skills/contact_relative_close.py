@@ -6,7 +6,10 @@ travel." States: move_to_target -> close (per finger) -> settle -> lift. What co
 finger's stopping contact: ihy_common.ContactRelativeClose with the preshape's CloseGeometry
 (a fingertip end already resting on the roll's rim when the close starts, a knuckle resting on
 the object's top, and the two preshape fingers reading each other where their free fingertips
-meet do not stop a finger).
+meet do not stop a finger). When every finger has stopped with the object's contacts on one
+side of the grasp only, that side pulls the object towards the centre while the other waits
+(ContactRelativeClose's pull, §5.4.3's "pulling it towards the center"); `extra["pulled"]`
+records it.
 
 Outcome: the close cannot lift what it does not hold. If after the lift the only fingers that
 read contact are the preshape pair that met each other (or none, once they met), the skill
@@ -57,6 +60,8 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             self.extra["stopped"] = dict(self.crc.stopped)
             if self.crc.met:
                 self.extra["met_each_other_at_m"] = dict(self.crc.met)
+            if self.crc.pulled is not None:
+                self.extra["pulled"] = dict(self.crc.pulled)
             self.goto("settle", t)
         return self.hold_move(batch, contacts)
 

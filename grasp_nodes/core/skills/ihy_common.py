@@ -208,13 +208,22 @@ class CloseGeometry:
     meeting_pair: tuple[str, str] | None
     meeting_travel_m: float
     outward_travel_m: float
+    # the two sides of the grasp: the preshape fingers (one side of the palm) and the fingers
+    # opposing them (the thumb); () if the hand does not say
+    sides: tuple[tuple[str, ...], ...] = ()
+    # tendon travel at which a free fingertip's inner edge reaches the palm centre (inf: the
+    # hand lacks the geometry); i-HY: 8.9 mm
+    centre_travel_m: float = math.inf
 
     @classmethod
     def of(cls, hand: HandInfo, preshape_rad: float) -> CloseGeometry:
         q = hand.params
         pair = tuple(q.get("preshape_fingers", ()))
         meet = preshape_meeting_travel(hand, preshape_rad) if len(pair) == 2 else math.inf
-        return cls(pair if math.isfinite(meet) else None, meet, outward_travel(hand))
+        others = tuple(f for f in hand.fingers if f not in pair)
+        sides = (pair, others) if pair and others else ()
+        return cls(pair if math.isfinite(meet) else None, meet, outward_travel(hand), sides,
+                   centre_travel(hand))
 
     def partner(self, finger: str) -> str | None:
         if self.meeting_pair is None or finger not in self.meeting_pair:
@@ -273,6 +282,16 @@ def outward_travel(hand: HandInfo) -> float:
     return _travel_where(hand, lambda s: free_finger_angles(hand, s)[0] >= splay)
 
 
+def centre_travel(hand: HandInfo) -> float:
+    """Tendon travel at which a free fingertip's inner edge reaches the palm centre
+    (free_fingertip, the same end point as closing_sweep_depth's); inf if the hand lacks the
+    geometry. i-HY: 8.9 mm."""
+    q = hand.params
+    if not all(k in q for k in ("r_prox_m", "finger_base_x_m", "open_splay_rad")):
+        return math.inf
+    return _travel_where(hand, lambda s: free_fingertip(hand, s)[0] <= 0.0)
+
+
 def knuckle_rest_contact(hand: HandInfo, contacts, finger: str,
                          sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
     """The finger touches only with the distal end of its proximal link (the flexure
@@ -326,6 +345,25 @@ class ContactRelativeClose:
       knuckle at 0-0.6 mm travel, the other two closed onto each other, nothing held. A
       palmar contact elsewhere on the proximal link (object 26: taxel 3 of 5, normal along
       the palmar face) still stops the finger.
+
+    With `geometry`, the pull towards the centre (§5.4.3 names it as the capability this
+    controller lacked: "a single finger contacting the object would stop and wait for other
+    fingers to arrive, rather than pulling it towards the center as in the open loop
+    stiff-finger case. This capability could be added programatically"). When every finger
+    has stopped and the fingers stopped on the object are all on ONE side of the grasp
+    (geometry.sides, from the hand description: the preshape fingers vs the fingers opposing
+    them), the other side having stopped without touching it (limit, max, or the met pair
+    reading each other), a tighten there holds the object by one side only (session 7,
+    objects 12 and 3 at their offsets: nothing held, or lifted by two fingers and thrown out
+    in the shake). Instead the fingers on the object keep closing, pulling it towards the
+    centre, while the other side holds its travel, until the other side reads a new
+    contact: a link / taxel it did not read when the pull started, or, for the met pair, one
+    of them reading while its partner reads nothing (two fingers pressing only on each other
+    both read; sim, object 12: the object pushed onto f0's tip taxel, the one it had read f1
+    on, and parted f1 from it); or until the pulling fingers reach the travel at which a free
+    fingertip's inner edge is at the palm centre (geometry.centre_travel_m, 8.9 mm: "towards
+    the centre", and no further, is the bound; nothing fitted). Then the 4 mm tighten as
+    before. `pulled` records what happened (None: no pull).
     """
 
     def __init__(self, travel: Travel, fingers, rate: float, beyond_m: float, tighten_m: float,
@@ -340,6 +378,8 @@ class ContactRelativeClose:
         self._resting: set[str] | None = None  # fingertips resting on the object at the start
         self._knuckle: set[str] = set()  # knuckles resting on the object's top
         self._touched: set[str] = set()  # fingers that have read any contact
+        self.pulled: dict | None = None  # what the pull towards the centre did (class doc)
+        self._pull: _Pull | bool | None = False  # False: not yet decided; None: no pull
 
     def _at_meeting(self, finger: str) -> bool:
         """`finger` and its preshape partner have both closed, without an object contact, to
@@ -403,6 +443,8 @@ class ContactRelativeClose:
             else:
                 self.tr.add(f, self.rate * self.dt)
         if len(self.stopped) == len(self.fingers) and not self.tightened:
+            if self._pulling(hand, contacts):
+                return False
             for f in self.fingers:
                 self.tr.add(f, self.tighten)
             self.tightened = True
@@ -412,6 +454,86 @@ class ContactRelativeClose:
     def object_contacts(self) -> list[str]:
         """Fingers that stopped on a contact counted as the object's."""
         return [f for f, why in self.stopped.items() if why == "contact"]
+
+    # ---- the pull towards the centre (class doc) -------------------------------------------
+
+    def _start_pull(self, hand: HandInfo, contacts) -> _Pull | None:
+        """Every finger has stopped: a pull if the object's contacts are on one side of the
+        grasp only (None: no pull)."""
+        g = self.geometry
+        if g is None or not g.sides or not math.isfinite(g.centre_travel_m):
+            return None
+        on_object = {f for f in self.object_contacts if f not in self.met}
+        sides = [tuple(f for f in side if f in self.fingers) for side in g.sides]
+        touched = [side for side in sides if on_object & set(side)]
+        if len(touched) != 1:  # both sides on the object, or none (nothing to pull)
+            return None
+        waiting = tuple(f for side in sides if side is not touched[0] for f in side)
+        if not waiting:
+            return None
+        pulling = tuple(f for f in touched[0] if f in on_object)
+        bound = min(g.centre_travel_m, self.tr.max)
+        return _Pull(pulling, waiting, bound,
+                     {f: taxels_read(hand, contacts, f, self.sources) for f in waiting},
+                     {f: self.tr.s[f] for f in pulling})
+
+    def _pulling(self, hand: HandInfo, contacts) -> bool:
+        """One tick of the pull; False once there is none or it has ended."""
+        if self._pull is False:
+            self._pull = self._start_pull(hand, contacts)
+        pull = self._pull
+        if pull is None or pull.ended:
+            return False
+        read = {f: taxels_read(hand, contacts, f, self.sources) for f in pull.waiting}
+        new = {f: [f"{n}#{i}" for n, i in sorted(read[f] - pull.read_at_start[f])]
+               for f in pull.waiting}
+        for f in pull.waiting:  # a met finger still reading while its partner reads nothing
+            other = self.geometry.partner(f)
+            if f in self.met and other in self.met and other in read and read[f] \
+                    and not read[other]:
+                new[f].append(f"{other} released")
+        new = {f: v for f, v in new.items() if v}
+        left = [f for f in pull.pulling if self.tr.s[f] < pull.bound_m - 1e-12]
+        if new or not left:
+            pull.ended = "contact" if new else "bound"
+            self.pulled = {"fingers": list(pull.pulling), "waiting": list(pull.waiting),
+                           "from_m": dict(pull.from_m),
+                           "to_m": {f: self.tr.s[f] for f in pull.pulling},
+                           "bound_m": pull.bound_m, "ended": pull.ended,
+                           "new_contacts": new}
+            return False
+        for f in left:
+            self.tr.add(f, min(self.rate * self.dt, pull.bound_m - self.tr.s[f]))
+        return True
+
+
+@dataclass
+class _Pull:
+    """A pull towards the centre in progress (ContactRelativeClose class doc)."""
+
+    pulling: tuple[str, ...]  # the fingers on the object, closing
+    waiting: tuple[str, ...]  # the other side, holding its travel
+    bound_m: float  # the pulling fingers' travel bound (CloseGeometry.centre_travel_m)
+    read_at_start: dict[str, set[tuple[str, int]]]  # waiting finger -> taxels read at the start
+    from_m: dict[str, float]  # pulling finger -> travel at the start
+    ended: str = ""  # "contact" (the waiting side read a new contact) | "bound"
+
+
+def taxels_read(hand: HandInfo, contacts, finger: str,
+                sources: frozenset[str] = TRUSTED_SOURCES) -> set[tuple[str, int]]:
+    """(link, taxel index) of each link of `finger` touching by a trusted source: the taxel
+    nearest the contact's centroid (-1 without a taxel location, e.g. by deflection)."""
+    out = set()
+    for n, s in contacts.links.items():
+        lk = hand.link(n)
+        if lk.finger != finger or not link_touching(s, sources):
+            continue
+        loc, pos = s.location_along_link, lk.taxel_positions_m
+        if pos and math.isfinite(loc):
+            out.add((n, int(np.argmin([abs(loc - x) for x in pos]))))
+        else:
+            out.add((n, -1))
+    return out
 
 
 def free_finger_angles(hand: HandInfo, travel_m: float) -> tuple[float, float]:
