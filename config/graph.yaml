@@ -6,7 +6,9 @@
 # or `/**: ros__parameters:`); inline parameters are applied after them.
 # Launch arguments (grasp_nodes/launch/arguments.py): `grasp launch hand:=sdm object:=pvc_tube`
 # or `ros2 launch grasp_nodes grasp_graph.launch.py hand:=sdm`; `$(var NAME)` below is the
-# argument's value, typed like `-p name:=value`. Both launchers also take record:=DIR (record
+# argument's value, typed like `-p name:=value` unless the argument says `type: string` (a name:
+# kept as typed, `object:=on` is no bool) or `type: namespace` (a string that must be a ROS
+# namespace, else refused). Both launchers also take record:=DIR (record
 # every topic) and viz:=true (the Foxglove server node viz_bridge, not required; grasp
 # launch --viz[=PORT] too; grasp_nodes/cli/viz_cli.py viz_node_spec).
 domain_id: null          # null: $ROS_DOMAIN_ID if set, else a free id in 101..232
@@ -14,17 +16,21 @@ env: {}
 arguments:
   hand:
     default: ihy
+    type: string
     choices: [ihy, sdm, test_finger, ihy_stiff, sdm_stiff, test_finger_stiff]
     description: the simulated hand (config/hands/), given to every node that models it
   object:
     default: allen_wrench
+    type: string
     description: "object spec or config/objects.yaml name (e.g. pvc_tube); 'none' = no object"
   mount:
     default: free
+    type: string
     choices: [free, fixed]
     description: "fixed: the object on the F/T mount (thesis 2.4); free: on the table"
   pacing:
     default: lockstep
+    type: string
     choices: [lockstep, realtime]
     description: "lockstep: the simulator waits for every tick's command (deterministic)"
   use_sim_time:
@@ -33,6 +39,7 @@ arguments:
     description: every node's ROS clock follows the simulator's /clock
   namespace:
     default: ""
+    type: namespace        # namespace:=yes is /yes with frame_prefix 'yes', not the bool true
     description: "every node's namespace ('' = none; left -> /left/sim/tick, /left/skills/...)
       and its frame_prefix (left -> left/world); /clock, /tf, /tf_static, /diagnostics stay
       global (docs/design.md \"Names\")"

@@ -28,6 +28,7 @@ from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.ros_names import normalise_namespace
@@ -54,6 +55,15 @@ def executable_of(spec) -> str:
                       f"{PACKAGE} (grasp_nodes/node_catalog.py)")
 
 
+def as_given(parameters):
+    """Inline parameters for launch_ros with every string kept a string: launch_ros reads a
+    dict's values as YAML (some releases, ros2/launch_ros#410), so a namespace or name 'yes'
+    would reach the node as the bool true; load_graph already typed each value."""
+    return {k: as_given(v) if isinstance(v, dict)
+            else ParameterValue(v, value_type=str) if isinstance(v, str) else v
+            for k, v in parameters.items()}
+
+
 def node_action(spec):
     """A graph node (grasp_nodes.launch.NodeSpec) as a launch_ros Node: param files first,
     then the inline parameters (the order `grasp launch` passes them in)."""
@@ -65,7 +75,7 @@ def node_action(spec):
         executable=executable_of(spec),
         name=spec.name,
         parameters=[*(str(p) for p in spec.param_files),
-                    *([dict(spec.parameters)] if spec.parameters else [])],
+                    *([as_given(dict(spec.parameters))] if spec.parameters else [])],
         remappings=list(spec.remaps.items()),
         output="screen",
         **extra,

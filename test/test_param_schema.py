@@ -52,11 +52,18 @@ def test_config_file_is_the_schema(node):
 RCLPY_PARAMETERS = {"use_sim_time"}
 
 
+# namespaces YAML 1.1 would type as bools or null: names, so they must reach as strings
+YAML_LOOKING_NAMESPACES = ("yes", "no", "on", "off", "true", "null")
+
+
 def _every_argument_choice(graph) -> list[dict[str, str]]:
-    """The defaults, then each declared choice of each argument ($(var x) values)."""
+    """The defaults, then each declared choice of each argument ($(var x) values), then the
+    YAML-looking namespaces."""
     out: list[dict[str, str]] = [{}]
     for arg in graph.arguments:
         out += [{arg.name: choice} for choice in arg.choices]
+        if arg.type == "namespace":
+            out += [{arg.name: ns} for ns in YAML_LOOKING_NAMESPACES]
     return out
 
 

@@ -4,16 +4,23 @@ A graph file may declare arguments and use them, as whole values, in its inline 
 and a node's `namespace` with the launch_ros substitution syntax:
 
     arguments:
-      hand: {default: ihy, choices: [sdm, ihy], description: the simulated hand}
+      hand: {default: ihy, choices: [sdm, ihy], type: string, description: the simulated hand}
     nodes:
       - name: sim_bridge
         parameters: [sim_bridge.yaml, {hand: $(var hand)}]
 
 `grasp launch hand:=sdm` and `ros2 launch grasp_nodes grasp_graph.launch.py hand:=sdm` both
 resolve the graph through `load_graph(path, arguments=...)`, so the two launchers cannot drift.
-A value reaches a parameter typed the way `--ros-args -p name:=value` types it (YAML: `true` is
-a bool, `3` an int, anything else the string). `LAUNCHER_ARGUMENTS` belong to the launchers
-(what they start beside the graph), not to any graph file.
+An argument's `type` says how its value reaches a parameter (launch_ros: ParameterValue's
+value_type):
+  auto (default): typed the way `--ros-args -p name:=value` types it (YAML 1.1: `true` and
+      `yes` are bools, `3` an int, anything else the string): for flags and numbers;
+  string: the text as typed, always a string: for names (`object:=on` is the object 'on');
+  namespace: a string that must be a ROS namespace (core.ros_names.normalise_namespace), else
+      the argument is refused; it also gives the nodes' frame_prefix (`namespace:=yes` is
+      /yes with frames yes/..., not the bool true).
+A node's `namespace` field takes the text as typed whatever the type. `LAUNCHER_ARGUMENTS`
+belong to the launchers (what they start beside the graph), not to any graph file.
 """
 
 from __future__ import annotations
@@ -26,24 +33,31 @@ from typing import Any
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.ros_names import normalise_namespace
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _VAR_RE = re.compile(r"^\$\(var ([A-Za-z_][A-Za-z0-9_]*)\)$")
-_ARG_KEYS = {"default", "description", "choices"}
+_ARG_KEYS = {"default", "description", "choices", "type"}
+ARGUMENT_TYPES = ("auto", "string", "namespace")  # how a value reaches a parameter (above)
 
 
 @dataclass(frozen=True)
 class LaunchArgument:
-    """One declared argument (launch_ros DeclareLaunchArgument: name, default, choices)."""
+    """One declared argument (launch_ros DeclareLaunchArgument: name, default, choices; `type`:
+    how its value reaches a parameter, ARGUMENT_TYPES)."""
 
     name: str
     default: str
     description: str = ""
     choices: tuple[str, ...] = ()
+    type: str = "auto"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
             raise ConfigError(f"launch argument name {self.name!r} is not [A-Za-z_][A-Za-z0-9_]*")
+        if self.type not in ARGUMENT_TYPES:
+            raise ConfigError(f"launch argument {self.name}: type {self.type!r} is not one of "
+                              f"{', '.join(ARGUMENT_TYPES)}")
         object.__setattr__(self, "choices", tuple(self.choices))
         self.check(self.default)
 
@@ -55,7 +69,16 @@ class LaunchArgument:
         if self.choices and value not in self.choices:
             raise ConfigError(f"launch argument {self.name}:={value!r} is not one of "
                               f"{', '.join(self.choices)}")
+        if self.type == "namespace":
+            try:
+                normalise_namespace(value)
+            except ConfigError as exc:
+                raise ConfigError(f"launch argument {self.name}:={value!r}: {exc}") from None
         return value
+
+    def parameter_value(self, value: str) -> Any:
+        """The checked text `value` as a parameter value of this argument's type."""
+        return typed_value(value) if self.type == "auto" else value
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"default": self.default}
@@ -63,13 +86,15 @@ class LaunchArgument:
             out["description"] = self.description
         if self.choices:
             out["choices"] = list(self.choices)
+        if self.type != "auto":
+            out["type"] = self.type
         return out
 
 
 # Started beside the graph by either launcher, whatever the graph file (not graph parameters).
 LAUNCHER_ARGUMENTS: tuple[LaunchArgument, ...] = (
     LaunchArgument("record", "", "record every topic to this new MCAP rosbag2 directory "
-                   "('' = no recording)"),
+                   "('' = no recording)", type="string"),
     LaunchArgument("viz", "false", "also serve the graph to Foxglove (viz_bridge, "
                    "ws://127.0.0.1:8765)", choices=("true", "false")),
 )
@@ -109,8 +134,12 @@ def arguments_from_dict(data: Any) -> tuple[LaunchArgument, ...]:
         description = spec.get("description") or ""
         if not isinstance(description, str):
             raise ConfigError(f"argument {name!r}: description must be a string")
+        kind = spec.get("type", "auto")
+        if not isinstance(kind, str):
+            raise ConfigError(f"argument {name!r}: type must be one of "
+                              f"{', '.join(ARGUMENT_TYPES)}")
         out.append(LaunchArgument(str(name), scalar_text(spec["default"]), description,
-                                  tuple(scalar_text(c) for c in choices)))
+                                  tuple(scalar_text(c) for c in choices), kind))
     names = [a.name for a in out]
     clash = sorted({a.name for a in LAUNCHER_ARGUMENTS} & set(names))
     if clash:
@@ -133,6 +162,12 @@ def resolve_values(declared: Iterable[LaunchArgument],
     return {a.name: a.check(given.get(a.name, a.default)) for a in declared}
 
 
+def parameter_values(declared: Iterable[LaunchArgument], values: Mapping[str, str]
+                     ) -> dict[str, Any]:
+    """Each argument's value (text, from resolve_values) as a parameter value of its type."""
+    return {a.name: a.parameter_value(values[a.name]) for a in declared if a.name in values}
+
+
 def typed_value(text: str) -> Any:
     """A `:=` value typed as `--ros-args -p` types it (YAML scalar; '' stays a string)."""
     try:
@@ -142,9 +177,10 @@ def typed_value(text: str) -> Any:
     return value if isinstance(value, bool | int | float | str) else text
 
 
-def substitute(params: Mapping[str, Any], values: Mapping[str, str], where: str
+def substitute(params: Mapping[str, Any], values: Mapping[str, Any], where: str
                ) -> dict[str, Any]:
-    """`params` with every whole-value `$(var name)` replaced by the argument's typed value."""
+    """`params` with every whole-value `$(var name)` replaced by values[name], the argument's
+    parameter value (parameter_values: typed by the argument's type)."""
     out: dict[str, Any] = {}
     for key, value in params.items():
         if isinstance(value, Mapping):
@@ -180,7 +216,7 @@ def _substitute_one(value: Any, values: Mapping[str, str], where: str) -> Any:
     if name not in values:
         raise ConfigError(f"{where}: {value!r} names an undeclared argument {name!r} "
                           "(declare it under 'arguments')")
-    return typed_value(values[name])
+    return values[name]
 
 
 def parse_cli_arguments(tokens: Iterable[str]) -> dict[str, str]:

@@ -5,7 +5,7 @@ A graph file (`config/graph.yaml`) has this shape; every key except `nodes` and 
 
     domain_id: 42             # int 0..232, or null: $ROS_DOMAIN_ID if set, else a free one
     arguments:                # launch arguments (grasp_nodes/launch/arguments.py): `name:=value`
-      hand: {default: ihy, choices: [sdm, ihy], description: the hand}
+      hand: {default: ihy, choices: [sdm, ihy], type: string, description: the hand}
     env: {NAME: value}        # extra environment for every node process
     nodes:
       - name: contact_detector                    # ROS node name (remaps __node)
@@ -44,6 +44,7 @@ from grasp_nodes.core.ros_names import normalise_namespace
 from grasp_nodes.launch.arguments import (
     LaunchArgument,
     arguments_from_dict,
+    parameter_values,
     resolve_values,
     substitute,
     substitute_text,
@@ -219,8 +220,9 @@ def graph_from_dict(
     env = {str(k): _env_value(k, v) for k, v in env.items()}
     declared = arguments_from_dict(data.get("arguments"))
     values = resolve_values(declared, arguments)
+    typed = parameter_values(declared, values)
     specs = tuple(
-        _node_from_dict(item, i, Path(base_dir), check_files, values)
+        _node_from_dict(item, i, Path(base_dir), check_files, values, typed)
         for i, item in enumerate(nodes)
     )
     return GraphSpec(nodes=specs, domain_id=data.get("domain_id"), env=env,
@@ -228,7 +230,7 @@ def graph_from_dict(
 
 
 def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
-                    values: Mapping[str, str]) -> NodeSpec:
+                    values: Mapping[str, str], typed: Mapping[str, Any]) -> NodeSpec:
     where = f"nodes[{index}]"
     if not isinstance(item, Mapping):
         raise ConfigError(f"{where} must be a mapping, got {type(item).__name__}")
@@ -243,7 +245,7 @@ def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
         raise ConfigError(f"{where}: namespace must be a string")
     namespace = substitute_text(namespace, values, f"{where}: namespace")
     inline, files = _parse_parameters(item.get("parameters"), where, base_dir, check_files)
-    inline = substitute(inline, values, f"{where}: parameters")
+    inline = substitute(inline, typed, f"{where}: parameters")
     remaps = item.get("remaps") or {}
     if not isinstance(remaps, Mapping) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in remaps.items()

@@ -419,6 +419,7 @@ def _stub_launch_modules(monkeypatch) -> None:
         "launch.events": ["Shutdown"],
         "launch_ros": [],
         "launch_ros.actions": ["Node"],
+        "launch_ros.parameter_descriptions": ["ParameterValue"],
     }
     for module, classes in names.items():
         mod = types.ModuleType(module)
@@ -476,12 +477,23 @@ def _flatten(params: dict, prefix: str = "") -> dict:
     return out
 
 
+def _given(value):
+    """A launch file's dict value as the node gets it: ParameterValue(text, value_type=str)
+    stays that text; launch_ros reads a plain value of a dict as YAML (launch_ros#410), so a
+    plain string there must be one YAML keeps a string."""
+    if type(value).__name__ == "ParameterValue":
+        assert value.kwargs == {"value_type": str} and isinstance(value.args[0], str)
+        return value.args[0]
+    assert not isinstance(value, str) or isinstance(yaml.safe_load(value or "''"), str), value
+    return value
+
+
 def _effective(fqn: str, sources: list) -> dict:
     """The parameters a node ends up with: params files (path) and dicts, later wins."""
     out: dict = {}
     for source in sources:
         if isinstance(source, dict):
-            out.update(_flatten(source))
+            out.update({k: _given(v) for k, v in _flatten(source).items()})
             continue
         for key, section in (yaml.safe_load(Path(source).read_text()) or {}).items():
             if _section_applies(key, fqn):
@@ -498,7 +510,8 @@ def _grasp_launch_parameters(node, tmp_path: Path) -> dict:
 
 @pytest.mark.parametrize("values", [{}, {"hand": "sdm", "object": "pvc_tube",
                                          "mount": "fixed", "pacing": "realtime",
-                                         "use_sim_time": "true", "namespace": "left"}])
+                                         "use_sim_time": "true", "namespace": "left"},
+                                    {"namespace": "yes", "object": "on"}])  # YAML bools
 def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
         monkeypatch, tmp_path, values):
     graph = load_graph(ROOT / "config" / "graph.yaml", arguments=values)
@@ -536,10 +549,12 @@ def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_pa
                                                "namespace": namespace})
     extra = {n.kwargs["name"]: n.kwargs for n in nodes[4:]}
     assert set(extra) == {"viz_bridge", "contact_markers", "bag_recorder"}
-    assert extra["viz_bridge"]["parameters"] == [{"host": "127.0.0.1", "port": 8765}]
+    (viz,) = extra["viz_bridge"]["parameters"]
+    assert {k: _given(v) for k, v in viz.items()} == {"host": "127.0.0.1", "port": 8765}
     markers = extra["contact_markers"]["parameters"]
     assert markers[0].endswith("contact_markers.yaml")
-    assert markers[1] == {"hand": "ihy", "frame_prefix": namespace}
+    assert {k: _given(v) for k, v in markers[1].items()} == {"hand": "ihy",
+                                                              "frame_prefix": namespace}
     assert extra["bag_recorder"]["arguments"] == ["-o", str(tmp_path / "b")]
     for kw in extra.values():  # beside the graph's nodes, in its namespace
         assert kw.get("namespace", "") == (f"/{namespace}" if namespace else "")
@@ -556,6 +571,7 @@ def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_pa
         (["object:=box:x=-1"], "box:x=-1"),
         (["hand:=sdm", "hand:=ihy"], "hand given twice"),
         (["namespace:=1x"], "is not a valid ROS name"),
+        (["namespace:=1"], "launch argument namespace:='1'"),  # YAML would make it an int
         ([":=x"], "is not name:=value"),
         (["a.yaml", "b.yaml"], "one graph file at most"),
     ],
@@ -565,6 +581,43 @@ def test_grasp_launch_refuses_bad_arguments_with_exit_2(items, needle):
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("namespace", ["yes", "on", "no", "off", "true", "null", "y"])
+def test_a_namespace_argument_stays_a_name_whatever_yaml_makes_of_it(namespace):
+    """`namespace:=yes` is the namespace /yes with frame_prefix 'yes' (YAML 1.1 would type
+    the text as the bool true, which no frame_prefix parameter takes); names too."""
+    graph = load_graph(ROOT / "config" / "graph.yaml",
+                       arguments={"namespace": namespace, "object": namespace})
+    for node in graph.nodes:
+        assert node.namespace == f"/{namespace}"
+        assert node.parameters["frame_prefix"] == namespace, node.name
+    assert graph.node("sim_bridge").parameters["object"] == namespace
+    assert graph.node("sim_bridge").parameters["use_sim_time"] is False  # a flag stays typed
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("namespace", ["1", "1x", "a b", "left/2", "a-b", "ü"])
+def test_a_namespace_argument_that_is_no_ros_namespace_is_refused(namespace):
+    with pytest.raises(ConfigError) as info:
+        load_graph(ROOT / "config" / "graph.yaml", arguments={"namespace": namespace})
+    assert f"launch argument namespace:={namespace!r}" in str(info.value)
+    assert "is not a valid ROS namespace" in str(info.value)
+
+
+@pytest.mark.unit
+def test_an_argument_type_is_declared_and_round_trips():
+    with pytest.raises(ConfigError, match="type 'int' is not one of auto, string, namespace"):
+        graph_from_dict({"arguments": {"n": {"default": "1", "type": "int"}},
+                         "nodes": [{"name": "a", "entry": "m:f"}]}, check_files=False)
+    graph = graph_from_dict({"arguments": {"n": {"default": "1", "type": "string"},
+                                           "m": {"default": "1"}},
+                             "nodes": [{"name": "a", "entry": "m:f",
+                                        "parameters": [{"n": "$(var n)", "m": "$(var m)"}]}]},
+                            check_files=False)
+    assert graph.nodes[0].parameters == {"n": "1", "m": 1}  # string kept; auto as -p types it
+    assert graph_from_dict(graph.to_dict(), check_files=False) == graph
 
 
 def test_grasp_launch_namespace_argument_puts_every_node_and_its_frames_in_it():
