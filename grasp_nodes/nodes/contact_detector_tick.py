@@ -300,7 +300,7 @@ def detect_tick(detector: HandContactDetector, batch: SensorBatch,
     """One detector update and its /contacts message (tick and epoch of the batch, stamped in
     ROS time); raises one of DETECTOR_ERRORS."""
     state = detector.update(batch)
-    msg = contact_state_msg(state, extra_stale, frame_id)
+    msg = contact_state_msg(state, detector.hand, extra_stale, frame_id)
     msg.epoch = int(batch.epoch)
     return state, shift_stamp(msg, epoch_start_sec)
 

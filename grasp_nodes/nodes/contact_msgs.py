@@ -1,18 +1,31 @@
 """HandContactState (core/contact_fusion.py) -> grasp_interfaces/ContactState (+ LinkContact).
 
 Sources set -> SOURCE_* bitmask, event None/"onset"/"removal" -> EVENT_NONE/ONSET/REMOVAL,
-error_state "none"/"ambiguous"/"sensor_stale" -> ERROR_*. Unknown numbers stay NaN; the link
-frame location is filled only when the location along the link is known (x along the link).
+error_state "none"/"ambiguous"/"sensor_stale" -> ERROR_*. Unknown numbers stay NaN.
+
+`LinkContact.location` is the contact point in the link's URDF frame (the TF frame of that
+name, docs/design.md "Frames"), filled only when the location along the link is known: the
+point `location_along_link` from the link frame's origin along the link's axis
+(`core.urdf.link_axis`: +y along a finger, +x across the i-HY palm), on the link's sensing
+surface (`core.contact_display.pad_surface`: an i-HY finger's taxel strip, half a finger
+thickness towards the closing side) - where the markers draw it, and where the simulator's
+taxel model measured it from (test_sim_frames: within a few mm of pybullet's contact point
+through /tf). A 1-D taxel strip cannot tell where across its width (the joint axis) the
+contact is: that coordinate is the strip's centre line.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 from grasp_interfaces.msg import ContactState, LinkContact
 
+from grasp_nodes.core.contact_display import pad_surface, point_on_link
 from grasp_nodes.core.contact_fusion import HandContactState, LinkContactState
 from grasp_nodes.core.contact_truth_table import Verdict
+from grasp_nodes.core.hand_description import load_hand_description, split_hand_name
+from grasp_nodes.core.hand_port import HandInfo
 from grasp_nodes.ros_conversions import from_time, to_time
 
 SOURCE_BITS = {
@@ -38,7 +51,15 @@ def sources_from_mask(mask: int) -> frozenset[str]:
     return frozenset(name for name, bit in SOURCE_BITS.items() if mask & bit)
 
 
-def link_contact_msg(state: LinkContactState) -> LinkContact:
+@functools.lru_cache(maxsize=32)
+def hand_model(hand_name: str) -> str:
+    """The described model ('ihy', 'sdm', ...) of a hand name ('ihy_stiff' -> 'ihy'), whose
+    link frames core.urdf builds; SpecError/ConfigError if the hand is not described."""
+    return load_hand_description(split_hand_name(hand_name)[0]).model
+
+
+def link_contact_msg(state: LinkContactState, hand: HandInfo) -> LinkContact:
+    """One link's message; `hand` (the detector's) places the location in the link frame."""
     msg = LinkContact()
     msg.link_name = state.name
     msg.in_contact = bool(state.in_contact)
@@ -48,7 +69,9 @@ def link_contact_msg(state: LinkContactState) -> LinkContact:
     msg.location_valid = math.isfinite(loc)
     msg.location_along_link = loc
     if msg.location_valid:
-        msg.location.x = loc  # link frame: x from the proximal end along the link
+        model = hand_model(hand.name)
+        msg.location.x, msg.location.y, msg.location.z = point_on_link(
+            model, state.name, loc, pad_surface(model, state.name, hand))
     else:
         msg.location.x = msg.location.y = msg.location.z = math.nan
     msg.force_n = float(state.force_n)
@@ -57,14 +80,15 @@ def link_contact_msg(state: LinkContactState) -> LinkContact:
     return msg
 
 
-def contact_state_msg(state: HandContactState, extra_stale: tuple[str, ...] = (),
-                      frame_id: str = "palm") -> ContactState:
-    """The message for one update; `extra_stale` adds inputs the node itself found silent."""
+def contact_state_msg(state: HandContactState, hand: HandInfo,
+                      extra_stale: tuple[str, ...] = (), frame_id: str = "palm") -> ContactState:
+    """The message for one update of `hand`'s detector; `extra_stale` adds inputs the node
+    itself found silent."""
     msg = ContactState()
     msg.header.stamp = to_time(state.t)
     msg.header.frame_id = frame_id
     msg.tick = int(state.tick)
-    msg.links = [link_contact_msg(s) for s in state.links.values()]
+    msg.links = [link_contact_msg(s, hand) for s in state.links.values()]
     stale = tuple(dict.fromkeys((*state.stale_inputs, *extra_stale)))
     error = state.error_state
     detail = state.error_detail

@@ -187,24 +187,31 @@ def started(start_graph, **params):
 # ---------------------------------------------------------------------------- unit: messages
 @pytest.mark.unit
 def test_contact_state_conversion():
-    links = {"a": LinkContactState("a", True, frozenset({"piezo", "deflection"}), "onset",
-                                   0.02, 0.5, 12.0, 0.1),
-             "b": LinkContactState("b", False, frozenset(), "removal"),
-             "c": LinkContactState("c")}
+    links = {"f0_proximal": LinkContactState("f0_proximal", True,
+                                             frozenset({"piezo", "deflection"}), "onset",
+                                             0.02, 0.5, 12.0, 0.1),
+             "f0_distal": LinkContactState("f0_distal", False, frozenset(), "removal"),
+             "f1_distal": LinkContactState("f1_distal"),
+             "palm": LinkContactState("palm", True, frozenset({"tactile"}), None, 0.03, 0.2)}
     state = HandContactState(7, 1.25, links, "ambiguous", "x")
-    msg = contact_state_msg(state)
-    a, b, c = msg.links
+    msg = contact_state_msg(state, IHY)
+    a, b, c, palm = msg.links
     assert msg.tick == 7 and msg.header.stamp.sec == 1 and msg.header.stamp.nanosec == 250_000_000
     assert a.sources == LinkContact.SOURCE_PIEZO | LinkContact.SOURCE_DEFLECTION
     assert sources_from_mask(a.sources) == {"piezo", "deflection"}
     assert (a.event, b.event, c.event) == (LinkContact.EVENT_ONSET, LinkContact.EVENT_REMOVAL,
                                            LinkContact.EVENT_NONE)
-    assert a.location_valid and a.location.x == 0.02 and a.force_n == 0.5
+    assert a.location_valid and a.location_along_link == 0.02 and a.force_n == 0.5
+    # in the URDF link frame: along +y of a finger link, on its taxel strip (half the finger
+    # thickness towards the closing side, -x); across the i-HY palm along +x, on its surface
+    half = IHY.params["finger_thickness_m"] / 2
+    assert (a.location.x, a.location.y, a.location.z) == (-half, 0.02, 0.0)
+    assert (palm.location.x, palm.location.y, palm.location.z) == (0.03, 0.0, 0.0)
     assert not b.location_valid and math.isnan(b.location_along_link) and math.isnan(b.force_n)
     assert math.isnan(c.piezo_snr) and math.isnan(c.deflection_rad) and c.sources == 0
     assert msg.error_state == ContactState.ERROR_AMBIGUOUS
     # a silent input found by the node turns the state stale, naming it
-    stale = contact_state_msg(state, extra_stale=("/hand/piezo",))
+    stale = contact_state_msg(state, IHY, extra_stale=("/hand/piezo",))
     assert stale.error_state == ContactState.ERROR_SENSOR_STALE
     assert list(stale.stale_inputs) == ["/hand/piezo"] and "/hand/piezo" in stale.error_detail
 

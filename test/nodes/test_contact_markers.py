@@ -87,7 +87,8 @@ def test_contacts_are_drawn_on_their_links_by_source_and_force(drawn):
     links["f2_proximal"] = LinkContactState("f2_proximal", True, frozenset({"piezo"}))
     links["palm"] = LinkContactState("palm", True, frozenset({"tactile"}),
                                      location_along_link=0.05, force_n=0.5)
-    pubs["contacts"].publish(contact_state_msg(HandContactState(tick=3, t=0.03, links=links)))
+    pubs["contacts"].publish(contact_state_msg(HandContactState(tick=3, t=0.03, links=links),
+                                               IHY))
     assert probe.spin_until(lambda: bool(got["contacts"]), 10.0)
     arr = got["contacts"][-1]
     assert arr.markers[0].action == Marker.DELETEALL  # links no longer in contact vanish

@@ -109,10 +109,11 @@ def _sim_link_frames(world) -> dict[str, np.ndarray]:
     return out
 
 
-def _start(probe, tf_arm_pose: str, wrench_decimation: int = 1) -> SimBridgeNode:
+def _start(probe, tf_arm_pose: str, wrench_decimation: int = 1,
+           arm_z: float = 0.16) -> SimBridgeNode:
     sim = SimBridgeNode(context=probe.context, parameter_overrides=[
         Parameter("hand", value="ihy"), Parameter("object", value="tape_roll"),
-        Parameter("mount", value="fixed"), Parameter("arm_start", value=[0.01, 0.0, 0.16, 0.3]),
+        Parameter("mount", value="fixed"), Parameter("arm_start", value=[0.01, 0.0, arm_z, 0.3]),
         Parameter("tf_arm_pose", value=tf_arm_pose),
         Parameter("wrench_stamped_decimation", value=wrench_decimation)])
     probe.executor.add_node(sim)
@@ -266,3 +267,72 @@ def test_a_new_scene_republishes_the_robot_and_its_fixed_frames(ros_probe):
     finally:
         ros_probe.executor.remove_node(sim)
         sim.destroy_node()
+
+
+def _pybullet_contacts(world) -> dict[str, tuple[np.ndarray, float]]:
+    """{robot link: (force-weighted mean contact point on the link in world, total normal
+    force)} of the simulator's current contact points with other bodies."""
+    kw = {"physicsClientId": world.client}
+    names = {j: p.getJointInfo(world.body, j, **kw)[12].decode()
+             for j in range(p.getNumJoints(world.body, **kw))}
+    sums: dict[str, list] = {}
+    for cp in p.getContactPoints(bodyA=world.body, **kw):
+        if cp[2] == world.body or cp[9] <= 0.0:
+            continue  # self-contact, or no load
+        entry = sums.setdefault(names[cp[3]], [np.zeros(3), 0.0])
+        entry[0] += cp[9] * np.asarray(cp[5])
+        entry[1] += cp[9]
+    return {link: (s / f, f) for link, (s, f) in sums.items()}
+
+
+def test_a_contact_location_lands_on_the_simulated_contact_through_tf(ros_probe):
+    """LinkContact.location is in the link's URDF frame: /contacts' tactile locations of an
+    i-HY closing on the tape roll, taken to world through /tf + /tf_static, land where
+    pybullet's contact points on those links are. In the link frame: on the taxel strip's
+    surface (x, 8 mm towards the closing side) and along the finger (y) where the contact is,
+    or at the strip's end taxel when the contact is beyond it (a force-weighted centroid of
+    taxel positions cannot leave the strip). Across the strip (z, the joint axis) a 1-D strip
+    cannot tell: not compared. A location along x (before session 8) misses by 40-57 mm."""
+    from grasp_interfaces.msg import ContactState, LinkContact
+
+    from grasp_nodes.nodes.contact_detector_node import ContactDetectorNode
+
+    frames = Frames(ros_probe)
+    contacts: dict[int, ContactState] = {}
+    ros_probe.node.create_subscription(ContactState, "/contacts",
+                                       lambda m: contacts.__setitem__(m.tick, m), 100)
+    sim = _start(ros_probe, "true", arm_z=0.12)  # low enough for the fingertips to reach
+    det = ContactDetectorNode(context=ros_probe.context,
+                              parameter_overrides=[Parameter("hand", value="ihy")])
+    ros_probe.executor.add_node(det)
+    try:
+        last = _run_ticks(ros_probe, sim, frames, 40)
+        assert ros_probe.spin_until(lambda: last.tick in contacts, WAIT_S)
+        truth = _pybullet_contacts(sim.world)
+        stamp = _ns(last.header.stamp)
+        info = sim.world.hand.info()
+        checked, inside = [], []
+        for lk in contacts[last.tick].links:
+            if not (lk.in_contact and lk.location_valid
+                    and lk.sources & LinkContact.SOURCE_TACTILE) or lk.link_name not in truth:
+                continue
+            pose = frames.world_pose(lk.link_name, stamp)  # link -> world through /tf
+            at = pose[:3, :3] @ [lk.location.x, lk.location.y, lk.location.z] + pose[:3, 3]
+            miss = pose[:3, :3].T @ (at - truth[lk.link_name][0])  # in the link frame
+            real = pose[:3, :3].T @ (truth[lk.link_name][0] - pose[:3, 3])
+            span = info.link(lk.link_name).taxel_positions_m
+            along_miss = lk.location.y - float(np.clip(real[1], min(span), max(span)))
+            print(f"{lk.link_name}: location {1e3 * np.array([lk.location.x, lk.location.y])}"
+                  f" mm, pybullet {np.round(1e3 * real[:2], 2)} mm (x, y in the link frame), "
+                  f"{truth[lk.link_name][1]:.1f} N")
+            checked.append(lk.link_name)
+            assert abs(miss[0]) < 2.5e-3, (lk.link_name, miss)  # on the strip's surface
+            assert abs(along_miss) < 2e-3, (lk.link_name, along_miss, real)
+            if min(span) <= real[1] <= max(span):
+                inside.append(float(np.hypot(miss[0], miss[1])))
+        assert checked, f"no tactile contact located at tick {last.tick}: {sorted(truth)}"
+        assert inside and max(inside) < 3e-3, inside  # a mid-strip contact: within 3 mm
+    finally:
+        for node in (det, sim):
+            ros_probe.executor.remove_node(node)
+            node.destroy_node()
