@@ -18,12 +18,14 @@ import launch_fixtures
 import pytest
 from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand
+from geometry_msgs.msg import PoseStamped
 from grasp_interfaces.action import RunSkill
 from grasp_interfaces.msg import ArmCommand, ControlCommand, SceneSpec
 from grasp_interfaces.srv import LoadScene
 from grasp_interfaces.srv import RunSkill as RunSkillSrv
 from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import trial_graph
@@ -42,14 +44,31 @@ FEEDBACK_EVERY = 10  # the node's default action_feedback_every (10 ms ticks: 10
 
 
 class Recorder:
-    """/control/command with the wall time each arrived."""
+    """/control/command with the wall time each arrived; what the hand and arm did (the
+    proximal encoders, /hand/joint_states, and /arm/pose), with their wall times."""
 
     def __init__(self, probe) -> None:
         self.commands: list[tuple[float, ControlCommand]] = []
+        self.encoders: list[tuple[float, JointState]] = []
+        self.poses: list[tuple[float, PoseStamped]] = []
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         probe.node.create_subscription(
             ControlCommand, "/control/command",
             lambda m: self.commands.append((time.monotonic(), m)), qos)
+        probe.node.create_subscription(
+            JointState, "/hand/joint_states",
+            lambda m: self.encoders.append((time.monotonic(), m)), qos)
+        probe.node.create_subscription(
+            PoseStamped, "/arm/pose", lambda m: self.poses.append((time.monotonic(), m)), qos)
+
+    def hand_and_arm_after(self, since: float) -> tuple[float, float]:
+        """(the largest proximal angle at the last encoder reading, rad; how far the arm
+        moved over the readings after `since`, m)."""
+        q = max(abs(v) for v in self.encoders[-1][1].position)
+        xyz = [(m.pose.position.x, m.pose.position.y, m.pose.position.z)
+               for w, m in self.poses if w >= since]
+        moved = max(math.dist(a, xyz[-1]) for a in xyz)
+        return q, moved
 
 
 def _is_safe_stop(cmd: ControlCommand) -> bool:
@@ -123,8 +142,10 @@ def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
     feedback = []
     first = _send(ros_probe, client, _skill_goal(plan.target), feedback)
     assert first.accepted
-    assert ros_probe.spin_until(lambda: any(f.feedback.elapsed_s >= 1.0 for f in feedback),
-                                60.0), "no feedback of a running skill"
+    # mid-run with the hand closed on the wrench and the arm lifting it: the abort must open
+    # the one and stop the other
+    assert ros_probe.spin_until(lambda: any(f.feedback.state == "lift" for f in feedback),
+                                90.0), "the second run never reached its lift"
     second = _send(ros_probe, client, _skill_goal(plan.target))
     assert not second.accepted
     busy = ros_probe.call(RunSkillSrv, "/skills/surface_grasp",
@@ -133,6 +154,7 @@ def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
     assert busy is not None and not busy.accepted and "busy" in busy.result.reason
 
     # cancel mid-run: acknowledged at once, then the safe stop (arm stopped, hand open)
+    q_closed = max(abs(v) for v in recorder.encoders[-1][1].position)
     sent = time.monotonic()
     cancel = first.cancel_goal_async()
     assert ros_probe.spin_until(cancel.done, 10.0), "no cancel response"
@@ -155,6 +177,15 @@ def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
     assert len(late) <= 2  # one control tick (+ one in flight)
     assert all(_is_safe_stop(c) for c in after), [(c.tick, c.arm.mode) for c in after]
     assert len(after) >= 50  # SAFE_OPEN_S = 0.5 s of 10 ms ticks
+    # and the hand did open, the arm did stop: the measured state, not only the commands
+    wall_stop = recorder.commands[first_stop][0]
+    q_open, moved = recorder.hand_and_arm_after(wall_stop + 0.5)
+    print(f"largest proximal angle at the cancel {math.degrees(q_closed):.1f} deg, 0.5 s after "
+          f"the safe stop began {math.degrees(q_open):.1f} deg; the arm moved "
+          f"{1000 * moved:.2f} mm since then")
+    assert q_closed > math.radians(15.0), q_closed  # it was holding the wrench
+    assert q_open < math.radians(5.0), q_open  # back at the open stop (q = 0)
+    assert moved < 1e-3, moved
     assert running.returncode is None
 
 
