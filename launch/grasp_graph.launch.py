@@ -98,7 +98,8 @@ def launch_graph(context, *_args, **_kwargs):
         from grasp_nodes.cli.viz_cli import viz_node_specs  # not required: never stop the graph
 
         actions += [node_action(spec) for spec in viz_node_specs(
-            namespace=values.get("namespace", ""), hand=values.get("hand", "ihy"))]
+            namespace=values.get("namespace", ""), hand=values.get("hand", "ihy"),
+            use_sim_time=values.get("use_sim_time") == "true")]
     record = LaunchConfiguration("record").perform(context)
     if record:
         ns = normalise_namespace(values.get("namespace", ""))  # beside the graph's nodes

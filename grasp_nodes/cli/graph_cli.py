@@ -84,7 +84,8 @@ def launch_request(items: list[str], record: str | None = None, viz_port: int | 
 
         values = graph.argument_values
         viz = viz_node_specs(port=viz_port, namespace=values.get("namespace", ""),
-                             hand=values.get("hand", "ihy"))
+                             hand=values.get("hand", "ihy"),
+                             use_sim_time=values.get("use_sim_time") == "true")
         graph = dataclasses.replace(graph, nodes=(*graph.nodes, *viz))
     return graph, record, viz_port
 

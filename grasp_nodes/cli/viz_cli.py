@@ -37,31 +37,35 @@ def add_viz_subcommands(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_viz)
 
 
-def viz_node_spec(host: str = "127.0.0.1", port: int = 8765, namespace: str = ""):
+def viz_node_spec(host: str = "127.0.0.1", port: int = 8765, namespace: str = "",
+                  use_sim_time: bool = False):
     """The viz_bridge node as `grasp launch --viz` adds it to a graph, in the graph's
-    `namespace` (not required: a viewer server that cannot start or dies never stops the
-    graph)."""
+    `namespace`, on the graph's clock (`use_sim_time`; not required: a viewer server that
+    cannot start or dies never stops the graph)."""
     from grasp_nodes.launch import NodeSpec
     from grasp_nodes.viz.server import ServerOptions
 
     ServerOptions(host=host, port=port)  # refuse a bad address before anything starts
     return NodeSpec("viz_bridge", "grasp_nodes.nodes.viz_bridge_node:main",
-                    namespace=namespace, parameters={"host": host, "port": port},
+                    namespace=namespace, parameters={"host": host, "port": port,
+                                                     "use_sim_time": use_sim_time},
                     required=False)
 
 
 def viz_node_specs(host: str = "127.0.0.1", port: int = 8765, namespace: str = "",
-                   hand: str = "ihy") -> tuple:
+                   hand: str = "ihy", use_sim_time: bool = False) -> tuple:
     """What `viz:=true` adds to a graph (both launchers): viz_bridge and contact_markers (the
     contacts and taxel loads as MarkerArrays on the URDF links, for the 3D view), in the
-    graph's namespace with its frame prefix; neither is required."""
+    graph's namespace with its frame prefix and on its clock (`use_sim_time`, as every graph
+    node); neither is required."""
     from grasp_nodes.core.config_files import CONFIG_DIR
     from grasp_nodes.launch import NodeSpec
 
     markers = NodeSpec("contact_markers", "grasp_nodes.nodes.contact_markers_node:main",
                        namespace=namespace, param_files=(CONFIG_DIR / "contact_markers.yaml",),
-                       parameters={"hand": hand, "frame_prefix": namespace}, required=False)
-    return viz_node_spec(host, port, namespace), markers
+                       parameters={"hand": hand, "frame_prefix": namespace,
+                                   "use_sim_time": use_sim_time}, required=False)
+    return viz_node_spec(host, port, namespace, use_sim_time), markers
 
 
 def _viz(args: argparse.Namespace) -> int:

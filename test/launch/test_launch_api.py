@@ -543,18 +543,22 @@ def test_launch_ros_file_and_graph_yaml_start_the_same_nodes_and_parameters(
     assert len(sim) > 10  # sim_bridge.yaml's parameters came along too
 
 
-@pytest.mark.parametrize("namespace", ["", "right"])
-def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_path, namespace):
+@pytest.mark.parametrize(("namespace", "sim_time"), [("", "false"), ("right", "true")])
+def test_launch_ros_viz_and_record_arguments_add_their_nodes(monkeypatch, tmp_path, namespace,
+                                                            sim_time):
     _, nodes = _launch_ros_nodes(monkeypatch, {"viz": "true", "record": str(tmp_path / "b"),
-                                               "namespace": namespace})
+                                               "namespace": namespace,
+                                               "use_sim_time": sim_time})
     extra = {n.kwargs["name"]: n.kwargs for n in nodes[4:]}
     assert set(extra) == {"viz_bridge", "contact_markers", "bag_recorder"}
     (viz,) = extra["viz_bridge"]["parameters"]
-    assert {k: _given(v) for k, v in viz.items()} == {"host": "127.0.0.1", "port": 8765}
+    on_sim_time = sim_time == "true"  # on the graph's clock, as every graph node
+    assert {k: _given(v) for k, v in viz.items()} == {"host": "127.0.0.1", "port": 8765,
+                                                      "use_sim_time": on_sim_time}
     markers = extra["contact_markers"]["parameters"]
     assert markers[0].endswith("contact_markers.yaml")
-    assert {k: _given(v) for k, v in markers[1].items()} == {"hand": "ihy",
-                                                              "frame_prefix": namespace}
+    assert {k: _given(v) for k, v in markers[1].items()} == {
+        "hand": "ihy", "frame_prefix": namespace, "use_sim_time": on_sim_time}
     assert extra["bag_recorder"]["arguments"] == ["-o", str(tmp_path / "b")]
     for kw in extra.values():  # beside the graph's nodes, in its namespace
         assert kw.get("namespace", "") == (f"/{namespace}" if namespace else "")
@@ -650,6 +654,10 @@ def test_grasp_launch_arguments_reach_the_graph_like_the_launch_ros_ones():
     assert (record, viz, [n.name for n in graph.nodes[-2:]]) == (
         "/tmp/x", 8765, ["viz_bridge", "contact_markers"])
     assert graph.argument_values["hand"] == "sdm"
+    timed, _, _ = launch_request(["use_sim_time:=true", "viz:=true"])  # every node, viz too
+    assert {n.name: n.parameters["use_sim_time"] for n in timed.nodes} == dict.fromkeys(
+        ["sim_bridge", "contact_detector", "space_sweeper", "skill_executor", "viz_bridge",
+         "contact_markers"], True)
     default = load_graph(ROOT / "config" / "graph.yaml", check_files=False)
     assert graph_from_dict(default.to_dict(), check_files=False) == default  # round trip
 

@@ -85,6 +85,8 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
     diag = [_ns(m.header.stamp) for m in got["diag"]]  # contact detector + skill executor
     maps = [_ns(m.header.stamp) for m in got["map"]]
     assert idle and diag and maps
+    # the map is in a frame of the TF tree: its root, world (#14 part 3)
+    assert {m.header.frame_id for m in got["map"]} == {"world"}
     for name, stamps in (("/skills/state idle", idle), ("/diagnostics", diag),
                          ("/map/snapshot", maps)):
         if sim:

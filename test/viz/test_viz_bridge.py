@@ -163,7 +163,8 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
     args = build_parser().parse_args(["launch", "--viz"])
     assert args.viz == 8765
     spec = viz_node_spec(port=args.viz)
-    assert spec.required is False and spec.parameters == {"host": "127.0.0.1", "port": 8765}
+    assert spec.required is False and spec.parameters == {"host": "127.0.0.1", "port": 8765,
+                                                          "use_sim_time": False}
     with pytest.raises(ConfigError, match=r"0\.\.65535"):
         viz_node_spec(port=99999)
 
