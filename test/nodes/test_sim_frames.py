@@ -110,9 +110,9 @@ def _sim_link_frames(world) -> dict[str, np.ndarray]:
 
 
 def _start(probe, tf_arm_pose: str, wrench_decimation: int = 1,
-           arm_z: float = 0.16) -> SimBridgeNode:
+           arm_z: float = 0.16, hand: str = "ihy", obj: str = "tape_roll") -> SimBridgeNode:
     sim = SimBridgeNode(context=probe.context, parameter_overrides=[
-        Parameter("hand", value="ihy"), Parameter("object", value="tape_roll"),
+        Parameter("hand", value=hand), Parameter("object", value=obj),
         Parameter("mount", value="fixed"), Parameter("arm_start", value=[0.01, 0.0, arm_z, 0.3]),
         Parameter("tf_arm_pose", value=tf_arm_pose),
         Parameter("wrench_stamped_decimation", value=wrench_decimation)])
@@ -120,12 +120,15 @@ def _start(probe, tf_arm_pose: str, wrench_decimation: int = 1,
     return sim
 
 
-def _run_ticks(probe, sim: SimBridgeNode, frames: Frames, n: int) -> SimTick:
-    """Answer n lockstep ticks with a closing hand; returns the tick the simulator waits at."""
+def _run_ticks(probe, sim: SimBridgeNode, frames: Frames, n: int,
+               close: HandCmd | None = None) -> SimTick:
+    """Answer n lockstep ticks with a closing hand (`close`, default: the i-HY's tendons to
+    30 mm); returns the tick the simulator waits at."""
     pub = probe.node.create_publisher(type(rc.command_msg(ControlCmd(tick=0), 0.0)),
                                       "/control/command", 10)
     fingers = sim.world.hand.info().fingers
-    close = HandCmd(mode="position", setpoints={f"{f}_tendon": 0.03 for f in fingers})
+    if close is None:
+        close = HandCmd(mode="position", setpoints={f"{f}_tendon": 0.03 for f in fingers})
     for k in range(n):
         assert probe.spin_until(lambda k=k: any(t.tick == k for t in frames.ticks), WAIT_S)
         tick = next(t for t in frames.ticks if t.tick == k)
@@ -166,6 +169,36 @@ def test_every_urdf_link_has_a_transform_matching_the_simulator(closed):
     js = frames.joints[stamp]
     q = dict(zip(js.name, js.position, strict=True))
     assert max(abs(q[f"{f}_proximal"]) for f in ("f0", "f1", "f2")) > 0.05
+
+
+@pytest.mark.parametrize(("hand", "close"), [
+    ("sdm", HandCmd(mode="tension", setpoints={"tendon": 6.0})),  # the one SDM tendon
+    ("test_finger", HandCmd()),  # passive: no actuator
+])
+def test_the_other_hands_links_have_their_transforms_too(ros_probe, hand, close):
+    """The Show item for every described hand, not only the i-HY: each URDF link of the SDM
+    (closing on its tendon) and of the test finger has a /tf + /tf_static chain to world that
+    matches the simulator's link frame within 1 mm."""
+    frames = Frames(ros_probe)
+    sim = _start(ros_probe, "true", hand=hand, obj="none")
+    try:
+        last = _run_ticks(ros_probe, sim, frames, 15, close)
+        stamp = _ns(last.header.stamp)
+        sim_frames = _sim_link_frames(sim.world)
+        assert set(sim_frames) == {lk.name for lk in sim.world.robot.links}
+        worst = max(float(np.linalg.norm(frames.world_pose(link, stamp)[:3, 3] - truth[:3, 3]))
+                    for link, truth in sim_frames.items())
+        worst_rot = max(float(np.abs(frames.world_pose(link, stamp)[:3, :3]
+                                     - truth[:3, :3]).max())
+                        for link, truth in sim_frames.items())
+        assert worst < 1e-3 and worst_rot < 1e-3, (worst, worst_rot)
+        if hand == "sdm":  # the tendon moved the fingers: not only the zero pose compared
+            js = frames.joints[stamp]
+            q = dict(zip(js.name, js.position, strict=True))
+            assert max(abs(q[f"{f}_proximal_joint"]) for f in ("f0", "f1", "f2", "f3")) > 0.02
+    finally:
+        ros_probe.executor.remove_node(sim)
+        sim.destroy_node()
 
 
 def test_joint_states_name_every_movable_joint_with_flexures(closed):
