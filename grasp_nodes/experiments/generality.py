@@ -302,7 +302,18 @@ def compare(a: str, b: str, why: str, by_skill: dict[str, list[dict]],
                      "mcnemar_p": mcnemar_p(int(only_a), int(only_b)),
                      "a_beats_b": bool(ra["rate"] is not None and rb["rate"] is not None
                                        and ra["rate"] > rb["rate"])}
+        out[cond]["verdict"] = verdict(out[cond])
     return out
+
+
+def verdict(o: dict, alpha: float = 0.05) -> str:
+    """The thesis' direction (a beats b) on paired trials: it holds only with the sign and
+    McNemar p < alpha; the right sign alone is not a result at this n."""
+    if o["a_beats_b"] and o["mcnemar_p"] < alpha:
+        return f"as the thesis (p < {alpha:g})"
+    if o["a_beats_b"]:
+        return f"the thesis' sign, not significant at {1 - alpha:.0%}"
+    return "NOT as the thesis"
 
 
 def summarize(spec: GeneralitySpec, catalog: ClassCatalog, trials: list[dict]) -> dict:
@@ -380,7 +391,7 @@ def summary_lines(results: dict) -> list[str]:
             lines.append(f"{c['a']} vs {c['b']} at offsets: {o['rate_a']:.0%} vs "
                          f"{o['rate_b']:.0%} (only {c['a']}: {o['only_a']}, only {c['b']}: "
                          f"{o['only_b']}, McNemar p {o['mcnemar_p']:.2g}): "
-                         f"{'as the thesis' if o['a_beats_b'] else 'NOT as the thesis'}")
+                         f"{verdict(o)}")
     return lines
 
 

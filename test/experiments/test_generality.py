@@ -179,3 +179,13 @@ def test_cli_end_to_end_with_the_simulator(tmp_path, capsys):
     assert "feed_forward_grasp (sdm_grasper): nominal" in stdout
     kinds = {t["object_info"]["kind"] for t in trials}
     assert len(kinds) == 2  # stratified: two objects, two shapes
+
+
+def test_the_thesis_direction_holds_only_with_significance():
+    """The right sign at p 1.0 (session 8's 3 vs 2 discordant pairs) is not 'as the thesis'."""
+    def cmp(only_a: int, only_b: int, ra: float, rb: float) -> dict:
+        return {"a_beats_b": ra > rb, "mcnemar_p": gen.mcnemar_p(only_a, only_b)}
+
+    assert gen.verdict(cmp(3, 2, 0.88, 0.85)).startswith("the thesis' sign, not significant")
+    assert gen.verdict(cmp(14, 0, 0.93, 0.47)) == "as the thesis (p < 0.05)"
+    assert gen.verdict(cmp(2, 5, 0.77, 0.85)) == "NOT as the thesis"
