@@ -610,6 +610,25 @@ def test_a_namespace_argument_that_is_no_ros_namespace_is_refused(namespace):
     assert "is not a valid ROS namespace" in str(info.value)
 
 
+@pytest.mark.integration
+def test_a_yaml_looking_namespace_starts_its_node_with_a_string_frame_prefix(start_graph,
+                                                                             ros_probe):
+    """graph.yaml's contact_detector with namespace:=yes starts as /yes/contact_detector and
+    runs frame_prefix 'yes' (with the bool true it got before, it died at its start: a str
+    parameter)."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+
+    graph = load_graph(ROOT / "config" / "graph.yaml", arguments={"namespace": "yes"})
+    running = start_graph(GraphSpec(nodes=(graph.node("contact_detector"),)))
+    running.wait_ready(timeout=60)
+    answer = ros_probe.call(GetParameters, "/yes/contact_detector/get_parameters",
+                            GetParameters.Request(names=["frame_prefix"]), 30.0)
+    assert answer is not None, "no /yes/contact_detector"
+    (prefix,) = answer.values
+    assert (prefix.type, prefix.string_value) == (ParameterType.PARAMETER_STRING, "yes")
+
+
 @pytest.mark.unit
 def test_an_argument_type_is_declared_and_round_trips():
     with pytest.raises(ConfigError, match="type 'int' is not one of auto, string, namespace"):
