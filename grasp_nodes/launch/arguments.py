@@ -206,7 +206,7 @@ def substitute_text(value: str, values: Mapping[str, str], where: str) -> str:
     return values[match.group(1)]
 
 
-def _substitute_one(value: Any, values: Mapping[str, str], where: str) -> Any:
+def _substitute_one(value: Any, values: Mapping[str, Any], where: str) -> Any:
     if not isinstance(value, str) or "$(" not in value:
         return value
     match = _VAR_RE.match(value.strip())
