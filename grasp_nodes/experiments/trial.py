@@ -17,7 +17,10 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
 * ``mount`` overrides where the object stands: "fixed" = the F/T mount of §2.4 (the SDM
   default), "free" = loose on the table (the i-HY default). The i-HY on the fixed mount is the
   §5.4.4 force experiment: the 107 mm cylinder "mounted on a force-torque sensor", so the
-  trial reports the largest planar disturbance force (``max_planar_force_n``, Fig. 5.10).
+  trial reports the largest planar disturbance force (``max_planar_force_n``, Fig. 5.10),
+  and the same force per skill state (``planar_force_by_state_n``) and before the lift
+  (``max_planar_force_before_lift_n``: §5.4.4's "during this process", the close;
+  grasp_nodes.experiments.phase_force). Records made elsewhere (the ROS path) carry None there.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from grasp_nodes.core.errors import SkillError, SpecError
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
 from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
+from grasp_nodes.experiments.phase_force import PhaseForcePort, PhasePlanarForce
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
 FIRST_TOUCH_SEARCH_M = 0.25  # SDM zero position: start the touch search this far back
@@ -235,17 +239,21 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         detector = HandContactDetector(port.hand)
         judge = judge_mod.TrialJudge(world)
         instance = get_skill_class(skill)(plan.params)
-        result = run_skill(instance, port, detector, SkillRequest(target=plan.target),
+        phases = PhasePlanarForce()
+        result = run_skill(instance, PhaseForcePort(port, instance, phases), detector,
+                           SkillRequest(target=plan.target),
                            on_tick=lambda *_: judge.observe())
         shaken = plan.shake and result.success
         if shaken:
             judge_mod.shake(port, judge)
         verdict = judge.judge(result.outcome)
-        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken)
+        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken, phases)
 
 
-def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool) -> dict:
-    """The `grasp trial --json` object from a skill result and the judge's verdict."""
+def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
+                 phases: PhasePlanarForce | None = None) -> dict:
+    """The `grasp trial --json` object from a skill result and the judge's verdict;
+    `phases`: the planar force per skill state (None: not measured on this path)."""
     claimed = bool(result["success"])
     success = claimed and bool(verdict["success"])
     return {
@@ -254,11 +262,19 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool) -> 
         "outcome": verdict["outcome"] if claimed else result["outcome"],
         "reason": verdict["reason"] if claimed else result["reason"],
         "max_planar_force_n": result["max_planar_force_n"],
+        "max_planar_force_before_lift_n": None if phases is None else phases.max_before(),
+        "planar_force_by_state_n": _by_state(phases),
         "duration_s": float(result["duration_s"]), "skill_outcome": result["outcome"],
         "object_rise_m": float(verdict["rise_m"]),
         "object_displacement_m": float(verdict["displacement_m"]), "shaken": bool(shaken),
         "state_trace": result["state_trace"], "final_contacts": result["final_contacts"],
     }
+
+
+def _by_state(phases: PhasePlanarForce | None) -> dict[str, float | None] | None:
+    """Per-state maxima; None where nothing was measured (no F/T mount, or another path)."""
+    by = {} if phases is None else phases.by_phase
+    return by if any(v is not None for v in by.values()) else None
 
 
 def _num(v: float) -> float | None:
