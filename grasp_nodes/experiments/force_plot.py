@@ -23,18 +23,25 @@ import numpy as np
 JITTER = 0.28  # half-width of a column's horizontal scatter (x units: one per condition)
 
 
-def trial_forces(results: dict) -> list[tuple[float, bool]]:
-    """(force N, held) of every trial whose largest planar force is a finite number."""
+FORCE_KEY = "max_planar_force_n"  # the whole skill's maximum; a preset may plot another measure
+
+
+YLABEL = {FORCE_KEY: "largest planar force of the trial (N)",
+          "max_planar_force_before_lift_n": "largest planar force before the lift (N)"}
+
+
+def trial_forces(results: dict, key: str = FORCE_KEY) -> list[tuple[float, bool]]:
+    """(force N, held) of every trial whose force `key` (a trial field) is a finite number."""
     out = []
     for t in results["trials"]:
-        f = t.get("max_planar_force_n")
+        f = t.get(key)
         if isinstance(f, int | float) and math.isfinite(f):
             out.append((float(f), bool(t["success"])))
     return out
 
 
-def has_forces(results: list[dict]) -> bool:
-    return any(trial_forces(r) for r in results)
+def has_forces(results: list[dict], key: str = FORCE_KEY) -> bool:
+    return any(trial_forces(r, key) for r in results)
 
 
 def _jitter(n: int) -> np.ndarray:
@@ -44,8 +51,10 @@ def _jitter(n: int) -> np.ndarray:
 
 def plot_forces(results: list[dict], path: str | os.PathLike, labels: list[str],
                 bands: list[tuple[float, float] | None] | None = None,
-                title: str = "") -> Path:
-    """Write the strip plot of `results` (one per label) to `path` (PNG)."""
+                title: str = "", key: str = FORCE_KEY) -> Path:
+    """Write the strip plot of `results` (one per label) to `path` (PNG); `key`: the trial
+    field plotted (the whole trial's maximum, or the preset's measure such as the largest
+    force before the lift)."""
     bands = bands or [None] * len(results)
     fig, ax = plt.subplots(figsize=(2.8 + 1.9 * len(results), 4.2), layout="constrained")
     seen: set[str] = set()
@@ -60,7 +69,7 @@ def plot_forces(results: list[dict], path: str | os.PathLike, labels: list[str],
         if band is not None:
             ax.fill_between([i - 0.45, i + 0.45], band[0], band[1], color="tab:blue",
                             alpha=0.15, linewidth=0, label=once("thesis band"))
-        pts = trial_forces(res)
+        pts = trial_forces(res, key)
         if not pts:
             ax.text(i, 0.5, "no force\nrecorded", ha="center", va="center", fontsize=8,
                     color="0.4", transform=ax.get_xaxis_transform())
@@ -79,7 +88,7 @@ def plot_forces(results: list[dict], path: str | os.PathLike, labels: list[str],
     ax.set_xticks(range(len(results)), labels)
     ax.set_xlim(-0.6, len(results) - 0.4)
     ax.set_ylim(bottom=0)
-    ax.set_ylabel("largest planar force of the trial (N)")
+    ax.set_ylabel(YLABEL.get(key, key))
     if title:
         ax.set_title(title, fontsize=9)
     if ax.get_legend_handles_labels()[0]:

@@ -22,6 +22,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from grasp_nodes.core import variation_budget as vb
@@ -29,6 +30,7 @@ from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.hand_description import load_hand_description
 from grasp_nodes.core.stats import wilson_interval
+from grasp_nodes.experiments.cells import cells_of
 from grasp_nodes.experiments.grid import parse_grid
 from grasp_nodes.experiments.sweep import SweepSpec, load_results, run_sweep, write_atomic
 
@@ -75,6 +77,11 @@ class Preset:
     # the thesis' direction of effect: (better, worse, metric) with metric "success" (higher
     # success rate) or "force" (lower disturbance force); tested pair by pair in REPORT.md
     direction: tuple[tuple[str, str, str], ...] = ()
+    # the trial field a force is measured by (the "force" directions, the force medians and the
+    # force plot): max_planar_force_n (the whole skill, lift included) or
+    # max_planar_force_before_lift_n (§5.4.4 "during this process": the close; experiments/
+    # phase_force.py). The report shows the whole-skill maximum beside a different measure.
+    force_measure: str = "max_planar_force_n"
 
 
 # ----------------------------------------------------------------------------- protocols
@@ -226,7 +233,9 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
         "§5.4.4: force control and contact-relative control both cut the disturbance force of "
         "the open-loop grasp; contact-relative exerts the smallest", compare="force_order",
         protocol_note=IHY_NOTE + "; here the cylinder stands in the §2.4 F/T mount (0.1 N, "
-        "1 kHz, 20-sample median) and the force is the largest planar mount force of a trial",
+        "1 kHz, 20-sample median) and the force is the largest planar mount force before the "
+        "lift (§5.4.4: \"the disturbance forces measured during this process\", the close; "
+        "the lift pulls on the mounted cylinder too); the whole-trial maximum is shown beside it",
         quote="§5.4.4: \"comparing to open-loop power grasps, both closed-loop force control "
               "and contact-referenced control significantly reduce the disturbance force "
               "applied to the object. However, contact-referenced control exerts an even "
@@ -240,7 +249,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
                 "set before any force result). Runs per offset not given: 3 seeds.",
         direction=(("tactile force control", "PD servo", "force"),
                    ("contact-relative", "PD servo", "force"),
-                   ("contact-relative", "tactile force control", "force"))),
+                   ("contact-relative", "tactile force control", "force")),
+        force_measure="max_planar_force_before_lift_n"),
     Preset("ch6-wrench", "§6.3.1, Fig. 6.9", "surface grasp on the allen wrench", (
         Condition("surface grasp", "surface_grasp", "ihy", "allen_wrench",
                   (f"{-grid_edge(65, 10)}:{grid_edge(65, 10)}:10", None, None),
@@ -521,18 +531,21 @@ def _preset_comparison(preset: Preset, runs) -> list[str]:
         out.append(f"Basin size order (area, then success fraction): {text}; the thesis order "
                    f"is {' > '.join(expected)}: {'same' if same else 'different'}.")
     elif preset.compare == "force_order":
-        # §5.4.4 measures the disturbance force of every grasp of the mounted cylinder
-        med = {c.label: (res["summary"].get("max_force_all_n") or {}).get("median")
+        # §5.4.4 measures the disturbance force of every grasp of the mounted cylinder; a cell
+        # (one offset, its seeds' median) is one measurement (experiments/cells.py)
+        med = {c.label: _median_cell_force(res["trials"], preset.force_measure)
                for c, _, res in runs}
         known = {k: v for k, v in med.items() if v is not None}
         order = sorted(known, key=known.get)
         expected = ["contact-relative", "tactile force control", "PD servo"]
         if not known:
-            out.append("No trial reported a mount force (no condition put the object on the "
-                       "F/T mount), so the §5.4.4 force comparison (thesis: "
+            out.append(f"No trial recorded a {measure_text(preset.force_measure)} (the object "
+                       "not on the F/T mount, or trials recorded before the measure existed), "
+                       "so the §5.4.4 force comparison (thesis: "
                        f"{' < '.join(expected)}) cannot be made.")
         else:
-            out.append("Median disturbance force over all trials: " + ", ".join(
+            out.append(f"Median disturbance force ({measure_text(preset.force_measure)}) "
+                       "over the offsets (each the median of its seeds): " + ", ".join(
                 f"{k} {v:.2f} N" for k, v in known.items()) + "; lowest to highest: "
                 f"{' < '.join(order)}; thesis: {' < '.join(expected)}: "
                 f"{'same' if order == expected else 'different'}.")
@@ -548,6 +561,20 @@ def _preset_comparison(preset: Preset, runs) -> list[str]:
                       if m["x"] is not None and max(map(abs, m["x"])) <= bound + 1e-9 else
                       "The simulated basin is not inside the geometric bound."))
     return out
+
+
+_MEASURE_TXT = {"max_planar_force_n": "largest planar mount force of the trial",
+                "max_planar_force_before_lift_n": "largest planar mount force before the lift"}
+
+
+def measure_text(key: str) -> str:
+    """What a force measure (a trial field) is, in words."""
+    return _MEASURE_TXT.get(key, key)
+
+
+def _median_cell_force(trials: list[dict], key: str) -> float | None:
+    forces = [c["force"] for c in cells_of(trials, key).values() if c["force"] is not None]
+    return float(np.median(forces)) if forces else None
 
 
 def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bool = False,

@@ -3,9 +3,18 @@
 One section per thesis figure (one per preset, in `presets.PRESETS` order): the thesis' numbers
 quoted, the protocol and the sentence it comes from, ours with 95 % Wilson intervals on every
 rate, the basin plot, a "difference" line generated from the numbers, and the thesis' direction
-of each effect tested pair by pair (same offsets and seeds: exact McNemar on success, Wilcoxon
-signed-rank on the disturbance force), "holds at 95 %" only when the sign matches the thesis
-and p < 0.05.
+of each effect tested pair by pair (same offsets: exact McNemar on success, Wilcoxon signed-rank
+on the disturbance force), "holds at 95 %" only when the sign matches the thesis and p < 0.05.
+
+The unit of every rate and test is the cell (one offset / orientation with all its seeds;
+grasp_nodes.experiments.cells): the seeds change only the sensor noise, so a cell's seeds are
+copies of one trial, and counting them as pairs would multiply n (session 8: the bottle's
+McNemar p 7.6e-6 over 18 trial pairs is p 0.031 over its 6 orientations). A cell's success is
+the majority of its seeds (a tie counts as held, the basin's rule), its force the median of its
+seeds'. Rates are over cells with the trial counts beside them, and a "seeds" line per condition
+says what the seeds do vary (cells whose seeds disagree on success, the largest force spread
+within a cell). The force is the preset's `force_measure` (§5.4.4: before the lift), with the
+whole-trial maximum beside it where that differs.
 
 It reads the result files alone (DIR/<preset>/preset.json and each condition's results.json,
 as `presets.reproduce` writes them), so it can be re-made without re-running anything
@@ -30,6 +39,7 @@ import numpy as np
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.stats import wilson_interval
 from grasp_nodes.experiments import presets as pr
+from grasp_nodes.experiments.cells import cells_of, seed_agreement
 from grasp_nodes.experiments.sweep import (
     RESULTS_FILE,
     SUCCESS_CELL_FRACTION,
@@ -75,14 +85,28 @@ def load_preset_dir(preset_dir: Path, preset: pr.Preset) -> dict:
 # ----------------------------------------------------------------------------- rates
 
 
-def rate_of(trials: list[dict]) -> dict:
-    n = len(trials)
-    k = sum(bool(t["success"]) for t in trials)
+WHOLE_TRIAL_FORCE = "max_planar_force_n"  # the runner's maximum over the whole skill
+
+
+def rate_of(items: list[dict]) -> dict:
+    """k/n of items (trials or cells) with a true "success", with its Wilson interval."""
+    n = len(items)
+    k = sum(bool(t["success"]) for t in items)
     return {"k": k, "n": n, "rate": k / n if n else None, "wilson95": wilson_interval(k, n)}
 
 
 def _rate_txt(r: dict) -> str:
     return pr.rate_text(r["k"], r["n"]) if r["n"] else "no trials"
+
+
+def cell_rate_text(cells: list[dict]) -> str:
+    """The headline rate: successful cells of `cells` with the Wilson interval over cells, and
+    the trial count (held / run) beside it."""
+    if not cells:
+        return "no trials"
+    r = rate_of(cells)
+    return (f"{pr.rate_text(r['k'], r['n'])} of cells "
+            f"(trials {sum(c['k'] for c in cells)}/{sum(c['n'] for c in cells)})")
 
 
 def in_thesis_region(c: pr.Condition, t: dict) -> bool | None:
@@ -104,19 +128,19 @@ def in_thesis_region(c: pr.Condition, t: dict) -> bool | None:
     return None
 
 
-def region_rates(c: pr.Condition, trials: list[dict]) -> dict | None:
-    """Success inside / outside the thesis' region (thesis: all inside held, none outside)."""
-    flags = [(in_thesis_region(c, t), t) for t in trials]
+def region_split(c: pr.Condition, items: list[dict]) -> dict | None:
+    """The items (cells or trials: anything with an "offset") inside / outside the thesis'
+    region (thesis: all inside held, none outside); None: the thesis gives no region."""
+    flags = [(in_thesis_region(c, t), t) for t in items]
     if all(f is None for f, _ in flags):
         return None
-    return {"inside": rate_of([t for f, t in flags if f]),
-            "outside": rate_of([t for f, t in flags if f is False])}
+    return {"inside": [t for f, t in flags if f], "outside": [t for f, t in flags if f is False]}
 
 
-def force_band_rate(trials: list[dict], band: tuple[float, float]) -> dict:
-    """Successful grasps whose largest planar force lies in the thesis' band (§2.6: all)."""
-    forces = [t.get("max_planar_force_n") for t in trials if t["success"]]
-    forces = [f for f in forces if isinstance(f, int | float) and math.isfinite(f)]
+def force_band_rate(cells: list[dict], band: tuple[float, float]) -> dict:
+    """Successful cells whose force (median of the seeds) lies in the thesis' band (§2.6:
+    all successful grasp locations)."""
+    forces = [c["force"] for c in cells if c["success"] and c["force"] is not None]
     k = sum(band[0] <= f <= band[1] for f in forces)
     return {"k": k, "n": len(forces), "rate": k / len(forces) if forces else None,
             "wilson95": wilson_interval(k, len(forces))}
@@ -140,37 +164,32 @@ def outer_ring_successes(spec: SweepSpec, results: dict, mirrored_x: bool) -> in
 # ----------------------------------------------------------------------------- direction
 
 
-def _pair_key(t: dict) -> tuple:
-    return (*(round(float(v) * 1e4) for v in t["offset"]), int(t.get("repeat", 0)))
-
-
-def _force(t: dict) -> float | None:
-    f = t.get("max_planar_force_n")
-    return float(f) if isinstance(f, int | float) and math.isfinite(f) else None
-
-
-def paired_direction(better: dict, worse: dict, metric: str) -> dict:
-    """Does `better` beat `worse` (results dicts) on the trials both ran (same offset and
-    repeat, hence the same seed)? metric "success": exact McNemar on the discordant pairs;
-    "force": Wilcoxon signed-rank on the paired disturbance forces (lower is better)."""
+def paired_direction(better: dict, worse: dict, metric: str,
+                     force_key: str = WHOLE_TRIAL_FORCE) -> dict:
+    """Does `better` beat `worse` (results dicts) on the cells both ran (same offset)? A cell
+    is one unit whatever its seed count (module doc). metric "success": exact McNemar on the
+    discordant cells (a cell's success: the majority of its seeds); "force": Wilcoxon
+    signed-rank on the paired cell forces (the median of a cell's seeds' `force_key`; lower is
+    better). n counts cells, n_trials the trials in them."""
     from scipy.stats import wilcoxon  # scipy.stats: ~0.3 s of import, only for the statistics
 
     # generality pulls the sampler (trimesh)
     from grasp_nodes.experiments.generality import mcnemar_p
 
-    a = {_pair_key(t): t for t in better["trials"]}
-    b = {_pair_key(t): t for t in worse["trials"]}
+    a = cells_of(better["trials"], force_key)
+    b = cells_of(worse["trials"], force_key)
     common = sorted(set(a) & set(b))
     if metric == "success":
-        only_a = sum(bool(a[k]["success"]) and not b[k]["success"] for k in common)
-        only_b = sum(bool(b[k]["success"]) and not a[k]["success"] for k in common)
+        only_a = sum(a[k]["success"] and not b[k]["success"] for k in common)
+        only_b = sum(b[k]["success"] and not a[k]["success"] for k in common)
         p = mcnemar_p(only_a, only_b)
-        return {"metric": metric, "n": len(common), "only_better": only_a,
-                "only_worse": only_b, "p": p, "sign_ok": only_a > only_b,
-                "holds": only_a > only_b and p < ALPHA}
+        return {"metric": metric, "n": len(common),
+                "n_trials": sum(a[k]["n"] + b[k]["n"] for k in common),
+                "only_better": only_a, "only_worse": only_b, "p": p,
+                "sign_ok": only_a > only_b, "holds": only_a > only_b and p < ALPHA}
     if metric != "force":
         raise ConfigError(f"unknown direction metric {metric!r} (success, force)")
-    pairs = [(_force(a[k]), _force(b[k])) for k in common]
+    pairs = [(a[k]["force"], b[k]["force"]) for k in common]
     pairs = [(fa, fb) for fa, fb in pairs if fa is not None and fb is not None]
     d = np.array([fb - fa for fa, fb in pairs])  # > 0: `better` exerted less
     if len(d) == 0 or not np.any(d != 0):
@@ -178,8 +197,9 @@ def paired_direction(better: dict, worse: dict, metric: str) -> dict:
     else:
         p = float(wilcoxon(d, zero_method="wilcox", alternative="two-sided").pvalue)
     med = float(np.median(d)) if len(d) else None
-    return {"metric": metric, "n": len(d), "median_reduction_n": med, "p": p,
-            "sign_ok": med is not None and med > 0,
+    return {"metric": metric, "n": len(d), "force_key": force_key,
+            "n_trials": sum(a[k]["n"] + b[k]["n"] for k in common),
+            "median_reduction_n": med, "p": p, "sign_ok": med is not None and med > 0,
             "holds": med is not None and med > 0 and p < ALPHA}
 
 
@@ -187,12 +207,42 @@ def _direction_txt(better: str, worse: str, r: dict) -> str:
     verdict = ("holds at 95 %" if r["holds"] else
                "right sign, not significant at 95 %" if r["sign_ok"] else "does not hold")
     if r["metric"] == "success":
-        return (f"{better} > {worse} (success, {r['n']} paired trials: only {better} "
-                f"{r['only_better']}, only {worse} {r['only_worse']}, McNemar p = {r['p']:.3g})"
-                f": {verdict}")
-    med = "n/a" if r["median_reduction_n"] is None else f"{r['median_reduction_n']:+.2f} N"
-    return (f"{better} < {worse} (disturbance force, {r['n']} paired trials, median "
-            f"reduction {med}, Wilcoxon p = {r['p']:.3g}): {verdict}")
+        return (f"{better} > {worse} (success, {r['n']} paired cells of {r['n_trials']} "
+                f"trials: only {better} {r['only_better']}, only {worse} {r['only_worse']}, "
+                f"McNemar p = {r['p']:.3g}): {verdict}")
+    what = pr.measure_text(r["force_key"])
+    if r["n"] == 0:
+        return (f"{better} < {worse} (disturbance force, {what}): not tested, no paired cell "
+                "has this force (trials recorded before the measure existed: rerun the preset)")
+    return (f"{better} < {worse} (disturbance force, {what}; {r['n']} paired cells of "
+            f"{r['n_trials']} trials, each the median of its seeds; median reduction "
+            f"{r['median_reduction_n']:+.2f} N, Wilcoxon p = {r['p']:.3g}): {verdict}")
+
+
+def seeds_txt(label: str, agreement: dict, measure: str) -> str:
+    """What the seeds of a condition vary (module doc)."""
+    a = agreement
+    if a["multi_seed_cells"] == 0:
+        return f"{label}: one seed per cell, nothing to compare."
+    ties = f" ({a['ties']} of them a tie, counted as held)" if a["ties"] else ""
+    spread = ("no cell has two forces" if a["max_force_spread_n"] is None else
+              f"largest force spread within a cell {a['max_force_spread_n']:.2f} N "
+              f"({pr.measure_text(measure)}; at offset {_offset_txt(a['max_force_spread_at'])})")
+    return (f"{label}: {a['disagree']} of {a['multi_seed_cells']} cells have seeds that "
+            f"disagree on success{ties}; {spread}.")
+
+
+def _offset_txt(offset: list[float]) -> str:
+    dx, dy, dyaw = offset
+    parts = [f"{n} {v * 1e3:+.0f} mm" for n, v in (("x", dx), ("y", dy)) if abs(v) > 1e-9]
+    if abs(dyaw) > 1e-9:
+        parts.append(f"yaw {math.degrees(dyaw):+.0f}°")
+    return ", ".join(parts) or "nominal"
+
+
+def _median_force(cells: list[dict]) -> float | None:
+    forces = [c["force"] for c in cells if c["force"] is not None]
+    return float(np.median(forces)) if forces else None
 
 
 # ----------------------------------------------------------------------------- sections
@@ -229,26 +279,43 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
         lines += ["", f"**Warning:** the results of {', '.join(bad)} were run with a sweep that "
                   "is not this preset's protocol (grid, seeds, parameters or mount differ); "
                   "they are reported, but they are not the thesis protocol."]
-    lines += ["", "**Ours** (95 % Wilson intervals):", "",
+    measure = preset.force_measure
+    whole = measure != WHOLE_TRIAL_FORCE  # a second column: the whole-trial maximum
+    # §5.4.4 measures every grasp of the mounted cylinder; §2.6 the successful locations
+    every = preset.compare == "force_order"
+    f_head = f"force N, median over {'cells' if every else 'held cells'}"
+    lines += ["", "**Ours** (95 % Wilson intervals over cells: a cell is one offset with all its "
+              "seeds, held when the majority of its seeds held, a tie counting as held; its "
+              "force is the median of its seeds'; trial counts beside):", "",
               "| condition | success | in the thesis' region (thesis: all held) "
-              "| outside it (thesis: none held) | x range | y range | force N, median |",
-              "|---|---|---|---|---|---|---|"]
-    extra = []
+              f"| outside it (thesis: none held) | x range | y range | {f_head} |"
+              + (" whole-trial maximum N, same cells |" if whole else ""),
+              "|---|---|---|---|---|---|---|" + ("---|" if whole else "")]
+    extra, seeds = [], []
     for c, spec, res in runs:
         s = res["summary"]
         m = pr._measured(s, c)
-        reg = region_rates(c, res["trials"])
+        cmap = cells_of(res["trials"], measure)
+        cells = list(cmap.values())
+        reg = region_split(c, cells)
         xr = pr._fmt_range(m["x"]) if spec.grid.x.size > 1 else "—"
         yr = pr._fmt_range(m["y"]) if spec.grid.y.size > 1 else "—"
-        f_all = s.get("max_force_all_n") if preset.compare == "force_order" else s["max_force_n"]
-        f_txt = "n/a" if not f_all else f"{f_all['median']:.2f}"
-        lines.append(f"| {c.label} | {_rate_txt(rate_of(res['trials']))} "
-                     f"| {_rate_txt(reg['inside']) if reg else '—'} "
-                     f"| {_rate_txt(reg['outside']) if reg else '—'} | {xr} | {yr} "
-                     f"| {f_txt} |")
+        used_keys = [k for k, x in cmap.items() if every or x["success"]]
+        used = [cmap[k] for k in used_keys]
+        f_med = _median_force(used)
+        row = (f"| {c.label} | {cell_rate_text(cells)} "
+               f"| {cell_rate_text(reg['inside']) if reg else '—'} "
+               f"| {cell_rate_text(reg['outside']) if reg else '—'} | {xr} | {yr} "
+               f"| {'n/a' if f_med is None else f'{f_med:.2f}'} |")
+        if whole:
+            w_map = cells_of(res["trials"], WHOLE_TRIAL_FORCE)
+            w_med = _median_force([w_map[k] for k in used_keys])
+            row += f" {'n/a' if w_med is None else f'{w_med:.2f}'} |"
+        lines.append(row)
+        seeds.append(seeds_txt(c.label, seed_agreement(cmap), measure))
         if "force" in c.thesis:
-            band = force_band_rate(res["trials"], c.thesis["force"])
-            extra.append(f"{c.label}: successful grasps within the thesis' "
+            band = force_band_rate(cells, c.thesis["force"])
+            extra.append(f"{c.label}: successful cells whose force lies within the thesis' "
                          f"{c.thesis['force'][0]:.0f}-{c.thesis['force'][1]:.0f} N: "
                          f"{_rate_txt(band)} (thesis: all).")
         # a basin's edge only where the thesis looked for one (§2.5 hatched edges, §5.4.3
@@ -258,15 +325,18 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
         if ring:
             extra.append(f"{c.label}: {ring} cell(s) on the grid's outer ring are in the "
                          "basin, so the grid did not reach the edge of the graspable region.")
+    lines += ["", "**Seeds** (what the seeds of one cell vary):", "",
+              *[f"- {x}" for x in seeds]]
     if preset.compare in ("yaw", "wrench"):
         lines += ["", *_per_offset_table(runs)]
     if extra:
         lines += ["", *extra]
     if preset.direction:
         by_label = {c.label: res for c, _, res in runs}
-        lines += ["", "**Direction of the effect** (paired: same offsets and seeds):", ""]
+        lines += ["", "**Direction of the effect** (paired by cell: the same offset in both "
+                  "conditions is one pair, whatever its seed count):", ""]
         for better, worse, metric in preset.direction:
-            r = paired_direction(by_label[better], by_label[worse], metric)
+            r = paired_direction(by_label[better], by_label[worse], metric, measure)
             lines.append(f"- {_direction_txt(better, worse, r)}")
     diff = pr.difference_sentences(preset, runs)
     lines += ["", f"**Difference.** {' '.join(diff) if diff else 'No comparable numbers.'}"]
@@ -278,9 +348,9 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
     if figure:
         lines += ["", f"![{name}]({figure})"]
     if forces:
-        lines += ["", "**Grasp forces** (the largest planar force of every trial; filled: held, "
-                  "hollow: failed; bar: median; shaded: the thesis' band where it gives one):",
-                  "", f"![{name} forces]({forces})"]
+        lines += ["", f"**Grasp forces** (the {pr.measure_text(measure)} of every trial; "
+                  "filled: held, hollow: failed; bar: median; shaded: the thesis' band where it "
+                  "gives one):", "", f"![{name} forces]({forces})"]
     else:
         lines += ["", "**Grasp forces:** no trial recorded one (the object was not on the F/T "
                   "mount), so there is no force plot."]
@@ -288,21 +358,23 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
 
 
 def _per_offset_table(runs) -> list[str]:
-    """Per swept offset (yaw for §5.4.2, x for §6.3.1): successes of each condition, k/n with
-    the Wilson interval (the thesis plots exactly these: Fig. 5.7 per orientation, Fig. 6.9
-    "out of two trials")."""
+    """Per swept offset (yaw for §5.4.2, x for §6.3.1): the held seeds of each condition's
+    cell, k/n (the thesis plots exactly these: Fig. 5.7 per orientation, Fig. 6.9 "out of two
+    trials"). No interval: the seeds of one cell are not independent trials (module doc)."""
     _, spec0, _ = runs[0]
     axis = spec0.grid.yaw if spec0.grid.yaw.size > 1 else spec0.grid.x
     scale, unit = (180 / math.pi, "°") if axis.name == "yaw" else (1e3, " mm")
     col = {"yaw": 2, "x": 0}[axis.name]
-    rows = ["| " + axis.name + " | " + " | ".join(c.label for c, _, _ in runs) + " |",
+    rows = ["| " + axis.name + " | " + " | ".join(f"{c.label}: held / seeds"
+                                                    for c, _, _ in runs) + " |",
             "|---|" + "---|" * len(runs)]
     for v in axis.values:
         cells = []
         for _, _, res in runs:
             ts = [t for t in res["trials"] if math.isclose(float(t["offset"][col]), v,
                                                             abs_tol=1e-9)]
-            cells.append(_rate_txt(rate_of(ts)))
+            r = rate_of(ts)
+            cells.append(f"{r['k']}/{r['n']}" if r["n"] else "no trials")
         rows.append(f"| {v * scale:+.0f}{unit} | " + " | ".join(cells) + " |")
     return rows
 
@@ -333,7 +405,8 @@ def _forces_figure(preset_dir: Path, preset: pr.Preset, loaded: dict, rel: str) 
     from grasp_nodes.experiments import force_plot  # matplotlib only when a plot is asked (~2.5 s)
 
     results = [d["results"] for d in loaded["conditions"]]
-    if any(r is None for r in results) or not force_plot.has_forces(results):
+    if any(r is None for r in results) or not force_plot.has_forces(results,
+                                                                       preset.force_measure):
         return None
     path = preset_dir / FORCES_FILE
     sources = [preset_dir / pr._slug(c.label) / RESULTS_FILE for c in preset.conditions]
@@ -341,7 +414,7 @@ def _forces_figure(preset_dir: Path, preset: pr.Preset, loaded: dict, rel: str) 
         tmp = preset_dir / f".{FORCES_FILE}.tmp{os.getpid()}.png"
         force_plot.plot_forces(results, tmp, [c.label for c in preset.conditions],
                                [c.thesis.get("force") for c in preset.conditions],
-                               f"{preset.section}: {preset.title}")
+                               f"{preset.section}: {preset.title}", preset.force_measure)
         os.replace(tmp, path)
     return f"{rel}/{FORCES_FILE}"
 
@@ -364,7 +437,8 @@ def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
              "Generated by `grasp reproduce all` (grasp_nodes/experiments/report.py) from the "
              "result files in this directory alone. Each section: the thesis' numbers quoted, "
              "the protocol and the sentence it comes from, ours with 95 % Wilson intervals, "
-             "the thesis' direction of effect tested on paired trials, and where the numbers "
+             "the thesis' direction of effect tested on paired cells (one offset with all its "
+             "seeds is one unit: the seeds vary the sensor noise only), and where the numbers "
              "differ. The simulation is sim_bridge (pybullet); parameters moved after a result "
              "was seen are listed in docs/parameters.md.", ""]
     for name in names:
@@ -422,4 +496,4 @@ def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = Fa
 
 
 __all__ = ["FORCES_FILE", "REPORT_FILE", "build", "in_thesis_region", "load_preset_dir",
-           "paired_direction", "region_rates", "reproduce_all", "write_report"]
+           "paired_direction", "region_split", "reproduce_all", "write_report"]

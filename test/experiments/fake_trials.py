@@ -39,5 +39,7 @@ def fake_trial(skill, object_spec, hand=None, offset=(0.0, 0.0, 0.0), seed=0, pa
             "offset": [dx, dy, dyaw], "seed": int(seed), "success": ok,
             "outcome": "success" if ok else "dropped", "reason": "" if ok else "outside basin",
             "max_planar_force_n": force, "duration_s": 1.0 + dx,
+            # the close's share of it (run_trial: before the lift), so reports can use either
+            "max_planar_force_before_lift_n": force - 0.5,
             "mount": mount or "default"}
 

@@ -134,8 +134,9 @@ def test_reproduce_ch5_forces_quick_reports_three_forces(tmp_path):
     main(["reproduce", "ch5-forces", "--quick", "--out", str(out)])
     report = (out / "report.md").read_text()
     print(report)
-    m = re.search(r"Median disturbance force over all trials: PD servo ([\d.]+) N, tactile "
-                  r"force control ([\d.]+) N, contact-relative ([\d.]+) N", report)
+    m = re.search(r"Median disturbance force \(largest planar mount force before the lift\) "
+                  r"over the offsets \(each the median of its seeds\): PD servo ([\d.]+) N, "
+                  r"tactile force control ([\d.]+) N, contact-relative ([\d.]+) N", report)
     assert m, report
     pd, tactile, rel = map(float, m.groups())
     assert all(math.isfinite(v) and v > 0 for v in (pd, tactile, rel))

@@ -30,6 +30,9 @@ def _success(preset: str, label: str, dx: float, dy: float, dyaw: float) -> bool
 
 
 FORCE = {"PD servo": 12.0, "tactile force control": 6.0, "contact-relative": 3.0}
+# before the lift (§5.4.4's close, the preset's measure): other differences than the whole
+# trial's, so a report using the wrong field shows the wrong reduction
+FORCE_CLOSE = {"PD servo": 10.0, "tactile force control": 6.0, "contact-relative": 4.0}
 
 
 def fake_results(spec: SweepSpec, preset: str, label: str) -> dict:
@@ -41,6 +44,8 @@ def fake_results(spec: SweepSpec, preset: str, label: str) -> dict:
         if label in FORCE:
             t["max_planar_force_n"] = FORCE[label] + 0.01 * task["grid_index"] \
                 + 0.001 * task["repeat"]
+            t["max_planar_force_before_lift_n"] = FORCE_CLOSE[label] \
+                + 0.01 * task["grid_index"] + 0.001 * task["repeat"]
         t.update({k: task[k] for k in ("trial_id", "grid_index", "repeat")})
         trials.append(t)
     return {"sweep": spec.to_dict(), "fingerprint": spec.fingerprint(),
@@ -88,27 +93,42 @@ def test_report_from_fake_results_on_the_thesis_protocols(tmp_path):
     inside = [t for t in res["trials"] if inside_basin(*t["offset"])]
     k, n = len(inside), len(inside)
     lo, hi = wilson_interval(k, n)
-    assert f"| feed-forward | {presets.rate_text(res['summary']['n_success'], 816)} " \
-           f"| {k}/{n} = 100% [{lo:.0%}-{hi:.0%}] | 0/{816 - n} = 0% [" in cyl
-    assert "reactive > feed-forward (success, 816 paired trials" in cyl
+    # rates over cells (272 = 16 x 17 offsets, 3 seeds each), the trial counts beside
+    k, n = k // 3, n // 3
+    lo, hi = wilson_interval(k, n)
+    n_ok = res["summary"]["n_success"]
+    assert f"| feed-forward | {presets.rate_text(n_ok // 3, 272)} of cells (trials " \
+           f"{n_ok}/816) | {k}/{n} = 100% [{lo:.0%}-{hi:.0%}] of cells (trials {3 * k}/" \
+           f"{3 * n}) | 0/{272 - n} = 0% [" in cyl
+    assert "reactive > feed-forward (success, 272 paired cells of 1632 trials" in cyl
     assert "holds at 95 %" in cyl
     assert "![ch2-cylinder](ch2-cylinder/comparison.png)" in cyl
     assert "**Difference.**" in cyl and "lower edge" in cyl
-    assert "successful grasps within the thesis' 3-5 N:" in cyl  # a rate with its interval
+    assert "successful cells whose force lies within the thesis' 3-5 N:" in cyl  # with its CI
 
     bottle = _section(text, "ch5-bottle")
-    assert "| +0° | 3/3 = 100% [" in bottle and "| -180° | 0/3 = 0% [" in bottle
-    assert "compliant > stiff (success, 36 paired trials: only compliant 24, only stiff 0" \
-           in bottle and "holds at 95 %" in bottle
+    assert "| +0° | 3/3 | 3/3 |" in bottle and "| -180° | 0/3 | 0/3 |" in bottle
+    # 8 orientations only compliant holds: one pair each, not 24 (McNemar 2 x 0.5^8)
+    assert "compliant > stiff (success, 12 paired cells of 72 trials: only compliant 8, only " \
+           "stiff 0, McNemar p = 0.00781): holds at 95 %" in bottle
+    assert "- compliant: 0 of 12 cells have seeds that disagree on success; largest force " \
+           "spread within a cell" in bottle
     forces = _section(text, "ch5-forces")
-    assert "contact-relative < PD servo (disturbance force, 27 paired trials, median " \
-           "reduction +9.00 N" in forces
+    # the close's force (before the lift) per offset, 9 pairs: 10 - 4 = 6 N, exact p 2/2^9
+    assert "contact-relative < PD servo (disturbance force, largest planar mount force before " \
+           "the lift; 9 paired cells of 54 trials, each the median of its seeds; median " \
+           "reduction +6.00 N, Wilcoxon p = 0.00391): holds at 95 %" in forces
     assert forces.count("holds at 95 %") == 3
+    # the measure per cell, and the whole-trial maximum beside it
+    assert "| PD servo | 9/9 = 100% [70%-100%] of cells (trials 27/27) | — | — | ±40 mm | — " \
+           "| 10.04 | 12.04 |" in forces
+    assert "- PD servo: 0 of 9 cells have seeds that disagree on success; largest force " \
+           "spread within a cell 0.00 N" in forces
     tape = _section(text, "ch5-tape")
     assert "did not reach the edge of the graspable region" in tape
     assert "does not hold" in tape  # every condition held everything: no direction
     wrench = _section(text, "ch6-wrench")
-    assert "| +50 mm | 2/2 = 100% [" in wrench and "| +60 mm | 0/2 = 0% [" in wrench
+    assert "| +50 mm | 2/2 |" in wrench and "| +60 mm | 0/2 |" in wrench
 
     # re-made from the same files: the same report (nothing is rerun, nothing random)
     assert report.write_report(tmp_path).read_text() == text
@@ -162,3 +182,93 @@ def test_reproduce_all_quick_with_the_fake_trial_resumes(tmp_path, capsys):
     assert main(["reproduce", "all", "--report-only", "--out", str(out)]) == 0
     assert (out / "REPORT.md").read_text() == text
     assert (out / "index.html").read_text() == page
+
+
+def _copies(cells: list[tuple[float, bool, list[float]]], seeds: int = 3) -> dict:
+    """Results whose seeds are copies of one trial per cell (as the committed ch. 5 runs:
+    a seed changes only the sensor noise): (x offset, held, forces per seed)."""
+    trials = []
+    for x, held, forces in cells:
+        for r in range(seeds):
+            trials.append({"offset": [x, 0.0, 0.0], "repeat": r, "seed": 100 + r,
+                           "success": held, "max_planar_force_n": forces[r % len(forces)]})
+    return {"trials": trials}
+
+
+@pytest.mark.unit
+def test_success_direction_counts_cells_not_seeds():
+    """4 of 5 offsets held only by A, 3 identical seeds each: by cells McNemar 4 vs 0, p 0.125
+    (not at 95 %); paired trial by trial it would be 12 vs 0, p 0.0005 ("holds")."""
+    a = _copies([(x, x < 0.04, [1.0]) for x in (0.0, 0.01, 0.02, 0.03, 0.04)])
+    b = _copies([(x, False, [1.0]) for x in (0.0, 0.01, 0.02, 0.03, 0.04)])
+    r = report.paired_direction(a, b, "success")
+    assert (r["n"], r["n_trials"], r["only_better"], r["only_worse"]) == (5, 30, 4, 0)
+    assert r["p"] == pytest.approx(0.125)
+    assert r["sign_ok"] and not r["holds"]
+
+
+@pytest.mark.unit
+def test_force_direction_pairs_cell_medians():
+    """9 offsets, reductions 1..6 N at six and -0.5/-1.5/-2.5 N at three: the signed-rank test
+    over the 9 cells gives p 0.129; over 27 trial pairs (3 copies each) it would give 0.004.
+    A cell's force is the median of its seeds (one seed's 100 N outlier does not move it)."""
+    d = [1, 2, 3, 4, 5, 6, -0.5, -1.5, -2.5]
+    xs = [0.01 * i for i in range(9)]
+    worse = _copies([(x, True, [20.0, 20.0, 100.0 if i == 0 else 20.0])
+                     for i, x in enumerate(xs)])
+    better = _copies([(x, True, [20.0 - di]) for x, di in zip(xs, d, strict=True)])
+    r = report.paired_direction(better, worse, "force")
+    assert (r["n"], r["n_trials"]) == (9, 54)
+    assert r["median_reduction_n"] == pytest.approx(2.0)  # the cell at x 0: 1 N, not 34
+    assert r["p"] == pytest.approx(0.12890625)
+    assert r["sign_ok"] and not r["holds"]
+
+
+@pytest.mark.unit
+def test_a_cell_is_the_majority_of_its_seeds_and_a_tie_is_held():
+    from grasp_nodes.experiments.cells import cells_of, seed_agreement
+
+    trials = [{"offset": [0.0, 0.0, 0.0], "success": s, "max_planar_force_n": f}
+              for s, f in ((True, 5.0), (False, 7.0))]  # 2 seeds: 1 held, 1 not
+    trials += [{"offset": [0.02, 0.0, 0.0], "success": s, "max_planar_force_n": f}
+               for s, f in ((False, 1.0), (False, float("nan")), (True, 2.0))]
+    cells = cells_of(trials)
+    tie, minority = cells.values()
+    assert tie["success"] and tie["tie"] and tie["force"] == 6.0
+    assert not minority["success"] and not minority["tie"] and minority["force"] == 1.5
+    a = seed_agreement(cells)
+    assert (a["disagree"], a["ties"], a["max_force_spread_n"]) == (2, 1, 2.0)
+    assert report.seeds_txt("c", a, "max_planar_force_n") == (
+        "c: 2 of 2 cells have seeds that disagree on success (1 of them a tie, counted as "
+        "held); largest force spread within a cell 2.00 N (largest planar mount force of the "
+        "trial; at offset nominal).")
+
+
+@pytest.mark.unit
+def test_report_only_with_presets_missing_or_partly_there(tmp_path):
+    """--report-only on a directory where ch5-tape is absent, ch5-forces has 2 of its 3
+    conditions (and preset.json), ch2-block one condition's trials.jsonl only (a run in
+    progress, no results.json, no preset.json): each says what is missing, nothing raises."""
+    from grasp_nodes.cli.main import main
+
+    write_fake_preset(tmp_path, "ch5-bottle", quick=False)
+    write_fake_preset(tmp_path, "ch5-forces", quick=False)
+    (tmp_path / "ch5-forces/contact_relative/results.json").unlink()
+    (tmp_path / "ch5-forces/comparison.png").unlink()
+    ff = tmp_path / "ch2-block/feed_forward"
+    ff.mkdir(parents=True)
+    (ff / "trials.jsonl").write_text(json.dumps({"offset": [0, 0, 0], "success": True}) + "\n")
+    assert main(["reproduce", "all", "--report-only", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "Not run yet (missing: stiff open-loop, compliant open-loop, compliant " \
+           "contact-relative" in _section(text, "ch5-tape")
+    assert "Not run yet (missing: contact-relative;" in _section(text, "ch5-forces")
+    assert "Not run yet (missing: feed-forward, reactive;" in _section(text, "ch2-block")
+    assert "compliant > stiff (success, 12 paired cells" in _section(text, "ch5-bottle")
+    assert not (tmp_path / "ch5-forces/forces.png").exists()  # nothing drawn from a part
+    # the lead's case: the missing preset arrives, --report-only again puts it in
+    write_fake_preset(tmp_path, "ch5-tape", quick=False)
+    assert main(["reproduce", "all", "--report-only", "--out", str(tmp_path)]) == 0
+    tape = _section((tmp_path / "REPORT.md").read_text(), "ch5-tape")
+    assert "compliant contact-relative > stiff open-loop (success, 81 paired cells of 486 " \
+           "trials" in tape

@@ -69,7 +69,8 @@ def test_index_html_is_the_report_as_an_offline_page(tmp_path):
     assert "<script" not in page and "http://" not in page and "https://" not in page
     assert "Content-Security-Policy" in page and "default-src 'none'" in page
     # the Wilson intervals and the thesis quotes came through as text (HTML in them escaped)
-    assert re.search(r"<td>\d+/\d+ = \d+% \[\d+%-\d+%\]</td>", page)
+    assert re.search(r"<td>\d+/\d+ = \d+% \[\d+%-\d+%\] of cells \(trials \d+/\d+\)</td>",
+                     page)
     assert 'href="#calibration-tables-thesis-ch-3-tables-3-1-3-2"' in page
     # --report-only re-makes both from the files alone
     (tmp_path / report_html.HTML_FILE).unlink()
