@@ -5,6 +5,7 @@ streams on the i-HY hand description, no simulation."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,9 +16,12 @@ from grasp_nodes.core.skills import SkillRequest, make_skill
 from grasp_nodes.core.skills.ihy_common import (
     CloseGeometry,
     ContactRelativeClose,
+    LiftSlide,
     Travel,
+    contact_along_finger,
     free_fingertip,
     preshape_meeting_travel,
+    taxel_pitch,
 )
 from grasp_nodes.core.skills.runner import run_skill
 from skills.test_skill_units import FakePort  # the scripted port of the skill unit tests
@@ -361,3 +365,87 @@ def test_the_skill_records_the_pull():
     assert res.outcome == "success", res.reason
     assert res.extra["pulled"]["ended"] == "contact"
     assert res.extra["pulled"]["fingers"] == ["f0", "f1"]
+
+
+# ---- the lift: fingers sliding over an object that stays behind (ihy_common.LiftSlide) ----
+
+PROX_LEN = IHY.link("f0_proximal").length_m
+
+
+def _on_finger(finger: str, along_m: float) -> dict[str, float]:
+    """Contact `along_m` from the finger's base (past the proximal link: on the distal)."""
+    if along_m < PROX_LEN:
+        return {f"{finger}_proximal": along_m}
+    return {f"{finger}_distal": along_m - PROX_LEN}
+
+
+class _PalmDetector:
+    """Contacts as a function of the measured palm height (batch.arm_pose[2])."""
+
+    def __init__(self, contacts_of) -> None:
+        self.contacts_of = contacts_of
+
+    def update(self, batch) -> HandContactState:
+        st = _state(self.contacts_of(float(batch.arm_pose[2])))
+        st.t = batch.t
+        return st
+
+
+START_ALONG_M = 0.03  # every finger's palmar face on the object (proximal taxel 3 of 5)
+TARGET_Z = 0.2
+
+
+def _grip(slides: dict[str, float]):
+    """Each finger touches at START_ALONG_M from its base; during the lift its contact moves
+    towards the tip by slides[finger] x the palm's rise (0: the object moves with it)."""
+    def contacts(z):
+        rise = max(0.0, z - TARGET_Z)
+        where = {}
+        for f in IHY.fingers:
+            where.update(_on_finger(f, START_ALONG_M + slides.get(f, 0.0) * rise))
+        return where
+    return contacts
+
+
+@pytest.mark.parametrize(("slides", "outcome"), [
+    ({"f0": 1.0, "f1": 1.0, "f2": 1.0}, "slipped"),  # the object stayed on the table
+    ({"f0": 0.6, "f1": 0.6, "f2": 0.6}, "slipped"),  # it rose less than half the lift
+    ({}, "success"),  # held: the contacts stay put on the fingers
+    ({"f0": 1.0, "f1": 1.0}, "success"),  # the thumb's contact stayed: it carried the object
+])
+def test_the_skill_does_not_claim_a_lift_its_fingers_slid_off(slides, outcome):
+    """Session 8, ch5-forces x -10 / 0 mm: the fingers stopped on the cylinder's top rim and
+    slid up over it in the lift while the taxels still read contact; the skill claimed the
+    lift. Now every finger's contact moving along it by >= half the palm's rise ends the lift
+    `slipped`; one finger whose contact stayed put means the object came along."""
+    port = _TravelPort()
+    port.pose[2] = TARGET_Z
+    res = run_skill(make_skill("contact_relative_close"), port, _PalmDetector(_grip(slides)),
+                    SkillRequest(target=(0.0, 0.0, TARGET_Z, 0.0)))
+    assert res.outcome == outcome, res.reason
+    lift = res.extra["lift_slide"]
+    assert lift["palm_rise_m"] == pytest.approx(0.08, abs=1e-6)
+    for f in IHY.fingers:
+        assert lift["slide_m"][f] == pytest.approx(slides.get(f, 0.0) * 0.08, abs=1e-6)
+    if outcome == "slipped":
+        assert "slid over the object" in res.reason
+
+
+def test_lift_slide_has_no_verdict_below_two_taxel_pitches_of_rise():
+    """Half the rise must exceed the taxel location's resolution (taxel_pitch, 13 mm)."""
+    pitch = taxel_pitch(IHY, IHY.fingers)
+    assert pitch == pytest.approx(0.013)
+    for rise, fired in ((2 * pitch - 1e-4, False), (2 * pitch + 1e-4, True)):
+        ls = LiftSlide(IHY, IHY.fingers, frozenset({"tactile"}))
+        for z in (0.0, rise):
+            ls.observe(SimpleNamespace(arm_pose=np.array([0.0, 0.0, z, 0.0])),
+                       _state({f"{f}_proximal": START_ALONG_M + z for f in IHY.fingers}))
+        assert bool(ls.verdict()) is fired, (rise, ls.record())
+
+
+def test_contact_along_finger_counts_the_proximal_link_before_a_distal_contact():
+    both = _state({"f0_proximal": 0.02, "f0_distal": 0.01})
+    assert contact_along_finger(IHY, both, "f0") == pytest.approx(PROX_LEN + 0.01)
+    assert contact_along_finger(IHY, _state({"f0_proximal": 0.02}), "f0") == \
+        pytest.approx(0.02)
+    assert math.isnan(contact_along_finger(IHY, _state({}), "f0"))

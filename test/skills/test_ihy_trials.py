@@ -105,6 +105,31 @@ def test_contact_relative_close_stops_a_finger_already_against_the_rolls_side():
     assert r["shaken"] and r["success"], r
 
 
+def _preset_trial(preset: str, skill: str, x_m: float, repeat: int = 0) -> dict:
+    """One trial of a reproduction preset's cell, with the preset's own seed for it."""
+    from grasp_nodes.experiments.presets import condition_spec, get_preset
+    from grasp_nodes.experiments.sweep import make_tasks
+
+    cond = next(c for c in get_preset(preset).conditions if c.skill == skill)
+    spec = condition_spec(cond, quick=False)
+    task = next(t for t in make_tasks(spec)
+                if abs(t["offset"][0] - x_m) < 1e-9 and t["repeat"] == repeat)
+    return run_trial(spec.skill, spec.object_spec, spec.hand, tuple(task["offset"]),
+                     task["seed"], dict(spec.params) or None, mount=spec.mount)
+
+
+def test_contact_relative_close_does_not_claim_the_cylinder_its_fingers_slid_over():
+    """ch5-forces x 0 mm (107 mm cylinder in the F/T mount): the open hand stalls on the top
+    rim, the fingers stop on it, tighten 4 mm and slide up over it in the lift with the
+    taxels reading contact all the way. The skill claimed the lift (session 8, 6 of 27 trials);
+    now its taxel contacts' slide along the fingers (ihy_common.LiftSlide) says it slipped."""
+    r = _preset_trial("ch5-forces", "contact_relative_close", 0.0)
+    print(r["outcome"], r["reason"], f"rise {r['object_rise_m'] * 1000:.0f} mm")
+    assert r["skill_outcome"] == "slipped" and not r["success"], r
+    assert "slid over the object" in r["reason"]
+    assert r["object_rise_m"] < 0.02  # ground truth: it never left the mount
+
+
 # §5.4.3 / Fig. 5.8 on the ends of the 20 mm offset cross (the cells inside, 0 and +-20 mm,
 # were measured to behave alike for both controllers: docs/status.md "Skills").
 TAPE_EDGE_CELLS = ((-0.04, 0.0), (0.04, 0.0), (0.0, -0.04), (0.0, 0.04))

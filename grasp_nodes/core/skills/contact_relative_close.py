@@ -14,7 +14,13 @@ records it.
 Outcome: the close cannot lift what it does not hold. If after the lift the only fingers that
 read contact are the preshape pair that met each other (or none, once they met), the skill
 ends `missed` with that reason instead of claiming the lift (session 6, object 4: it claimed
-success with f0 and f1 pressing on each other and the box left on the table).
+success with f0 and f1 pressing on each other and the box left on the table). And if every
+finger's taxel contact slid towards its tip by at least half the palm's measured rise during
+the lift (ihy_common.LiftSlide: a held object moves with the hand, so its contacts stay put;
+fingers rising past an object that stays behind see their contact move by about the rise), the
+skill ends `slipped` with that reason (session 8, ch5-forces x -10 / 0 mm: the fingers had
+stopped on the 107 mm cylinder's top rim, tightened 4 mm and slid up over it while the taxels
+still read contact; the skill claimed the lift in 6 of 27 trials and the cylinder never rose).
 
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
@@ -42,6 +48,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     template_object = "tape_roll"
     summary = "§5.4.3 fingers close until contact, then tighten 4 mm of tendon"
     LIFTED = "closed contact-relative and lifted"
+    CHECK_LIFT_SLIDE = True  # module doc: the fingers slid over the object
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
         "preshape": preshape_param("spherical", "§5.4.3: 'spherical fingertip grasp'"),

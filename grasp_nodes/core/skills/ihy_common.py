@@ -164,6 +164,101 @@ class LiftPhase:
         return self.done
 
 
+SLID_FRACTION = 0.5  # LiftSlide: midpoint between a held contact (0) and one left behind (1)
+
+
+def contact_along_finger(hand: HandInfo, contacts, finger: str,
+                         sources: frozenset[str] = TRUSTED_SOURCES) -> float:
+    """Distance (m) from the finger's base to its distal-most taxel contact, measured along
+    the finger (the links' lengths before the touching link plus the taxel centroid's
+    location on it); NaN if no link of it touches by taxels."""
+    links = sorted((lk for lk in hand.links if lk.finger == finger), key=lambda lk: lk.index)
+    best = math.nan
+    before = 0.0
+    for lk in links:
+        s = contacts.links.get(lk.name)
+        if s is not None and link_touching(s, sources) and "tactile" in s.sources and \
+                math.isfinite(s.location_along_link):
+            best = before + float(s.location_along_link)  # later links lie further out
+        before += float(lk.length_m)
+    return best
+
+
+def taxel_pitch(hand: HandInfo, fingers) -> float:
+    """Largest spacing between neighbouring taxels on the links of `fingers` (m; inf if no
+    link has two): how coarsely a taxel contact's location is known."""
+    wanted = set(fingers)
+    gaps = [float(g) for lk in hand.links if lk.finger in wanted
+            for g in np.diff(lk.taxel_positions_m)]
+    return max(gaps) if gaps else math.inf
+
+
+class LiftSlide:
+    """Did the fingers slide over an object that stayed behind during the lift? Judged from
+    the taxel contact locations along the fingers and the arm's measured palm height (a
+    sensor-based rule a real hand can run; no simulator truth).
+
+    A held object moves with the hand, so its contacts stay put on the fingers (slide 0). If
+    the object stays where it was, each finger's contact point is fixed in the world while the
+    finger rises past it, so the contact moves towards the fingertip by the palm's rise times
+    the cosine of the finger's tilt from vertical (about the rise for the near-vertical fingers
+    of an overhead grasp: slide / rise 1). Measured per finger from the lift's first tick to
+    its last (the finger's distal-most taxel contact, contact_along_finger; positive towards
+    the tip), for the fingers reading a contact at both ends.
+
+    Verdict "slid off" iff EVERY such finger slid by at least SLID_FRACTION (0.5: the midpoint
+    between 0 and 1) of the palm's rise: the object can stay behind only if it stays behind
+    every finger; one finger whose contact stayed put carried it along (sim, ch5-forces x +10
+    mm: f1 0 mm while f0 / f2 slid 46 / 35 mm of a 45 mm rise, and the cylinder was lifted).
+    The rule needs the palm to have risen at least two taxel pitches (taxel_pitch), so that
+    half the rise is more than the location's resolution; below that, or with no finger in
+    contact at both ends, there is no verdict. The threshold and the every-finger statistic
+    were set after helper H3's session-8 measurement had been seen (docs/parameters.md,
+    session 8): they come from the physics above, not from H3's numbers."""
+
+    def __init__(self, hand: HandInfo, fingers, sources: frozenset[str]) -> None:
+        self.hand, self.fingers, self.sources = hand, tuple(fingers), sources
+        self.z0 = self.z1 = math.nan
+        self.at_start: dict[str, float] = {}
+        self.at_end: dict[str, float] = {}
+
+    def observe(self, batch, contacts) -> None:
+        """One lift tick: the palm's measured height and each finger's contact location."""
+        at = {f: contact_along_finger(self.hand, contacts, f, self.sources)
+              for f in self.fingers}
+        if not math.isfinite(self.z0):
+            self.z0, self.at_start = float(batch.arm_pose[2]), at
+        self.z1, self.at_end = float(batch.arm_pose[2]), at
+
+    @property
+    def rise_m(self) -> float:
+        return self.z1 - self.z0
+
+    def slides_m(self) -> dict[str, float]:
+        """Slide of each finger in contact at both ends of the lift (m, + towards the tip)."""
+        return {f: self.at_end[f] - self.at_start[f] for f in self.fingers
+                if math.isfinite(self.at_start.get(f, math.nan))
+                and math.isfinite(self.at_end.get(f, math.nan))}
+
+    def record(self) -> dict:
+        """What was measured (JSON-safe), for the skill's `extra`."""
+        rise = self.rise_m
+        return {"palm_rise_m": rise if math.isfinite(rise) else None,
+                "slide_m": self.slides_m(), "fraction": SLID_FRACTION}
+
+    def verdict(self) -> str:
+        """Why the fingers slid off the object ("": no such evidence; class doc)."""
+        rise, slides = self.rise_m, self.slides_m()
+        if not slides or not rise >= 2.0 * taxel_pitch(self.hand, self.fingers):
+            return ""
+        if min(slides.values()) < SLID_FRACTION * rise:
+            return ""
+        each = ", ".join(f"{f} {v * 1000:.0f} mm" for f, v in sorted(slides.items()))
+        return (f"every finger's taxel contact slid towards its tip ({each}) over the palm's "
+                f"{rise * 1000:.0f} mm rise (>= {SLID_FRACTION:.0%} of it): the fingers slid "
+                "over the object, which rose less than half as far as the hand, if at all")
+
+
 def fingertip_end_contact(hand: HandInfo, contacts, finger: str,
                           sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
     """The finger touches only with the end of its fingertip: its distal link is in contact
@@ -677,6 +772,10 @@ class OverheadIhySkill(Skill):
     # fingers close across that axis (0: the fingers close along palm x)
     CLOSING_YAW: ClassVar[float] = 0.0
     LIFTED: ClassVar[str] = "lifted"  # reason of the success at the end of the lift
+    # end the lift `slipped` when LiftSlide says the fingers slid over the object, which
+    # stayed behind. Measured (extra["lift_slide"]) in every overhead skill; acted on only by
+    # the skills whose trials have been checked with it (contact_relative_close, session 8)
+    CHECK_LIFT_SLIDE: ClassVar[bool] = False
 
     def target_from_estimate(self, estimate, hand: HandInfo) -> np.ndarray:
         """Overhead pre-grasp pose over the perceived object (overhead_target)."""
@@ -737,14 +836,20 @@ class OverheadIhySkill(Skill):
         """Start the lift from the current palm pose once this state has lasted `wait_s`."""
         if self.elapsed(t) >= wait_s:
             self.lift = LiftPhase(self.p, batch.arm_pose)
+            self.lift_slide = LiftSlide(self.hand, self.hand.fingers, self.src)
             self.goto("lift", t)
 
     def _on_lift(self, batch, contacts, t):
         arm = self.lift.step(batch, contacts, t)
+        self.lift_slide.observe(batch, contacts)
         if self.lift.finished:
+            self.extra["lift_slide"] = self.lift_slide.record()
             empty = self.holds_nothing(contacts)
+            slid = self.lift_slide.verdict() if self.CHECK_LIFT_SLIDE else ""
             if empty:
                 self.finish("missed", empty, t)
+            elif slid:
+                self.finish("slipped", slid, t)
             else:
                 self.finish("success", self.LIFTED, t)
         return arm, self.tr.cmd()
