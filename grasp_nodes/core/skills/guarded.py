@@ -19,7 +19,9 @@ ARRIVE_TOL_M = 0.001  # §2.4
 REST_SPEED_M_S = 0.005  # "at rest": below 5 mm/s (assumed)
 STALL_S = 0.05  # short of the goal and slow this long = blocked (e.g. by an unsensed contact)
 STALL_RATIO = 0.3  # "slow": below this fraction of the commanded speed (assumed)
-STALL_MIN_DIST_M = 0.002  # never "stalled" this close to the goal (it is braking)
+STALL_MIN_DIST_M = 0.002  # closer than this, "slow" may be braking: stalled only without progress
+NEAR_STALL_S = 0.5  # ...over this long (assumed; 10 x STALL_S)
+NEAR_PROGRESS_M = 1e-4  # ...of less than 0.1 mm: at that pace the last millimetre takes > 5 s
 
 StopCondition = Callable[[object], Iterable[str]]  # contacts -> names of triggering links
 
@@ -58,6 +60,7 @@ class GuardedMove:
     contact_pose: np.ndarray | None = None
     _ticks: int = field(default=0, repr=False)
     _slow_since: float | None = field(default=None, repr=False)
+    _near_since: tuple[float, float] | None = field(default=None, repr=False)  # (t, distance)
 
     def command(self, batch: SensorBatch, contacts) -> ArmCmd:
         self._ticks += 1
@@ -85,18 +88,33 @@ class GuardedMove:
         return bool(np.all(err <= ARRIVE_TOL_M)) and not moving
 
     def _stalled(self, batch: SensorBatch) -> bool:
-        """At rest short of the goal for STALL_S: the arm is blocked (it never arrives)."""
+        """Short of the goal and blocked (it never arrives): slow for STALL_S while further than
+        STALL_MIN_DIST_M, or, nearer (where slow is also braking), at rest with less than
+        NEAR_PROGRESS_M of progress over NEAR_STALL_S. Without the near rule an arm resting
+        1-2 mm from its goal (on an object's top) was neither arrived (1 mm) nor stalled and
+        waited for the skill's 60 s timeout (session 8: generality object 25, both closes)."""
         if batch.arm_velocity is None or batch.arm_pose is None or self._ticks < 20:
             return False
+        t = float(batch.t)
         dist = float(np.linalg.norm(np.asarray(batch.arm_pose)[:3] - self.goal[:3]))
         speed = float(np.linalg.norm(np.asarray(batch.arm_velocity)[:3]))
         slow = dist > STALL_MIN_DIST_M and speed < max(REST_SPEED_M_S, STALL_RATIO * self.speed)
         if not slow:
             self._slow_since = None
+        elif self._slow_since is None:
+            self._slow_since = t
+        if slow and t - self._slow_since >= STALL_S:
+            return True
+        if dist > STALL_MIN_DIST_M or speed >= REST_SPEED_M_S:
+            self._near_since = None
             return False
-        if self._slow_since is None:
-            self._slow_since = float(batch.t)
-        return float(batch.t) - self._slow_since >= STALL_S
+        if self._near_since is None:
+            self._near_since = (t, dist)
+        t0, d0 = self._near_since
+        if d0 - dist >= NEAR_PROGRESS_M:  # still closing in: measure again from here
+            self._near_since = (t, dist)
+            return False
+        return t - t0 >= NEAR_STALL_S
 
     @property
     def finished(self) -> bool:
