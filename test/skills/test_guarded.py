@@ -27,7 +27,7 @@ def _run(path, speed: float = 0.05, ticks: int = 300) -> tuple[str, float]:
 
 
 def _resting_at(dz: float):
-    return lambda t: GOAL + [0.0, 0.0, dz, 0.0]
+    return lambda t: GOAL + np.array([0.0, 0.0, dz, 0.0])
 
 
 def test_an_arm_at_rest_on_the_goal_arrives():
@@ -49,6 +49,6 @@ def test_an_arm_resting_between_the_tolerance_and_the_braking_band_stalls():
 def test_an_arm_still_closing_in_slowly_near_the_goal_is_not_stalled():
     """Braking from 1.9 mm at 3 mm/s (below the 5 mm/s rest speed): it arrives."""
     def path(t: float):
-        return GOAL + [0.0, 0.0, max(0.0005, 0.0019 - 0.003 * t), 0.0]
+        return GOAL + np.array([0.0, 0.0, max(0.0005, 0.0019 - 0.003 * t), 0.0])
 
     assert _run(path)[0] == "arrived"
