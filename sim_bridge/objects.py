@@ -230,7 +230,7 @@ def _mesh_is_convex(spec: ObjectSpec) -> bool:
 
 
 def _solid_inertia(spec: ObjectSpec) -> list[float]:
-    from sim_bridge.object_geometry import solid_inertia_diagonal
+    from sim_bridge.object_geometry import solid_inertia_diagonal  # it imports this module's spec
 
     return solid_inertia_diagonal(spec)
 

@@ -25,6 +25,7 @@ import io
 import json
 import math
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -557,8 +558,6 @@ def _run_tasks(pool, spec: GeneralitySpec, todo: list[dict], finished: dict, log
 
 
 def _progress(total: int, initial: int, enabled: bool):
-    import sys
-
     from tqdm import tqdm  # progress bar only when shown
 
     return tqdm(total=total, initial=initial, unit="trial", file=sys.stderr,

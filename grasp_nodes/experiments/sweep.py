@@ -27,6 +27,7 @@ import hashlib
 import importlib
 import io
 import json
+import logging
 import math
 import os
 import sys
@@ -474,8 +475,6 @@ class _DaskExecutor:
                 raise ConfigError(f"cannot reach Dask scheduler {scheduler!r}: "
                                   f"{type(exc).__name__}: {exc}") from None
         else:
-            import logging
-
             self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                          processes=True, dashboard_address=None,
                                          silence_logs=logging.ERROR)

@@ -19,9 +19,15 @@ import yaml
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.flexure_calibration import unit_calibrations
-from grasp_nodes.core.flexure_calibration_tool import report_dict, write_calibration_yaml
+from grasp_nodes.core.flexure_calibration_tool import (
+    generate_calibration_run,
+    report_dict,
+    run_calibration,
+    write_calibration_yaml,
+)
 from grasp_nodes.core.hand_port import HandInfo
-from sim_bridge.sensors.flexure_optics import quantise
+from sim_bridge.sensors import flexure_optics as fo
+from sim_bridge.sensors.flexure_optics import create_flexure_model, quantise
 
 if TYPE_CHECKING:
     from sim_bridge.hands.base import SimHand
@@ -33,8 +39,6 @@ CALIBRATION_SAMPLES = 2000  # per run, as `grasp calibrate-flexure --simulate 20
 def build_flexure_unit(sensor_type: str, unit_seed: int, rate_hz: float = 1000.0):
     """The simulated unit of a joint: built from ``default_rng(unit_seed)`` exactly as
     ``grasp calibrate-flexure --simulate N --seed unit_seed`` builds it."""
-    from sim_bridge.sensors.flexure_optics import create_flexure_model
-
     return create_flexure_model(sensor_type, rng=np.random.default_rng(unit_seed),
                                 rate_hz=rate_hz)
 
@@ -78,8 +82,6 @@ class FlexureSensorBank:
 
     def _expected(self, t: np.ndarray) -> np.ndarray:
         """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
-        from sim_bridge.sensors import flexure_optics as fo
-
         if self._geometry is None:  # the units' drawn geometry, stacked once
             keys = fo.FIBRE_GEOMETRY if self.sensor_type == "fibre" else fo.PT_GEOMETRY
             self._geometry = {k: np.stack([getattr(u, k) for u in self.units]) for k in keys}
@@ -107,9 +109,6 @@ class FlexureSensorBank:
 def calibrate_flexure_unit(sensor_type: str, unit_seed: int, n: int = CALIBRATION_SAMPLES):
     """Simulated rig calibration of one unit (ch. 3 sweeps), as the CLI with ``--seed``:
     fit run then a held-out run of the same unit. Returns (calibration, report)."""
-    from grasp_nodes.core.flexure_calibration_tool import generate_calibration_run, run_calibration
-    from sim_bridge.sensors.flexure_optics import create_flexure_model
-
     rng = np.random.default_rng(unit_seed)
     model = create_flexure_model(sensor_type, rng=rng)
     fit = generate_calibration_run(model, n, rng)

@@ -23,6 +23,7 @@ import numpy as np
 
 from grasp_nodes.core.errors import SkillError
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, HandInfo, SensorBatch
+from grasp_nodes.core.object_classes import class_for_skill
 
 # "stalled": the graph's control ticks stopped under a running skill (the skill executor's
 # wall-clock watchdog, docs/design.md "Epochs and ticks"); never reached in-process.
@@ -217,8 +218,6 @@ class Skill(ABC):
     def refusal(self, estimate: Any) -> str:
         """Why a perceived object is clearly outside this skill's object class
         (config/object_classes.yaml, §6.2), "" if it may be inside: refused, not tried."""
-        from grasp_nodes.core.object_classes import class_for_skill
-
         cls = class_for_skill(self.name)
         admission = cls.admits(estimate) if cls is not None else None
         return admission.reason if admission is not None and not admission else ""

@@ -26,6 +26,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.hand_port import ArmCmd, HandCmd, HandInfo, SensorBatch
 from grasp_nodes.core.skills.base import Param, Skill, register
 from grasp_nodes.core.space_sweeper.finger_state import FingerKinematics, kinematics_for
@@ -55,8 +56,6 @@ def deflection_source(hand: HandInfo):
 
 def make_detector(hand: HandInfo, params: dict | None = None):
     """The contact detector of the test finger: deflection past 15° (§4.3.4)."""
-    from grasp_nodes.core.contact_fusion import HandContactDetector
-
     merged = {"deflection.angle_threshold_rad": CONTACT_THRESHOLD_RAD, **(params or {})}
     return HandContactDetector(hand, merged, deflection_source=deflection_source(hand))
 
