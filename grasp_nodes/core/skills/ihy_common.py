@@ -212,9 +212,12 @@ class LiftSlide:
     mm: f1 0 mm while f0 / f2 slid 46 / 35 mm of a 45 mm rise, and the cylinder was lifted).
     The rule needs the palm to have risen at least two taxel pitches (taxel_pitch), so that
     half the rise is more than the location's resolution; below that, or with no finger in
-    contact at both ends, there is no verdict. The threshold and the every-finger statistic
-    were set after helper H3's session-8 measurement had been seen (docs/parameters.md,
-    session 8): they come from the physics above, not from H3's numbers."""
+    contact at both ends, there is no verdict. Premise: the fingers keep their tendon travel
+    during the lift; a skill whose loop keeps moving them can move the contacts along the
+    fingers with the object in hand (OverheadIhySkill.CHECK_LIFT_SLIDE). The threshold and
+    the every-finger statistic were set after helper H3's session-8 measurement had been seen
+    (docs/parameters.md, session 8): they come from the physics above, not from H3's
+    numbers."""
 
     def __init__(self, hand: HandInfo, fingers, sources: frozenset[str]) -> None:
         self.hand, self.fingers, self.sources = hand, tuple(fingers), sources
@@ -773,8 +776,14 @@ class OverheadIhySkill(Skill):
     CLOSING_YAW: ClassVar[float] = 0.0
     LIFTED: ClassVar[str] = "lifted"  # reason of the success at the end of the lift
     # end the lift `slipped` when LiftSlide says the fingers slid over the object, which
-    # stayed behind. Measured (extra["lift_slide"]) in every overhead skill; acted on only by
-    # the skills whose trials have been checked with it (contact_relative_close, session 8)
+    # stayed behind. Measured (extra["lift_slide"]) in every overhead skill; acted on only where
+    # its premise holds and the trials were checked: contact_relative_close (session 8). Not
+    # tactile_force_close: its force loop keeps moving the tendons during the lift, so the
+    # contacts can move along the fingers with the object in hand (ch5-forces x -10 / 0
+    # mm with the rule forced on: every finger 64-66 mm over a 56-59 mm rise, and the judge
+    # found the cylinder lifted and held: 2 of 9 cells would turn false `slipped`). Forced on,
+    # open_loop_close (ch5-forces PD 9 cells, ch5-bottle stiff + compliant 24) and
+    # surface_grasp (ch6-wrench 21 cells) changed no outcome; left off there until decided.
     CHECK_LIFT_SLIDE: ClassVar[bool] = False
 
     def target_from_estimate(self, estimate, hand: HandInfo) -> np.ndarray:
