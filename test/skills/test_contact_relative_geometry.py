@@ -296,21 +296,24 @@ def test_the_thumb_on_the_object_pulls_it_to_the_met_pair_which_waits():
     assert old_tr.s["f2"] == pytest.approx(0.0015 + TIGHTEN, abs=2 * RATE * DT)
 
 
+def _pair_on_object_thumb_at_4_3_mm(s):
+    """Object 3 (session 7): the pair's palmar faces on it until 3 mm of their travel, the
+    thumb's proximal taxel 4 reads it once the pair has closed 4.3 mm."""
+    face = _taxels("f0_proximal")[3]
+    where = {}
+    if s["f0"] < 0.003:
+        where.update({"f0_proximal": face, "f1_proximal": face})
+    if s["f0"] >= 0.0043:
+        where["f2_proximal"] = _taxels("f2_proximal")[3]
+    return where
+
+
 def test_the_pair_on_the_object_pulls_it_to_the_thumb_at_its_limit():
     """Session 7, object 3 at its offset: f0 and f1's palmar faces on it at 0 mm, the thumb
     went to the limit 10 mm past them without touching; lifted by two fingers and thrown
     out in the shake. Now the pair keeps closing until the thumb reads a contact (sim: its
     proximal taxel 4 at 4.3 mm of the pair's travel)."""
-    face = _taxels("f0_proximal")[3]
-
-    def contacts(s):
-        where = {}
-        if s["f0"] < 0.003:
-            where.update({"f0_proximal": face, "f1_proximal": face})
-        if s["f0"] >= 0.0043:
-            where["f2_proximal"] = _taxels("f2_proximal")[3]
-        return where
-
+    contacts = _pair_on_object_thumb_at_4_3_mm
     crc, tr = _close(contacts)
     assert crc.stopped == {"f0": "contact", "f1": "contact", "f2": "limit"}
     assert crc.pulled["fingers"] == ["f0", "f1"] and crc.pulled["ended"] == "contact"
@@ -349,16 +352,7 @@ def test_no_pull_when_both_sides_stopped_on_the_object():
 
 
 def test_the_skill_records_the_pull():
-    face = _taxels("f0_proximal")[3]
-
-    def contacts(s):
-        where = {}
-        if s["f0"] < 0.003:
-            where.update({"f0_proximal": face, "f1_proximal": face})
-        if s["f0"] >= 0.0043:
-            where["f2_proximal"] = _taxels("f2_proximal")[3]
-        return where
-
+    contacts = _pair_on_object_thumb_at_4_3_mm
     port = _TravelPort()
     res = run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
                     SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
