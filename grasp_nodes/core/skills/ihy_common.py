@@ -226,7 +226,10 @@ class LiftSlide:
         self.at_end: dict[str, float] = {}
 
     def observe(self, batch, contacts) -> None:
-        """One lift tick: the palm's measured height and each finger's contact location."""
+        """One lift tick: the palm's measured height and each finger's contact location (a
+        tick without an arm pose is skipped: no verdict rather than a crash)."""
+        if batch.arm_pose is None:
+            return
         at = {f: contact_along_finger(self.hand, contacts, f, self.sources)
               for f in self.fingers}
         if not math.isfinite(self.z0):
