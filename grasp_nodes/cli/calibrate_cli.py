@@ -34,6 +34,11 @@ def calibrate_main(argv: list[str] | None = None) -> int:
     src.add_argument("--simulate", type=int, metavar="N", help="simulate an N-sample run")
     ap.add_argument("--evaluate", help="held-out run for the table (with --simulate: simulated)")
     ap.add_argument("--seed", type=int, default=0, help="unit/noise seed for --simulate")
+    ap.add_argument("--loading", default="pure_moment",
+                    choices=("pure_moment", "string", "tip_load"),
+                    help="with --simulate: pure_moment sweeps (default); string = the §3.2.2 "
+                    "tip string of Table 3.1 (phototransistor); tip_load = uneven end rates "
+                    "(fibre, Fig. 3.14)")
     ap.add_argument("--out", help="YAML to write (e.g. config/flexure_calibration.yaml)")
     ap.add_argument("--save-recording", help="with --simulate: also save the run (.npz/.csv)")
     args = ap.parse_args(argv)
@@ -49,14 +54,16 @@ def calibrate_main(argv: list[str] | None = None) -> int:
             rng = np.random.default_rng(args.seed)
             model = create_flexure_model(args.sensor, rng=rng)
             recording: tool.Recording | str = tool.generate_calibration_run(
-                model, args.simulate, rng)
+                model, args.simulate, rng, args.loading)
             if args.save_recording:
                 recording.save(args.save_recording)
             if evaluation is None:
-                evaluation = tool.generate_calibration_run(model, args.simulate, rng)
+                evaluation = tool.generate_calibration_run(model, args.simulate, rng,
+                                                           args.loading)
+            loading = "" if args.loading == "pure_moment" else f" --loading {args.loading}"
             header = (
                 f"Produced by: grasp calibrate-flexure --sensor {args.sensor} --simulate "
-                f"{args.simulate} --seed {args.seed} (simulated unit of "
+                f"{args.simulate} --seed {args.seed}{loading} (simulated unit of "
                 "sim_bridge.sensors.flexure_optics, thesis ch. 3 sweeps)"
             )
         else:

@@ -184,6 +184,64 @@ def _phases(n: int, names: tuple[str, ...]) -> list[tuple[str, int]]:
     return list(zip(names, base, strict=True))
 
 
+@dataclass(frozen=True)
+class StringLoading:
+    """The §3.2.2 rig: "The finger is loaded from the tip using a string" (Fig. 3.3).
+
+    A string tied at one point of the fingertip pulls in a direction that varies from pull to
+    pull; each pull ramps the tension up and back down. The flexure answers with the rotation
+    K⁻¹ (r × F) of a linear-elastic beam (small strain; the pose is the constant-rate bend of
+    that rotation vector, as the pure-moment sweeps). K is the beam stiffness of the §3.2.1
+    cavity (16 mm wide along x, 6 mm thick along y, 17 mm long) in urethane (G = E/3, ν = 0.5):
+    flexion E·w t³/12, lateral E·t w³/12 (7.1× stiffer), twist G·β w t³ with β(w/t = 2.67) =
+    0.254 (≈ flexion: §3.3, Fig. 3.5, twist and flexion are the soft modes). E cancels: each
+    pull's peak tension is drawn so its angles stay inside Table 3.1's box.
+
+    The consequence that matters for the first-order fit: r × F ⊥ r, so with one tie point the
+    three angles lie near a plane (twist tied to flexion and lateral), which is how string
+    loading lets a linear fit separate lateral from twist where the optics alone cannot
+    (`PhototransistorFlexureModel.sensitivity`).
+    """
+
+    width_m: float = 0.016  # §3.2.1 cavity 16 x 6 x 17 mm
+    thickness_m: float = 0.006
+    joint_length_m: float = 0.017
+    # §3.2.3: "the flexure and distal link are roughly ten times longer than the flexure is
+    # thick": the tip 60 mm from the proximal end of the flexure
+    tip_m: float = 0.060
+    # the tie point on the fingertip pad: half the link thickness (config/hands/sdm.yaml
+    # link_thickness_m 12 mm) on the inner (-y) side, on the finger's centre line (one string)
+    tie_y_m: float = -0.006
+    tie_x_m: float = 0.0
+    torsion_beta: float = 0.254  # St-Venant torsion constant of a 2.67:1 rectangle
+    samples_per_pull: int = 50  # a slow pull, sampled like the 50 Hz tracker
+
+    def stiffness(self) -> np.ndarray:
+        """Rotational stiffness diag(kx, ky, kz) / E [m³] of the flexure."""
+        w, t, L = self.width_m, self.thickness_m, self.joint_length_m
+        return np.diag([w * t**3 / 12, t * w**3 / 12, self.torsion_beta * w * t**3 / 3]) / L
+
+    def rotvecs(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 3) rotation vectors of the flexure over successive pulls."""
+        K = self.stiffness()
+        # the moment about the middle of the flexure (a constant-rate bend's mean)
+        r = np.array([self.tie_x_m, self.tie_y_m, self.tip_m - self.joint_length_m / 2])
+        lo, hi = (np.radians([row.range_deg[i] for row in THESIS_TABLE_3_1]) for i in (0, 1))
+        ramp = np.sin(np.linspace(0.0, np.pi, self.samples_per_pull))
+        out, total = [], 0
+        while total < n:
+            u = rng.normal(size=3)
+            w1 = np.linalg.solve(K, np.cross(r, u / np.linalg.norm(u)))  # per unit tension
+            with np.errstate(divide="ignore"):
+                to_edge = np.where(w1 > 0, hi / w1, np.where(w1 < 0, lo / w1, np.inf)).min()
+            out.append(np.outer(rng.uniform(0.3, 1.0) * to_edge * ramp, w1))
+            total += self.samples_per_pull
+        return np.vstack(out)[:n]
+
+
+LOADINGS = {"phototransistor": ("pure_moment", "string"), "fibre": ("pure_moment", "tip_load")}
+
+
 def generate_calibration_run(
     model: Any, n: int, rng: np.random.Generator, loading: str = "pure_moment"
 ) -> Recording:
@@ -191,16 +249,25 @@ def generate_calibration_run(
 
     Ranges are those of Table 3.1 (§3.2.2, phototransistor) and Table 3.2 (§3.3.3, fibre), in
     our axis names. The phototransistor unit reads the distal pose (Euler angles of a
-    pure-moment bend); the fibre unit is loaded with pure moments (uniform rates, §3.3.3) or,
+    pure-moment bend): with ``loading="pure_moment"`` each angle swept alone then all three
+    drawn independently over the table's ranges (a stricter run than the thesis': lateral and
+    twist vary independently), with ``loading="string"`` the thesis' own protocol
+    (`StringLoading`). The fibre unit is loaded with pure moments (uniform rates, §3.3.3) or,
     with ``loading="tip_load"``, with rate distributions that differ between the ends (the
     limitation of Fig. 3.14). Ground truth = the tracker: the true distal pose.
     """
     if n < 40:
         raise ConfigError(f"a calibration run needs at least 40 samples, got {n}")
-    if loading not in ("pure_moment", "tip_load"):
-        raise ConfigError(f"unknown loading {loading!r}")
     kind = model.sensor_type
+    if loading not in LOADINGS.get(kind, ()):
+        raise ConfigError(f"unknown loading {loading!r} for a {kind} sensor "
+                          f"(one of {LOADINGS.get(kind, ())})")
     L = float(model.joint_length_m)
+    if kind == "phototransistor" and loading == "string":
+        w = StringLoading(joint_length_m=L).rotvecs(n, rng)
+        R, p = constant_rate_pose(w, L)
+        volts = model.sample_pose_batch(R, p)
+        return Recording(kind, volts, matrix_to_euler_xyz(R), L, p, np.full(n, "string"))
     if kind == "phototransistor":
         (fx, lat, tw) = (r.range_deg for r in THESIS_TABLE_3_1)
         theta, phase = [], []

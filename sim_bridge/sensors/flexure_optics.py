@@ -205,6 +205,18 @@ class PhototransistorFlexureModel(_OpticalFlexureModel):
         R, p = constant_rate_pose(matrix_to_rotvec(euler_xyz_to_matrix(t)), self.joint_length_m)
         return self.expected_from_pose(R, p)
 
+    def sensitivity(self, theta_xyz: np.ndarray, step_rad: float = 1e-4) -> np.ndarray:
+        """d(volts)/d(θx, θy, θz) (4, 3) [V/rad] of the noise-free unit at one pose (central
+        differences). Its lateral and twist columns are nearly parallel: both modes mostly
+        move the one LED along x, across the x-separated pairs (twist swings the LED, 5 mm off
+        the axis in y, along x; lateral shifts the distal face along x, and tilts the broad
+        cos¹ beam), so over its noise a first-order fit cannot tell them apart from the optics
+        alone (measured: test_flexure_optics, docs/status.md)."""
+        t = _finite(theta_xyz, (3,), "theta_xyz").reshape(3)
+        dt = np.eye(3) * step_rad
+        v = self.expected_batch(np.vstack([t + dt, t - dt]))
+        return (v[:3] - v[3:]).T / (2.0 * step_rad)
+
     @property
     def adc_vref(self) -> float:
         return self.params.vcc

@@ -61,6 +61,40 @@ def test_phototransistor_fit_on_held_out_run():
     assert rows[0].range_deg[1] == pytest.approx(61.0, abs=0.5)
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_phototransistor_string_loading_within_2x_of_table_3_1(seed):
+    """§3.2.2's protocol (a string pulls the tip in varied directions: StringLoading): the
+    same first-order fit, held out on a new string run of the unit, is within 2x of Table 3.1
+    on every axis; the sweeps' independent lateral and twist (pure_moment) are not, on the
+    same unit (docs/status.md: the difference is the protocol, the reason the optics)."""
+    thesis = np.array([r.rms_err_deg for r in THESIS_TABLES["phototransistor"]])
+    got = {}
+    for loading in ("string", "pure_moment"):
+        rng = np.random.default_rng(seed)
+        model = create_flexure_model("phototransistor", rng=rng)
+        fit_run = generate_calibration_run(model, 2000, rng, loading)
+        held_out = generate_calibration_run(model, 2000, rng, loading)
+        got[loading] = run_calibration(fit_run, evaluation=held_out, verbose=False).report
+        print(f"\n{loading}:\n" + got[loading].to_markdown())
+    e = rms(got["string"])
+    assert np.all(e < 2 * thesis)
+    rows = got["string"].rows
+    assert rows[0].range_deg[1] > 50.0  # the pulls bend the flexure through Table 3.1's range
+    for row, t in zip(rows, THESIS_TABLES["phototransistor"], strict=True):
+        assert t.range_deg[0] - 1.5 < row.range_deg[0] and row.range_deg[1] < t.range_deg[1] + 1.5
+    sweep = rms(got["pure_moment"])
+    assert sweep[0] < 2 * thesis[0] and sweep[1] > 2 * thesis[1] and sweep[2] > 2 * thesis[2]
+
+
+def test_string_loading_is_for_the_phototransistor_rig_only():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ConfigError):
+        generate_calibration_run(create_flexure_model("fibre", rng=rng), 100, rng, "string")
+    with pytest.raises(ConfigError):
+        generate_calibration_run(create_flexure_model("phototransistor", rng=rng), 100, rng,
+                                 "tip_load")
+
+
 def test_fibre_fit_on_held_out_run_with_translation():
     _, fit_run, _held, result, base = calibrated("fibre")
     print("\n" + result.table)

@@ -81,6 +81,31 @@ def test_phototransistor_most_manufactured_units_monotonic():
     assert sum(ok) >= 17
 
 
+def test_phototransistor_lateral_and_twist_are_nearly_parallel_in_volts():
+    """The optical reason the sweeps' lateral/twist errors exceed Table 3.1's: over Table
+    3.1's box the sensitivity columns d(volts)/d(lateral) and d(volts)/d(twist) are nearly
+    parallel, so the smallest singular value is a tenth of the noise per degree and one
+    sample pins flexion to < 1.5° but lateral and twist only to several degrees (noise-limited
+    SD, Cramér-Rao of the local linear model). Measured on 20 units x 25 poses: column angle
+    median 9.9° (p90 19°), SD median flexion 0.81°, lateral 5.5°, twist 8.8°."""
+    angles, sds = [], []
+    for seed in range(6):
+        m = PhototransistorFlexureModel(rng=np.random.default_rng(seed))
+        noise = np.hypot(m.params.noise_v, m.params.vcc / 2**m.params.adc_bits / np.sqrt(12))
+        for th in np.random.default_rng(100 + seed).uniform([-4, -2, -11], [61, 10, 15], (10, 3)):
+            J = m.sensitivity(th * DEG) * DEG  # V/deg
+            lat, tw = (J[:, k] / np.linalg.norm(J[:, k]) for k in (1, 2))
+            angles.append(np.degrees(np.arccos(abs(lat @ tw))))
+            sds.append(np.sqrt(np.diag(noise**2 * np.linalg.inv(J.T @ J))))
+    sd = np.median(sds, axis=0)
+    print(f"lateral-twist column angle median {np.median(angles):.1f} deg, "
+          f"noise-limited SD (flexion, lateral, twist) {sd.round(2)} deg")
+    assert np.median(angles) < 15.0
+    assert sd[0] < 1.5 and sd[1] > 3.0 and sd[2] > 3.0
+    with pytest.raises(ConfigError):
+        m.sensitivity(np.array([np.nan, 0.0, 0.0]))
+
+
 def test_fibre_units_monotonic_and_twist_splits_the_pairs():
     assert fibre_monotonic(FibreFlexureModel(nominal(FibreParams()), np.random.default_rng(0)))
     ok = [fibre_monotonic(FibreFlexureModel(rng=np.random.default_rng(s))) for s in range(20)]
