@@ -58,7 +58,7 @@ def parse_offset(offset: Any) -> tuple[float, float, float]:
 
 
 def _object_box(world) -> tuple[np.ndarray, np.ndarray]:
-    import pybullet as p
+    import pybullet as p  # the simulator only where a trial runs (trial_ros imports this module)
 
     lo, hi = p.getAABB(world.obj.body_id, -1, physicsClientId=world.client)
     return np.array(lo), np.array(hi)
@@ -103,7 +103,7 @@ def _across_minor_axis_yaw(world) -> float:
     horizontal extent, measured in the object's own frame (its extents with its yaw undone),
     so a box lying at any yaw is taken across its width, as the experimenter aligns the hand
     with the object's major axis (Alg. 2 step 2). Nearly round footprints: yaw 0."""
-    import pybullet as p
+    import pybullet as p  # the simulator only where a trial runs (trial_ros imports this module)
 
     kw = {"physicsClientId": world.client}
     body = world.obj.body_id
@@ -130,7 +130,7 @@ def _sdm_first_touch(world, palm_at_face: np.ndarray, tol_m: float = 2e-4) -> np
     longer than that distance can never pass through it, so the first touch is found from
     the hand's real shape (whatever links reach the object first), not from a layout formula.
     """
-    import pybullet as p
+    import pybullet as p  # the simulator only where a trial runs (trial_ros imports this module)
 
     links = [world.hand.link_index[link.name] for link in world.hand.info().links]
     pose = palm_at_face - np.array([0.0, FIRST_TOUCH_SEARCH_M, 0.0, 0.0])
@@ -185,8 +185,8 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
                shake: bool | None = None, mount: str | None = None) -> TrialPlan:
     """Validate the request and find the zero position on a probe scene (ground truth, as the
     experimenter did in §2.4); SkillError/SpecError before anything runs."""
-    from sim_bridge.world import SimConfig
-    from sim_bridge.world_pool import trial_world
+    from sim_bridge.world import SimConfig  # the simulator only where a trial runs
+    from sim_bridge.world_pool import trial_world  # the simulator only where a trial runs
 
     cls = get_skill_class(skill)
     hand = hand or cls.hands[0]
@@ -224,10 +224,10 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
               offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
               shake: bool | None = None, mount: str | None = None) -> dict:
     """Run one trial in-process and return a JSON-serialisable dict (protocol: module doc)."""
-    from sim_bridge import judge as judge_mod
-    from sim_bridge.sim_port import SimHandPort
-    from sim_bridge.world import SimConfig
-    from sim_bridge.world_pool import trial_world
+    from sim_bridge import judge as judge_mod  # the simulator only where a trial runs
+    from sim_bridge.sim_port import SimHandPort  # the simulator only where a trial runs
+    from sim_bridge.world import SimConfig  # the simulator only where a trial runs
+    from sim_bridge.world_pool import trial_world  # the simulator only where a trial runs
 
     plan = plan_trial(skill, object_spec, hand, offset, seed, params, shake, mount)
     # A long-lived sweep worker hands out its connected world (sim_bridge.world_pool); the
