@@ -106,6 +106,11 @@ def cmd_reproduce(args) -> int:
                               "`grasp reproduce all`")
         print(write_report(args.out))
         return 0
+    if args.name == "ch3-calibration":  # Tables 3.1/3.2: no trials, so no sweep options
+        from grasp_nodes.experiments.calibration_tables import write_tables
+
+        print(write_tables(args.out))
+        return 0
     run = reproduce_all if args.name == "all" else reproduce
     name = () if args.name == "all" else (args.name,)
     report = run(*name, args.out, workers=args.workers, quick=args.quick,
@@ -204,8 +209,9 @@ def add_experiment_subcommands(subparsers) -> None:
 
     r = subparsers.add_parser("reproduce", help="re-run a thesis experiment (see --help)")
     r.add_argument("name", help="ch2-cylinder | ch2-block | ch5-bottle | ch5-tape | "
-                                "ch5-forces | ch6-wrench | all (every preset into OUT/<name>, "
-                                "then OUT/REPORT.md)")
+                                "ch5-forces | ch6-wrench | ch3-calibration (Tables 3.1/3.2 "
+                                "into OUT/tables.json, seconds) | all (every preset and the "
+                                "tables into OUT/<name>, then OUT/REPORT.md)")
     r.add_argument("--out", required=True, help="output directory (resumed if it exists)")
     r.add_argument("--quick", action="store_true", help="coarse grid (minutes, not hours)")
     r.add_argument("--report-only", action="store_true",

@@ -21,6 +21,11 @@ as `presets.reproduce` writes them), so it can be re-made without re-running any
 (`write_report(DIR)`); a preset not run (yet) gets a section saying so, and results whose sweep
 differs from the preset's protocol are flagged, never silently compared.
 
+The last section is Tables 3.1/3.2 (ch. 3 calibration errors, no sweep so no preset): read from
+DIR/ch3-calibration/tables.json (grasp_nodes.experiments.calibration_tables), which
+`reproduce_all` computes when it is missing (seconds) and --report-only, like every section,
+only reads.
+
 Beside REPORT.md it writes DIR/index.html, the same report as a page a browser opens offline
 (grasp_nodes.experiments.report_html), and per preset a strip plot of the grasp forces
 (forces.png, grasp_nodes.experiments.force_plot) where its trials recorded any.
@@ -419,15 +424,150 @@ def _forces_figure(preset_dir: Path, preset: pr.Preset, loaded: dict, rel: str) 
     return f"{rel}/{FORCES_FILE}"
 
 
-# Tables 3.1/3.2 (flexure joint-angle errors) are the thesis' calibration tables; no preset of
-# `grasp reproduce` runs a calibration, so the report says where they come from instead.
-CALIBRATION_NOTE = (
-    "## Calibration tables (thesis ch. 3, Tables 3.1/3.2)\n\n"
-    "None of the presets above runs a calibration, so this report has no calibration table. "
-    "The flexure joint-angle calibrations of ch. 3 (phototransistor and embedded-fibre "
-    "sensors, first-order fits, the tables' errors) are made by `grasp calibrate-flexure "
-    "--sensor phototransistor|fibre (--recording F | --simulate N)`, which prints the tables; "
-    "a ch. 3 preset running it would put them here.\n")
+# Tables 3.1/3.2 (flexure joint-angle errors): no sweep, so not a preset; their comparison is
+# computed by experiments.calibration_tables into DIR/ch3-calibration/tables.json and only
+# read here, like every other section (this module re-makes the report from files alone).
+CALIBRATION_HEADING = "## Calibration tables (thesis ch. 3, Tables 3.1/3.2)"
+CALIBRATION_THESIS = (
+    "**Thesis.** Table 3.1 (Phototransistor Joint Sensor Performance): θx range [-4, 61], max "
+    "error 5.2°, RMS 1.7°; θy [-11, 15], 5.0°, 1.3°; θz [-2, 10], 2.0°, 0.6°. Table 3.2 "
+    "(Optical Fiber Joint Sensor Performance): θx [-24.7, 14.7], 7.0°, 2.4°; θy [-17.4, 21.8], "
+    "4.2°, 1.2°; θz [-0.7, 0.4], 0.9°, 0.28°. The thesis' θy is twist and θz lateral (our "
+    "theta_z and theta_y; x is flexion in both).")
+# why the cells that miss differ, measured in session 8 (docs/status.md "Contact detection",
+# docs/parameters.md): keyed by (sensor, loading), printed under the numbers they explain
+CALIBRATION_WHY = {
+    ("phototransistor", "string"):
+        "On the string twist reaches about a third of the thesis' [-11, 15]° (range above): "
+        "a beam of the 16 x 6 x 17 mm cavity twists as stiffly as it bends and the string's "
+        "twist lever is the pad's 6 mm. The string also makes the fit easier than "
+        "the sweeps: with one tie point the moment r x F is perpendicular to r, so the three "
+        "angles lie near a plane and twist follows from flexion and lateral.",
+    ("phototransistor", "pure_moment"):
+        "The sweeps miss Table 3.1 on lateral and twist for an optical reason (measured, "
+        "docs/status.md): the sensitivity columns d(volts)/d(lateral) and d(volts)/d(twist) "
+        "are 9-10° apart over Table 3.1's box, smallest singular value 0.42 mV/° against 4.2 "
+        "mV of noise, so one sample fixes flexion to 0.8° but lateral to 5.5° and twist to "
+        "8.8° (noise-limited SD); the thesis' first-order fit separates them only by the "
+        "loading's correlation, which independent sweeps do not have (§3.2.3: a linear fit is "
+        "\"only appropriate for deflections that are comparatively small in the secondary "
+        "axis\").",
+    ("fibre", "pure_moment"):
+        "The fibre senses flexion and twist rates at both ends; lateral is not sensed but "
+        "follows from composing them across the joint. Our combined phase draws flexion and "
+        "twist independently over their full ranges, so lateral spans several degrees against "
+        "the thesis' [-0.7, 0.4]°; the samples inside the thesis' ranges alone (above) "
+        "separate what the range adds from what the sensor misses.",
+}
+
+
+_ERR_NAME = {"max_err_deg": "max", "rms_err_deg": "RMS"}
+
+
+def _seeds_txt(values: list[float]) -> str:
+    return " / ".join(f"{v:.2f}" for v in values)
+
+
+def _verdict_txt(v: dict) -> str:
+    if not v["within"]:
+        return f"**no** ({v['ratio']:.1f}x)"
+    return f"yes ({v['ratio']:.2f}x{', < ½' if v['below_half'] else ''})"
+
+
+def _range_txt(r: list[float]) -> str:
+    return f"[{r[0]:g}, {r[1]:g}]"
+
+
+def _inside_ranges_txt(run: dict) -> str | None:
+    """For the cells over 2x: the same errors over the held-out samples inside the thesis'
+    ranges, when our loading reached beyond them (None: nothing over, or nothing beyond)."""
+    box = run.get("seeds_in_thesis_ranges") or {}
+    seeds = sorted(run["seeds"])
+    if not all(box.get(s) for s in seeds):
+        return None
+    n_box = [box[s]["n_samples"] for s in seeds]
+    if all(nb == run["seeds"][s]["n_samples"] for nb, s in zip(n_box, seeds, strict=True)):
+        return None  # every sample was inside: the same numbers
+    parts = []
+    for c in run["cells"]:
+        for k in ("max_err_deg", "rms_err_deg"):
+            if not c[k]["within"]:
+                vals = [box[s][c["axis"]][k] for s in seeds]
+                thesis = c["thesis"][k]
+                parts.append(f"{c['mode']} {_ERR_NAME[k]} {_seeds_txt(vals)}° "
+                             f"({max(vals) / thesis:.2f}x the thesis' {thesis:g}°)")
+    if not parts:
+        return None
+    n_all = run["seeds"][seeds[0]]["n_samples"]
+    counts = " / ".join(map(str, n_box))
+    return (f"On the held-out samples inside the thesis' ranges alone ({counts} of {n_all}): "
+            f"{', '.join(parts)}.")
+
+
+def calibration_section(out_dir: Path) -> str:
+    """The Tables 3.1/3.2 section from DIR/ch3-calibration/tables.json (module comment)."""
+    from grasp_nodes.experiments import calibration_tables as ct
+
+    name = ct.NAME
+    tables = ct.load_tables(out_dir / name / ct.TABLES_FILE)
+    lines = [CALIBRATION_HEADING, "", CALIBRATION_THESIS, "",
+             "**Protocol.** Seeds 1, 2, 3, fixed in advance: per seed one simulated unit "
+             "(sim_bridge.sensors.flexure_optics; the seed draws its manufacturing spread and "
+             f"noise) gets a {ct.N_SAMPLES}-sample calibration run, the thesis' first-order "
+             "fit, and a second, held-out run of the same unit the errors are measured on "
+             "(`grasp calibrate-flexure --simulate N --seed S`, the command per row below). "
+             "Ours are the three seeds' values; a cell is within 2x when the worst seed is at "
+             "most twice the thesis' (one-sided, as issue #13 states it: \"at least as well as "
+             "Table 3.1 (within 2x)\"); \"< ½\" marks a cell under half the thesis' (within "
+             "the bound: the simulated tracker is exact, the thesis' TrakSTAR is accurate to "
+             "0.5°, and the simulated joint has no viscoelastic hysteresis). Ranges are the "
+             "loading's extent, shown, not judged."]
+    if tables is None:
+        lines += ["", f"**Ours.** Not run yet (`grasp reproduce {name} --out DIR/{name}`, "
+                  "a few seconds; `grasp reproduce all` runs it too)."]
+        return "\n".join(lines) + "\n"
+    if not ct.is_current(tables):
+        lines += ["", f"**Warning:** {name}/{ct.TABLES_FILE} was computed with another "
+                  f"protocol ({tables.get('protocol')}) than this report's "
+                  f"({ct.protocol()}); it is shown, but it is not the fixed protocol."]
+    lines += ["", "**Ours** (held-out errors, seeds 1 / 2 / 3; thesis beside):", "",
+              "| table, loading | angle (thesis) | range ° thesis | range ° ours | max ° thesis "
+              "| max ° ours | max within 2x | RMS ° thesis | RMS ° ours | RMS within 2x |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    diff, why, protocols = [], [], []
+    for run in tables["runs"]:
+        label = f"{run['table']}, {run['sensor']} {run['loading'].replace('_', '-')}"
+        protocols.append(f"- {label}{' (the thesis protocol)' if run['thesis_protocol'] else ''}"
+                         f": {run['protocol']}; `{run['command']}`.")
+        for c in run["cells"]:
+            t, o = c["thesis"], c["ours"]
+            lines.append(
+                f"| {label} | {c['mode']} ({c['thesis_axis']}) | {_range_txt(t['range_deg'])} "
+                f"| {_range_txt(o['range_deg'])} | {t['max_err_deg']:g} "
+                f"| {_seeds_txt(o['max_err_deg'])} | {_verdict_txt(c['max_err_deg'])} "
+                f"| {t['rms_err_deg']:g} | {_seeds_txt(o['rms_err_deg'])} "
+                f"| {_verdict_txt(c['rms_err_deg'])} |")
+        missed = [f"{c['mode']} {_ERR_NAME[k]} {c[k]['ratio']:.1f}x" for c in run["cells"]
+                  for k in ("max_err_deg", "rms_err_deg") if not c[k]["within"]]
+        diff.append(f"{label}: {run['within']} of {run['of']} error cells within 2x"
+                    + (f" (over: {', '.join(missed)})." if missed else "."))
+        boxed = _inside_ranges_txt(run)
+        if boxed:
+            diff.append(boxed)
+        if "translation" in run:
+            tr = run["translation"]
+            diff.append(f"{label} translation across the joint: max "
+                        f"{_seeds_txt(tr['translation_max_mm'])} mm, RMS "
+                        f"{_seeds_txt(tr['translation_rms_mm'])} mm (Table 3.2 gives no "
+                        "number: Fig. 3.12 plots it).")
+        note = CALIBRATION_WHY.get((run["sensor"], run["loading"]))
+        if note:
+            why.append(f"- {label}: {note}")
+    lines += ["", "Protocols:", "", *protocols]
+    lines += ["", f"**Difference.** {' '.join(diff)}"]
+    if why:
+        lines += ["", "Why (docs/status.md \"Contact detection\", session 8):", "", *why]
+    return "\n".join(lines) + "\n"
 
 
 def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
@@ -448,7 +588,7 @@ def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
         fig = _figure(pdir, loaded, name) if pdir.exists() else None
         forces = _forces_figure(pdir, preset, loaded, name) if pdir.exists() else None
         lines.append(section(name, preset, loaded, fig, forces))
-    lines.append(CALIBRATION_NOTE)
+    lines.append(calibration_section(out))
     return "\n".join(lines)
 
 
@@ -472,7 +612,8 @@ def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = Fa
                   progress: bool = True, start_method: str = "spawn",
                   names: list[str] | None = None) -> Path:
     """Run every preset into out_dir/<preset> (each resumable: finished trials are read back
-    from their trials.jsonl, not rerun), then write out_dir/REPORT.md from the result files.
+    from their trials.jsonl, not rerun) and the calibration tables into
+    out_dir/ch3-calibration, then write out_dir/REPORT.md from the result files.
     A preset whose trials raised does not stop the others; the report marks it "not run yet"
     and SweepError names it after the report is written."""
     names = list(pr.PRESETS) if names is None else [pr.get_preset(n).name for n in names]
@@ -488,6 +629,7 @@ def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = Fa
                          start_method=start_method)
         except SweepError as exc:  # trials raised: the rest of the presets still run
             failed.append(f"{name}: {exc}")
+    _calibration_tables(out, progress)
     report = write_report(out, names)
     if failed:
         raise SweepError(f"{len(failed)} preset(s) did not finish ({'; '.join(failed)}); "
@@ -495,5 +637,19 @@ def reproduce_all(out_dir: str | os.PathLike, workers: int = 1, quick: bool = Fa
     return report
 
 
-__all__ = ["FORCES_FILE", "REPORT_FILE", "build", "in_thesis_region", "load_preset_dir",
-           "paired_direction", "region_split", "reproduce_all", "write_report"]
+def _calibration_tables(out: Path, progress: bool) -> None:
+    """DIR/ch3-calibration/tables.json, resumed like the presets: kept when it exists with
+    the fixed protocol (it is deterministic), computed (seconds) otherwise."""
+    from grasp_nodes.experiments import calibration_tables as ct
+
+    pdir = out / ct.NAME
+    if ct.is_current(ct.load_tables(pdir / ct.TABLES_FILE)):
+        return
+    if progress:
+        print(f"[tables] {ct.NAME}", file=sys.stderr, flush=True)
+    ct.write_tables(pdir)
+
+
+__all__ = ["FORCES_FILE", "REPORT_FILE", "build", "calibration_section", "in_thesis_region",
+           "load_preset_dir", "paired_direction", "region_split", "reproduce_all",
+           "write_report"]

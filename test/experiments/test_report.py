@@ -173,8 +173,19 @@ def test_reproduce_all_quick_with_the_fake_trial_resumes(tmp_path, capsys):
     logs = sorted(out.glob("*/*/trials.jsonl"))
     sizes = [p.stat().st_size for p in logs]
     assert len(logs) == sum(len(p.conditions) for p in presets.PRESETS.values())
-    assert main(argv) == 0  # resumed: nothing appended
+    # Tables 3.1/3.2: computed into ch3-calibration/tables.json, their numbers in the report
+    tables_path = out / "ch3-calibration" / "tables.json"
+    tables = json.loads(tables_path.read_text())
+    string = tables["runs"][0]
+    assert (string["sensor"], string["loading"]) == ("phototransistor", "string")
+    rms = " / ".join(f"{v:.2f}" for v in string["cells"][1]["ours"]["rms_err_deg"])
+    assert "| Table 3.1, phototransistor string | lateral (θz) | [-2, 10] | " in text
+    assert f"| 0.6 | {rms} | yes (" in text
+    assert "Table 3.1, phototransistor string: 6 of 6 error cells within 2x." in text
+    mtime = tables_path.stat().st_mtime_ns
+    assert main(argv) == 0  # resumed: nothing appended, the tables kept
     assert [p.stat().st_size for p in logs] == sizes
+    assert tables_path.stat().st_mtime_ns == mtime
     page = (out / "index.html").read_text()  # the same report as an offline page (#15)
     assert all(f"<code>{n}</code>)</h2>" in page for n in presets.PRESETS)
     (out / "REPORT.md").unlink()
