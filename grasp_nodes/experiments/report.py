@@ -474,8 +474,10 @@ def _verdict_txt(v: dict) -> str:
     return f"yes ({v['ratio']:.2f}x{', < ½' if v['below_half'] else ''})"
 
 
-def _range_txt(r: list[float]) -> str:
-    return f"[{r[0]:g}, {r[1]:g}]"
+def _range_txt(r: list[float], digits: int | None = None) -> str:
+    if digits is None:  # the thesis' as printed
+        return f"[{r[0]:g}, {r[1]:g}]"
+    return f"[{r[0]:.{digits}f}, {r[1]:.{digits}f}]"
 
 
 def _inside_ranges_txt(run: dict) -> str | None:
@@ -543,7 +545,7 @@ def calibration_section(out_dir: Path) -> str:
             t, o = c["thesis"], c["ours"]
             lines.append(
                 f"| {label} | {c['mode']} ({c['thesis_axis']}) | {_range_txt(t['range_deg'])} "
-                f"| {_range_txt(o['range_deg'])} | {t['max_err_deg']:g} "
+                f"| {_range_txt(o['range_deg'], 1)} | {t['max_err_deg']:g} "
                 f"| {_seeds_txt(o['max_err_deg'])} | {_verdict_txt(c['max_err_deg'])} "
                 f"| {t['rms_err_deg']:g} | {_seeds_txt(o['rms_err_deg'])} "
                 f"| {_verdict_txt(c['rms_err_deg'])} |")

@@ -93,7 +93,7 @@ def test_reproduce_ch3_calibration_writes_the_tables_the_report_reads(tmp_path, 
     rms = " / ".join(f"{v:.2f}" for v in string["cells"][0]["ours"]["rms_err_deg"])
     assert "| Table 3.1, phototransistor string | flexion (θx) | [-4, 61] |" in text
     assert f"| 1.7 | {rms} | yes (" in text
-    assert "| lateral (θz) | [-2, 10] | [-2, 10] | 2 | " in text
+    assert "| lateral (θz) | [-2, 10] | [-2.0, 10.0] | 2 | " in text
     assert "**no** (" in text  # the sweeps' lateral and twist
     assert "Table 3.1, phototransistor string: 6 of 6 error cells within 2x." in text
     assert "Table 3.2, fibre pure-moment: " in text and "(Table 3.2 gives no number" in text
@@ -111,7 +111,7 @@ def test_the_section_without_tables_or_with_another_protocol(tmp_path):
     (tmp_path / ct.NAME / ct.TABLES_FILE).write_text(json.dumps(tables))
     text = report.calibration_section(tmp_path)
     assert "**Warning:** ch3-calibration/tables.json was computed with another protocol" in text
-    assert "| Table 3.2, fibre pure-moment | flexion (θx) | [-24.7, 14.7] | [-1, 1] | 7 | " \
+    assert "| Table 3.2, fibre pure-moment | flexion (θx) | [-24.7, 14.7] | [-1.0, 1.0] | 7 | " \
            "6.00 | yes (0.86x) | 2.4 | 3.00 | yes (1.25x) |" in text
     (tmp_path / ct.NAME / ct.TABLES_FILE).write_text("{not json")
     with pytest.raises(ConfigError, match="cannot read"):
