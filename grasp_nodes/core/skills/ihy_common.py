@@ -86,10 +86,18 @@ def link_touching(state, sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
     return bool(state.in_contact and set(state.sources) & sources)
 
 
+def touching_links(hand: HandInfo, contacts, finger: str,
+                   sources: frozenset[str] = TRUSTED_SOURCES):
+    """(link info, contact state) of each link of `finger` touching by one of `sources`."""
+    for n, s in contacts.links.items():
+        lk = hand.link(n)
+        if lk.finger == finger and link_touching(s, sources):
+            yield lk, s
+
+
 def finger_in_contact(hand: HandInfo, contacts, finger: str, links=(0, 1),
                       sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
-    return any(link_touching(s, sources) for n, s in contacts.links.items()
-               if hand.link(n).finger == finger and hand.link(n).index in links)
+    return any(lk.index in links for lk, _ in touching_links(hand, contacts, finger, sources))
 
 
 def touching_on(sources: frozenset[str], links=None):
@@ -280,10 +288,7 @@ def _only_end_taxel_contact(hand: HandInfo, contacts, finger: str, link_index: i
     """`finger` touches, and only with the distal-most taxel of its link `link_index` (by
     taxels: the centroid at that taxel); no other link of it touches."""
     touching = False
-    for n, s in contacts.links.items():
-        lk = hand.link(n)
-        if lk.finger != finger or not link_touching(s, sources):
-            continue
+    for lk, s in touching_links(hand, contacts, finger, sources):
         if lk.index != link_index or not lk.taxel_positions_m or "tactile" not in s.sources:
             return False
         if not s.location_along_link >= max(lk.taxel_positions_m) - 1e-9:  # NaN: not at the end
@@ -625,15 +630,12 @@ def taxels_read(hand: HandInfo, contacts, finger: str,
     """(link, taxel index) of each link of `finger` touching by a trusted source: the taxel
     nearest the contact's centroid (-1 without a taxel location, e.g. by deflection)."""
     out = set()
-    for n, s in contacts.links.items():
-        lk = hand.link(n)
-        if lk.finger != finger or not link_touching(s, sources):
-            continue
+    for lk, s in touching_links(hand, contacts, finger, sources):
         loc, pos = s.location_along_link, lk.taxel_positions_m
         if pos and math.isfinite(loc):
-            out.add((n, int(np.argmin([abs(loc - x) for x in pos]))))
+            out.add((lk.name, int(np.argmin([abs(loc - x) for x in pos]))))
         else:
-            out.add((n, -1))
+            out.add((lk.name, -1))
     return out
 
 
