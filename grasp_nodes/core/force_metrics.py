@@ -41,19 +41,26 @@ class PlanarForceMonitor:
 
     def update(self, batch: SampleBatch | None) -> float:
         """Add one batch; returns the running maximum (N). Non-finite samples are dropped."""
+        self.filtered(batch)
+        return self.max_n
+
+    def filtered(self, batch: SampleBatch | None) -> np.ndarray:
+        """Add one batch; returns the filtered values it completed (N; empty while fewer than
+        `window` samples have arrived). Non-finite samples are dropped."""
         if batch is None or batch.n_samples == 0:
-            return self.max_n
+            return np.zeros(0)
         mag = planar_magnitude(batch)
         mag = mag[np.isfinite(mag)]
         self.n_samples += mag.size
         buf = np.concatenate([self._tail, mag])
+        med = np.zeros(0)
         if buf.size >= self.window:
             win = np.lib.stride_tricks.sliding_window_view(buf, self.window)
             med = np.median(win, axis=1)
             self.max_n = max(self.max_n, float(med.max()))
             self.last_filtered = float(med[-1])
         self._tail = buf[-(self.window - 1):] if self.window > 1 else np.zeros(0)
-        return self.max_n
+        return med
 
     def reset(self) -> None:
         self._tail = np.zeros(0)

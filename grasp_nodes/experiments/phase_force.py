@@ -15,10 +15,7 @@ stop of an aborted skill) go to AFTER_SKILL.
 
 from __future__ import annotations
 
-import numpy as np
-
-from grasp_nodes.core.errors import SensorError
-from grasp_nodes.core.force_metrics import MEDIAN_WINDOW, planar_magnitude
+from grasp_nodes.core.force_metrics import MEDIAN_WINDOW, PlanarForceMonitor
 from grasp_nodes.core.hand_port import ControlCmd, HandArmPort, SampleBatch, SensorBatch
 
 AFTER_SKILL = "after_skill"  # the safe stop once the skill has ended
@@ -33,26 +30,17 @@ class PhasePlanarForce:
     first run of any phase in `stops` (None: no filtered sample there)."""
 
     def __init__(self, window: int = MEDIAN_WINDOW) -> None:
-        if int(window) < 1:
-            raise SensorError(f"median window must be >= 1 sample, got {window}")
-        self.window = int(window)
-        self._tail = np.zeros(0)
+        self._filter = PlanarForceMonitor(window)  # the runner's filter, one stream
         self.segments: list[list] = []  # [phase, max N or None]
 
     def update(self, batch: SampleBatch | None, phase: str) -> None:
         if not self.segments or self.segments[-1][0] != phase:
             self.segments.append([phase, None])
-        if batch is None or batch.n_samples == 0:
-            return
-        mag = planar_magnitude(batch)
-        mag = mag[np.isfinite(mag)]
-        buf = np.concatenate([self._tail, mag])
-        if buf.size >= self.window:
-            med = np.median(np.lib.stride_tricks.sliding_window_view(buf, self.window), axis=1)
+        med = self._filter.filtered(batch)
+        if med.size:
             top = float(med.max())
             seg = self.segments[-1]
             seg[1] = top if seg[1] is None else max(seg[1], top)
-        self._tail = buf[-(self.window - 1):] if self.window > 1 else np.zeros(0)
 
     @property
     def by_phase(self) -> dict[str, float | None]:
