@@ -38,7 +38,6 @@ from grasp_nodes.core.flexure_calibration import AXES, AXIS_MODES, THESIS_TABLES
 from grasp_nodes.core.flexure_calibration_tool import (
     Recording,
     evaluate,
-    generate_calibration_run,
     report_dict,
     run_calibration,
 )
@@ -153,12 +152,9 @@ def simulate(run: Run, seed: int, n: int = N_SAMPLES) -> tuple[dict, dict | None
     same errors over the held-out samples inside the thesis' ranges (None: none are): where
     our loading reaches beyond the table's box, this says what the box alone gives."""
     # the simulated unit; only here (the report reads tables.json and never needs it)
-    from sim_bridge.sensors.flexure_optics import create_flexure_model
+    from sim_bridge.sensors.flexure_units import simulated_unit_runs
 
-    rng = np.random.default_rng(seed)
-    model = create_flexure_model(run.sensor, rng=rng)
-    fit_run = generate_calibration_run(model, n, rng, run.loading)
-    held_out = generate_calibration_run(model, n, rng, run.loading)
+    fit_run, held_out = simulated_unit_runs(run.sensor, seed, n, run.loading)
     result = run_calibration(fit_run, run.sensor, evaluation=held_out, verbose=False)
     inside = in_thesis_ranges(run.sensor, held_out.theta_xyz)
     if not inside.any():

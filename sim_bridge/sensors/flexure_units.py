@@ -106,13 +106,20 @@ class FlexureSensorBank:
         return fo.pt_expected_from_pose(params, self._geometry, R, p)
 
 
+def simulated_unit_runs(sensor_type: str, unit_seed: int, n: int = CALIBRATION_SAMPLES,
+                        loading: str = "pure_moment"):
+    """(fit run, held-out run) of the simulated unit ``unit_seed`` on the rig's ``loading``,
+    drawn as ``grasp calibrate-flexure --simulate n --seed unit_seed`` draws them."""
+    rng = np.random.default_rng(unit_seed)
+    model = create_flexure_model(sensor_type, rng=rng)
+    return (generate_calibration_run(model, n, rng, loading),
+            generate_calibration_run(model, n, rng, loading))
+
+
 def calibrate_flexure_unit(sensor_type: str, unit_seed: int, n: int = CALIBRATION_SAMPLES):
     """Simulated rig calibration of one unit (ch. 3 sweeps), as the CLI with ``--seed``:
     fit run then a held-out run of the same unit. Returns (calibration, report)."""
-    rng = np.random.default_rng(unit_seed)
-    model = create_flexure_model(sensor_type, rng=rng)
-    fit = generate_calibration_run(model, n, rng)
-    held_out = generate_calibration_run(model, n, rng)
+    fit, held_out = simulated_unit_runs(sensor_type, unit_seed, n)
     result = run_calibration(fit, sensor_type, evaluation=held_out, verbose=False)
     return result.calibration, result.report
 
