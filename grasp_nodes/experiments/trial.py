@@ -33,7 +33,7 @@ import numpy as np
 
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.errors import SkillError, SpecError
-from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
+from grasp_nodes.core.skills.base import SkillRequest, get_skill_class, json_safe
 from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
 from grasp_nodes.experiments.phase_force import PhaseForcePort, PhasePlanarForce
@@ -268,6 +268,7 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
         "object_rise_m": float(verdict["rise_m"]),
         "object_displacement_m": float(verdict["displacement_m"]), "shaken": bool(shaken),
         "state_trace": result["state_trace"], "final_contacts": result["final_contacts"],
+        "skill_extra": json_safe(result.get("extra", {})),
     }
 
 

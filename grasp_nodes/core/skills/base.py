@@ -99,13 +99,32 @@ class SkillResult:
             "reason": self.reason, "max_planar_force_n": _json_float(self.max_planar_force_n),
             "duration_s": float(self.duration_s), "final_contacts": list(self.final_contacts),
             "state_trace": [[float(t), s] for t, s in self.state_trace],
-            "extra": {k: _json_float(v) if isinstance(v, float) else v
-                      for k, v in self.extra.items()},
+            "extra": json_safe(self.extra),
         }
 
 
 def _json_float(v: float) -> float | None:
     return float(v) if v is not None and math.isfinite(v) else None
+
+
+def json_safe(value: Any) -> Any:
+    """`value` as plain JSON types: numpy scalars/arrays unwrapped, tuples as lists, mapping
+    keys as str, non-finite floats as None (a skill's `extra` nests all of these)."""
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return _json_float(float(value))
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
 
 
 SKILLS: dict[str, type[Skill]] = {}

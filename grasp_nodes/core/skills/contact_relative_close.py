@@ -22,6 +22,15 @@ skill ends `slipped` with that reason (session 8, ch5-forces x -10 / 0 mm: the f
 stopped on the 107 mm cylinder's top rim, tightened 4 mm and slid up over it while the taxels
 still read contact; the skill claimed the lift in 6 of 27 trials and the cylinder never rose).
 
+And if every finger that read contact when the tighten started has lost it at some tick of the
+tighten or the lift, the object has left the grasp: the skill ends `missed` with which finger
+broke contact when (`extra["contact_broke_at_s"]`), whatever the taxels read afterwards (session
+9, ch5-tape x -60 / y -20 mm: the 4 mm tighten squeezed the roll out sideways at 3.5 s, f1 and
+f2 then closed onto each other and read contact through the lift, and the skill claimed the
+lift; 13 of 81 cells of ch5-tape's contact-relative condition claimed success with the roll
+left on the table). A finger holding the object keeps its contact through the lift, so one
+finger that never broke contact is enough to keep the claim.
+
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
 §6.3 distal-deflection channel, which fills the flexure's blind spot.
@@ -64,6 +73,8 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
 
     def _on_close(self, batch, contacts, t):
         if self.crc.step(self.hand, contacts):
+            self.kept = self._touching(contacts)  # the object's contacts as the tighten starts
+            self.broke: dict[str, float] = {}
             self.extra["stopped"] = dict(self.crc.stopped)
             if self.crc.met:
                 self.extra["met_each_other_at_m"] = dict(self.crc.met)
@@ -72,20 +83,39 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             self.goto("settle", t)
         return self.hold_move(batch, contacts)
 
+    def _touching(self, contacts) -> set[str]:
+        return {f for f in self.hand.fingers
+                if finger_in_contact(self.hand, contacts, f, sources=self.src)}
+
+    def _track_kept(self, contacts, t: float) -> None:
+        """Drop from `kept` each finger whose contact broke since the tighten (module doc)."""
+        for f in sorted(self.kept - self._touching(contacts)):
+            self.broke[f] = round(t, 3)
+            self.kept.discard(f)
+        self.extra["contact_broke_at_s"] = dict(self.broke)
+
     def holds_nothing(self, contacts) -> str:
-        """Why the lifted hand holds nothing ("" if it may hold the object): only the preshape
-        fingers that met each other read contact (module doc)."""
+        """Why the lifted hand holds nothing ("" if it may hold the object), module doc: only
+        the preshape fingers that met each other read contact, or every finger's contact on
+        the object broke after the tighten started."""
+        touching = self._touching(contacts)
         met = self.crc.met
-        if not met:
-            return ""
-        touching = {f for f in self.hand.fingers
-                    if finger_in_contact(self.hand, contacts, f, sources=self.src)}
-        if touching - set(met):
-            return ""
-        at = ", ".join(f"{f} {s * 1000:.1f} mm" for f, s in sorted(met.items()))
-        return (f"after the lift only {sorted(touching) or 'no finger'} read contact; "
-                f"{' and '.join(sorted(met))} met each other (travel {at}): nothing held")
+        if met and not touching - set(met):
+            at = ", ".join(f"{f} {s * 1000:.1f} mm" for f, s in sorted(met.items()))
+            return (f"after the lift only {sorted(touching) or 'no finger'} read contact; "
+                    f"{' and '.join(sorted(met))} met each other (travel {at}): nothing held")
+        if self.broke and not self.kept:
+            at = ", ".join(f"{f} at {s:.2f} s" for f, s in sorted(self.broke.items()))
+            return (f"every finger's contact broke after the tighten started ({at}): the object "
+                    f"left the grasp; what {sorted(touching) or 'no finger'} read after the lift "
+                    f"is not the object")
+        return ""
 
     def _on_settle(self, batch, contacts, t):
+        self._track_kept(contacts, t)
         self.lift_after(self.p["settle_s"], batch, t)
         return self.hold_move(batch, contacts)
+
+    def _on_lift(self, batch, contacts, t):
+        self._track_kept(contacts, t)
+        return super()._on_lift(batch, contacts, t)
