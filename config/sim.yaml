@@ -36,6 +36,12 @@ arms:
     max_speed: 0.25        # m/s velocity limit (assumed)
     yaw_speed: 1.0         # rad/s (assumed)
     max_accel: 1.0         # m/s^2 of the reference trajectory (assumed)
+    stop_decel_m_s2: 1.0   # a guarded "stop" brakes the reference at this rate from its
+                           # velocity (§2.4: commands are "converted to trajectories"; §2.6:
+                           # "by the time the manipulator was able to be stopped, the applied
+                           # force rose substantially"). Assumed = max_accel: the trajectory
+                           # generator stops at the rate it starts. From 0.05 m/s: 1.25 mm,
+                           # 50 ms. Session 9 (H2, #13); was an instant freeze (0.14 mm)
     arrive_tol_m: 0.001    # §2.4
     workspace_lo: [-0.6, -0.6, 0.0, -3.14159]
     workspace_hi: [0.6, 0.6, 0.6, 3.14159]
@@ -56,6 +62,7 @@ arms:
     max_speed: 0.25
     yaw_speed: 1.0
     max_accel: 1.0
+    stop_decel_m_s2: 0.0   # ideal: a stop freezes the reference at the measured pose
     arrive_tol_m: 0.001
     workspace_lo: [-0.6, -0.6, 0.0, -3.14159]
     workspace_hi: [0.6, 0.6, 0.6, 3.14159]

@@ -8,7 +8,12 @@ disabled, real moving masses):
   gravity feed-forward (§2.4: "feedforward model of the forces on the arm ... gravity"),
   "arrived" = within 1 mm of the target (§2.4). The moving mass is several kg, so stopping
   after a contact takes time and force: manipulator inertia dominates the contact forces (§2.6).
-  z is only used for the lift (§2.4: shoulder roll lifts the object).
+  A "stop" is a trajectory-level stop: the reference keeps its direction and decelerates at
+  ``stop_decel_m_s2`` to rest (the trajectory generator cannot reverse the moving mass at
+  once; §2.6 "by the time the manipulator was able to be stopped, the applied force rose
+  substantially", §2.7 "deceleration of the arm inertia"); 0 freezes the reference at the
+  measured pose (an ideal stop). z is only used for the lift (§2.4: shoulder roll lifts the
+  object).
 * ``ideal`` — the WAM-like controller with no imperfections (tests, baselines).
 * ``baxter`` — a Cartesian arm with the imperfections of §5.4.1: series-elastic compliance
   (low servo stiffness, no integral action), backlash (a dead band in the servo error) and a
@@ -66,6 +71,7 @@ class ArmParams:
     max_speed: float = 0.25  # m/s
     yaw_speed: float = 1.0  # rad/s
     max_accel: float = 1.0  # m/s^2 of the reference trajectory
+    stop_decel_m_s2: float = 0.0  # reference deceleration of a "stop"; 0 = freeze at once
     arrive_tol_m: float = 0.001  # §2.4
     workspace_lo: np.ndarray = field(default_factory=lambda: np.array([-0.6, -0.6, 0.0, -math.pi]))
     workspace_hi: np.ndarray = field(default_factory=lambda: np.array([0.6, 0.6, 0.6, math.pi]))
@@ -92,6 +98,8 @@ class ArmParams:
         params = cls(name=name, **kw)
         if params.max_speed <= 0 or params.default_speed <= 0 or params.max_accel <= 0:
             raise ConfigError(f"arm {name}: speeds and acceleration must be > 0")
+        if not math.isfinite(params.stop_decel_m_s2) or params.stop_decel_m_s2 < 0:
+            raise ConfigError(f"arm {name}: stop_decel_m_s2 must be >= 0 (0 = ideal stop)")
         return params
 
 
@@ -243,10 +251,16 @@ class Arm:
             self.speed = min(speed, self.p.max_speed)
             self.mode = "position"
         elif cmd.mode == "stop":
-            if self.mode != "stop":  # a guarded stop: freeze the reference where the arm is
-                self._ref = self.measured_pose().tolist()
-                self._ref_vel = [0.0] * 4
-                self._goal = list(self._ref)
+            if self.mode != "stop":
+                if self.p.stop_decel_m_s2 > 0:
+                    # a trajectory-level stop: the reference brakes from its present velocity
+                    # (`_brake_reference`); yaw stops where its reference is
+                    self._ref[3] = self._goal[3] = self._ref[3]
+                    self._ref_vel[3] = 0.0
+                else:  # an ideal stop: freeze the reference where the arm is
+                    self._ref = self.measured_pose().tolist()
+                    self._ref_vel = [0.0] * 4
+                    self._goal = list(self._ref)
             self.mode = "stop"
         else:
             if self.mode != "hold":
@@ -289,6 +303,27 @@ class Arm:
             ref[3] += math.copysign(step, dyaw)
             rv[3] = math.copysign(self.p.yaw_speed, dyaw)
 
+    def _brake_reference(self, dt: float) -> None:
+        """A stop: the x, y, z reference keeps its direction and slows by `stop_decel_m_s2`
+        per second until at rest, where the goal becomes the reference (held by the PID)."""
+        rv, ref = self._ref_vel, self._ref
+        v = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+        if v <= 0.0:
+            return
+        v_new = v - self.p.stop_decel_m_s2 * dt
+        if v_new <= 0.0:  # at rest within this step: the remaining travel v^2 / (2 a)
+            scale = 0.5 * v / self.p.stop_decel_m_s2
+            for k in range(3):
+                ref[k] += rv[k] * scale
+                rv[k] = 0.0
+            self._goal[:3] = ref[:3]
+            return
+        f = v_new / v
+        for k in range(3):
+            rv[k] *= f
+            ref[k] += rv[k] * dt
+        self._goal[:3] = ref[:3]
+
     @property
     def joint_ids(self) -> list[int]:
         """pybullet ids of the x, y, z, yaw joints (the order of `pid`'s states and forces)."""
@@ -312,6 +347,8 @@ class Arm:
         qd = self._qd = [s[1] for s in states]
         if self.mode == "position":
             self._advance_reference(dt)
+        elif self.mode == "stop" and self._ref_vel[:3] != [0.0, 0.0, 0.0]:
+            self._brake_reference(dt)
         backlash = self._has_backlash
         integral, ref, ref_vel = self._integral, self._ref, self._ref_vel
         forces = []

@@ -96,3 +96,12 @@ def test_target_beyond_workspace_is_clamped_with_warning(caplog):
         assert w.arm.goal[0] == pytest.approx(w.arm.p.workspace_hi[0])
     finally:
         w.close()
+
+
+@pytest.mark.unit
+def test_stop_deceleration_is_validated():
+    """stop_decel_m_s2: 0 = ideal freeze, > 0 = braking stop; negative or non-finite refused."""
+    assert ArmParams.from_dict("w", {"stop_decel_m_s2": 0.0}).stop_decel_m_s2 == 0.0
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ConfigError):
+            ArmParams.from_dict("w", {"stop_decel_m_s2": bad})

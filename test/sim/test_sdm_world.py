@@ -119,25 +119,122 @@ def test_guarded_stop_after_contact_costs_force(world):
     assert peak > 5 * threshold_n
 
 
-def test_arm_stopping_takes_distance(world):
+def _stop_from_cruise(world, speed: float) -> tuple[float, float, float, int, float]:
+    """Cruise along +y at `speed`, command a stop; (speed at the stop, overshoot past the
+    pose where the stop was commanded, final offset from it, ticks still moving, drift over
+    the last 0.5 s)."""
     world.load_scene("sdm", "none", "fixed", seed=5, arm_start=(0.0, -0.2, 0.075, 0.0))
     target = np.array([0.0, 0.2, 0.075, 0.0])
-    for k in range(100):  # cruise at 0.1 m/s
-        world.step_control_tick(ControlCmd(k, ArmCmd("position", target, 0.1)))
+    for k in range(100):  # 1 s: at cruise speed
+        world.step_control_tick(ControlCmd(k, ArmCmd("position", target, speed)))
     y_stop = world.arm.measured_pose()[1]
     v_stop = world.arm.velocity()[1]
-    peak, still_moving = y_stop, 0
-    for k in range(100):
+    peak, still_moving, late = y_stop, 0, None
+    for k in range(150):
         b = world.step_control_tick(ControlCmd(100 + k, ArmCmd("stop")))
         peak = max(peak, b.arm_pose[1])
         still_moving += abs(b.arm_velocity[1]) > 0.01 * v_stop
-    assert v_stop > 0.09
-    overshoot = peak - y_stop
-    print(f"stop from {v_stop:.3f} m/s: overshoot {overshoot * 1e3:.2f} mm, "
-          f"moving for {still_moving} ticks")
-    assert 0.0005 < overshoot < 0.02  # inertia carries it on (§2.6) ...
-    assert still_moving >= 2  # ... for a while (>= 20 ms)
-    assert abs(world.arm.measured_pose()[1] - y_stop) < 0.001  # and the PID holds the stop
+        if k == 99:
+            late = world.arm.measured_pose()[1]
+    final = world.arm.measured_pose()[1]
+    return v_stop, peak - y_stop, final - y_stop, still_moving, final - late
+
+
+def test_arm_stopping_takes_distance(world):
+    """§2.6: "by the time the manipulator was able to be stopped, the applied force rose
+    substantially". The wam stop brakes the trajectory at stop_decel_m_s2 (config/sim.yaml):
+    from the §2.4 approach speed it runs on v^2 / (2 a) (1.25 mm at 0.05 m/s, 1 m/s^2), then
+    holds. The old stop froze the reference at once: 0.14 mm (session 9 measurement)."""
+    a = world.config.arm_params("wam").stop_decel_m_s2
+    assert a > 0
+    for speed in (0.05, 0.1):
+        v_stop, overshoot, final, still_moving, drift = _stop_from_cruise(world, speed)
+        expected = v_stop**2 / (2 * a)
+        print(f"stop from {v_stop:.3f} m/s: overshoot {overshoot * 1e3:.2f} mm "
+              f"(v^2/2a {expected * 1e3:.2f} mm), moving for {still_moving} ticks")
+        assert v_stop > 0.9 * speed
+        # inertia carries it on: the braking's v^2/2a plus the servo's lag (ideal: ~0.6 mm)
+        assert 0.7 * expected < overshoot < expected + 0.001
+        assert still_moving * world.config.control_period >= 0.7 * v_stop / a  # ... for v/a
+        assert abs(final - expected) < 0.001  # it comes to rest where the braking ends
+        assert abs(drift) < 1e-4  # and the PID holds it there
+
+
+def test_ideal_arm_stops_at_once():
+    """The ideal profile (stop_decel 0) freezes the reference: the overshoot is only the
+    servo's (~5 kg on kp 2000 N/m, kd 180 N s/m: ~0.6 mm from 0.05 m/s), and it returns."""
+    w = SimWorld(SimConfig.from_yaml(arm="ideal"))
+    try:
+        v_stop, overshoot, final, _, _ = _stop_from_cruise(w, 0.05)
+        print(f"ideal stop from {v_stop:.3f} m/s: overshoot {overshoot * 1e3:.2f} mm")
+        assert 0.0 <= overshoot < 0.001
+        assert abs(final) < 0.0005
+    finally:
+        w.close()
+
+
+def _piezo_guarded_approach(world, obj: str, speed: float, start_y: float, ticks: int):
+    """Guarded approach along +y that stops on the first piezo onset (the real detector);
+    returns (y of the first true pad contact, y where the stop was sensed, max y after it,
+    peak 20-sample-median planar F/T force in the 0.2 s after it), None where not reached."""
+    from grasp_nodes.core.contact_fusion import HandContactDetector
+    from grasp_nodes.core.skills.guarded import GuardedMove, onset_on
+    from sim_bridge.sim_port import SimHandPort
+
+    world.load_scene("sdm", obj, "fixed", seed=4, arm_start=(0.0, start_y, 0.075, 0.0))
+    port = SimHandPort(world)
+    detector = HandContactDetector(port.hand)
+    move = GuardedMove(np.array([0.0, 0.06, 0.075, 0.0]), speed, onset_on())
+    y_touch = sensed = None
+    ys, planar = [], []
+    for k in range(ticks):
+        batch = port.read()
+        port.send(ControlCmd(k, move.command(batch, detector.update(batch))))
+        port.advance()
+        y = float(world.ground_truth.arm_pose()[1])
+        ys.append(y)
+        planar.append(world.last_batch.wrench.data[:, :2])
+        if y_touch is None and max(world.ground_truth.contact_forces().values()) > 0:
+            y_touch = y
+        if sensed is None and move.status == "contact":
+            sensed = k
+        if sensed is not None and k >= sensed + 20:
+            break
+    if sensed is None:
+        return y_touch, None, None, None
+    med = np.linalg.norm(median_filter(np.vstack(planar)), axis=1)
+    return y_touch, ys[sensed], max(ys[sensed:]), float(med[10 * sensed:].max())
+
+
+def test_sensed_contact_is_followed_by_braking_travel_and_force(world):
+    """§2.6: "Contact was able to be sensed at a very low force threshold, but by the time the
+    manipulator was able to be stopped, the applied force rose substantially". Tube, 0.05 m/s,
+    stopped on the first piezo onset. Session 9 (H2) before the braking stop: 0.14 mm of travel
+    after the sensing tick and 1.4 N (the fingers bounced off); with it 1.1 mm and 3.6 N."""
+    y_touch, y_sensed, y_max, f_med = _piezo_guarded_approach(world, TUBE, 0.05, -0.12, 400)
+    assert y_sensed is not None
+    print(f"touch {y_touch * 1e3:.2f} mm, sensed {(y_sensed - y_touch) * 1e3:.2f} mm later, "
+          f"ran on {(y_max - y_sensed) * 1e3:.2f} mm, peak planar force {f_med:.1f} N (median)")
+    assert y_sensed - y_touch < 0.001  # a fast contact is sensed at once (a sharp transient)
+    assert y_max - y_sensed > 0.0007  # the arm runs on into the object ...
+    assert f_med > 2.0  # ... and pushes it: more than the fingers' impact alone (1.4 N)
+
+
+def test_piezo_misses_the_start_of_a_slow_contact(world):
+    """§2.6: the film "only measures the derivative of the force in time", so "the hand has a
+    tendency to miss slow contacts". The pad force ramps through the compliant finger (soft
+    base flexure + urethane pad contact, config/hands/sdm.yaml), and the touch transient
+    scales with the approach speed (film peak -5.8 V at 50 mm/s, -0.13 V at 1 mm/s: about the
+    SNR threshold, sensed or not by the noise). At 0.5 mm/s (session 9) the first touch is not
+    sensed: the onset came 2.3 mm / 5 s later (0.45 N on the pad); at 0.05 m/s at once."""
+    fast = _piezo_guarded_approach(world, TUBE, 0.05, -0.034, 200)
+    slow = _piezo_guarded_approach(world, TUBE, 0.0005, -0.034, 800)
+    for label, (y_touch, y_sensed, _, _) in (("fast", fast), ("slow", slow)):
+        late = None if y_sensed is None else (y_sensed - y_touch) * 1e3
+        print(f"{label}: first touch at {y_touch * 1e3:.2f} mm, sensed {late} mm later")
+    assert fast[1] is not None and fast[1] - fast[0] < 0.001
+    assert slow[0] is not None  # the slow approach did touch
+    assert slow[1] is None or slow[1] - slow[0] > 0.001
 
 
 def test_arm_arrives_within_1mm(world):
