@@ -34,6 +34,24 @@ def _ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def _diag_source(msg: DiagnosticArray) -> str:
+    """The node that published a /diagnostics array (its statuses are named 'node: ...')."""
+    return msg.status[0].name.split(":", 1)[0] if msg.status else ""
+
+
+def _after_first_clock(stamps: list[int]) -> list[int]:
+    """One node's stamps (in arrival order) from its first non-zero one on. Under sim time a
+    node's ROS time is 0 until its first /clock arrives, and the contact detector and the
+    skill executor publish /diagnostics on a wall timer from start-up, so a clean-clone run saw
+    three zero stamps ahead of the /clock ones. Those leading zeros are dropped; a zero after a
+    non-zero stamp (the clock fell back to none), or a wall-time stamp, stays (and fails the
+    caller's checks)."""
+    for i, s in enumerate(stamps):
+        if s != 0:
+            return stamps[i:]
+    return []
+
+
 @pytest.mark.parametrize("use_sim_time", ["true", "false"])
 def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_sim_time):
     graph = load_graph(GRAPH, arguments={"use_sim_time": use_sim_time})
@@ -56,10 +74,28 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
         node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, 100),
         node.create_subscription(MapSnapshot, "/map/snapshot", got["map"].append, 10),
     ]
+
+    def per_source() -> dict[str, list[int]]:
+        """Each publisher's stamps in arrival order (/diagnostics: one list per node)."""
+        out = {"/skills/state idle": [_ns(m.header.stamp) for m in got["state"]
+                                      if m.state == "idle"],
+               "/map/snapshot": [_ns(m.header.stamp) for m in got["map"]]}
+        for m in got["diag"]:
+            out.setdefault(f"/diagnostics {_diag_source(m)}", []).append(_ns(m.header.stamp))
+        return out
+
+    def enough() -> bool:
+        if not (len(got["state"]) >= 3 and len(got["map"]) >= 2 and len(got["diag"]) >= 6):
+            return False
+        # under sim time: the contact detector's and the skill executor's /diagnostics and
+        # every other stream each have stamps from after their first /clock
+        sources = per_source()
+        return not sim or (sum(k.startswith("/diagnostics") for k in sources) >= 2 and all(
+            len(_after_first_clock(v)) >= 2 for v in sources.values()))
+
     wall_start = time.time()
     try:
-        ros_probe.spin_until(lambda: len(got["state"]) >= 3 and len(got["map"]) >= 2
-                             and len(got["diag"]) >= 6, timeout=60.0)
+        ros_probe.spin_until(enough, timeout=60.0)
     finally:
         for sub in subs:
             node.destroy_subscription(sub)
@@ -81,21 +117,27 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
     assert len(stamps & clock) >= len(stamps) - 1  # only the tick from before the probe
 
     # the nodes' own clocks: /clock time with use_sim_time, wall time without
-    idle = [_ns(m.header.stamp) for m in got["state"] if m.state == "idle"]
-    diag = [_ns(m.header.stamp) for m in got["diag"]]  # contact detector + skill executor
-    maps = [_ns(m.header.stamp) for m in got["map"]]
-    assert idle and diag and maps
+    sources = per_source()  # /skills/state idle, /diagnostics per node, /map/snapshot
+    assert all(sources.values()), {k: len(v) for k, v in sources.items()}
+    assert sum(k.startswith("/diagnostics") for k in sources) >= 2, sorted(sources)  # CD + SE
     # the map is in a frame of the TF tree: its root, world (#14 part 3)
     assert {m.header.frame_id for m in got["map"]} == {"world"}
-    for name, stamps in (("/skills/state idle", idle), ("/diagnostics", diag),
-                         ("/map/snapshot", maps)):
+    kept: dict[str, list[int]] = {}  # per topic, both nodes' /diagnostics together
+    for name, stamps in sources.items():
         if sim:
-            # a node's ROS time under sim time is the last /clock it received: every stamp
-            # is a /clock value the probe saw, or one from before the probe subscribed
+            # a node's ROS time under sim time is the last /clock it received (0 before the
+            # first): from its first /clock on, every stamp is a /clock value the probe saw,
+            # or one from before the probe subscribed
+            stamps = _after_first_clock(stamps)
+            assert stamps, name
+            # one node's clock never falls back (to 0, no /clock, or an older /clock)
+            assert stamps == sorted(stamps), (name, stamps)
             assert all(s in clock or s < min(clock) for s in stamps), (name, stamps[:5])
-            assert sum(s in clock for s in stamps) >= len(stamps) - 2, name
+            kept.setdefault(name.split(" ", 1)[0], []).extend(stamps)
         else:
             assert all(wall_start - 5 <= s / 1e9 <= wall_end + 1 for s in stamps), name
+    for topic, stamps in kept.items():  # at most two /clock values from before the probe's
+        assert sum(s in clock for s in stamps) >= len(stamps) - 2, (topic, stamps[:5])
 
 
 def test_a_stalled_simulator_is_reported_with_use_sim_time(start_graph, ros_probe):

@@ -43,6 +43,23 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def call_when_served(url: str, name: str, payload: bytes, timeout_s: float = 30.0,
+                     discovery_s: float = 30.0) -> tuple[str, object]:
+    """`call_service` once the bridge can reach the ROS service. The bridge advertises a
+    service as soon as the ROS graph lists it, and its client matches the server a moment
+    later; a call in between is refused before it is sent on ("... is not being served",
+    seen in a clean-clone CI run), so it changes nothing. That refusal is retried for
+    `discovery_s` (discovery, like the launcher's readiness wait); any other answer, and
+    the refusal after `discovery_s`, is returned as it came."""
+    deadline = time.monotonic() + discovery_s
+    while True:
+        kind, body = call_service(url, name, payload, timeout_s=timeout_s)
+        if kind != "failure" or "is not being served" not in str(body) \
+                or time.monotonic() > deadline:
+            return kind, body
+        time.sleep(0.5)
+
+
 def viz_node(port: int) -> NodeSpec:
     return NodeSpec("viz_bridge", "grasp_nodes.nodes.viz_bridge_node:main",
                     parameters={"port": port}, required=True)
@@ -103,8 +120,8 @@ def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(start_graph
     assert run["request"]["schemaEncoding"] == "ros2msg"
     assert "timeout_s" in run["request"]["schema"]
     assert "/skills/scene_change" not in got.services  # the simulator's handshake, not offered
-    kind, body = call_service(f"ws://127.0.0.1:{port}", "/skills/cancel",
-                              serialize_message(Trigger.Request()))
+    kind, body = call_when_served(f"ws://127.0.0.1:{port}", "/skills/cancel",
+                                  serialize_message(Trigger.Request()))
     assert kind == "response", body
     answer = deserialize_message(body, Trigger.Response)
     assert isinstance(answer.success, bool) and answer.message, answer
@@ -186,6 +203,13 @@ def test_a_skill_called_through_foxglove_runs_through_a_viewer_dropping_out(star
     running.wait_ready(240)
     time.sleep(2.0)
     url = f"ws://127.0.0.1:{port}"
+    # the bridge reaches /skills/surface_grasp (a request the executor refuses, timeout_s < 0,
+    # runs nothing) before the real call, so the viewer below drops out mid-skill, not while
+    # the bridge's client is still matching the service
+    kind, body = call_when_served(url, "/skills/surface_grasp",
+                                  serialize_message(RunSkill.Request(timeout_s=-1.0)))
+    assert kind == "response", body
+    assert not deserialize_message(body, RunSkill.Response).accepted
     answer: dict = {}
 
     def run_skill() -> None:
