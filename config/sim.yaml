@@ -19,6 +19,19 @@ sim:
   encoder_bits: 14         # §6.3
   taxel_rate_hz: 100.0     # design.md (barometer taxels, §5.3)
 
+fixed_mount:               # sim_bridge.objects.FixedMount (§2.4: objects "mounted to the force
+                           # sensor mount via a square peg ... yet could be lifted up out")
+  source: >-
+    §2.4 gives the peg's purpose, not its size. mount "fixed" = the peg (planar position and yaw
+    held; measured: a 200 N push moves the tube by 3 um); "seated" = the same F/T plate without
+    the peg, the "unfixed object" of §2.4 that a push dislodges once it beats friction or tips
+    it (measured session 9: tube 0.31 N, block 0.78 N at mid-height).
+  peg_depth_m: 0.02        # assumed: the thesis gives no depth of the square peg
+  plate_mu: 0.5            # assumed = the table's (objects.TABLE_MU): no plate material given
+  dislodged_m: 0.002       # assumed: "moved" = 2 mm in the plane (above the soft contacts'
+                           # creep, below the 10 mm grid step of §2.4)
+  dislodged_rad: 0.05      # assumed: or tilted ~3 deg
+
 arms:
   wam:
     source: >-

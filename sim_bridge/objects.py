@@ -4,8 +4,9 @@ Specs (the grammar, the catalog config/objects.yaml, the object frame) are
 `sim_bridge.object_spec`; this module re-exports its names (`parse_object_spec`,
 `load_object_catalog`, `ObjectSpec`, ...) for its callers.
 
-`spawn_object(client, spec, "free" | "fixed", rng)` builds the body; "fixed" holds the object in
-a `FixedMount` (§2.4 square peg on a 6-axis F/T sensor, see `sim_bridge.fixed_mount`).
+`spawn_object(client, spec, "free" | "fixed" | "seated", rng)` builds the body; "fixed" holds the
+object in a `FixedMount` (§2.4 square peg on a 6-axis F/T sensor); "seated" stands it on the
+same sensor plate without the peg (held by weight and friction only: it can be dislodged).
 Mesh collision: pybullet turns a mesh into its convex hull for a body with mass. The mounted
 object has mass (it stands on the sensor plate) but the peg holds it, so a non-convex mesh on
 the fixed mount collides as its triangle mesh (GEOM_FORCE_CONCAVE_TRIMESH: hollows and notches
@@ -16,6 +17,7 @@ keeps the convex hull, the shape Bullet simulates reliably for a moving body.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -52,6 +54,7 @@ __all__ = [  # with the spec names re-exported from sim_bridge.object_spec
     "DEFAULT_MASS",
     "DEFAULT_MU",
     "DEFAULT_RGBA",
+    "MOUNTS",
     "MOUNT_PLATE_HALF",
     "MOUNT_PLATE_MASS",
     "PART_DIMS",
@@ -235,19 +238,25 @@ def _solid_inertia(spec: ObjectSpec) -> list[float]:
     return solid_inertia_diagonal(spec)
 
 
+MOUNTS = ("free", "fixed", "seated")
+
+
 def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
                  rng: np.random.Generator | None = None) -> SimObject:
-    """Create `spec` in the world: "free" resting on the table, or "fixed" in a FixedMount.
+    """Create `spec` in the world: "free" resting on the table, "fixed" in a FixedMount (the
+    §2.4 square peg), or "seated": on the same F/T plate without the peg, held only by its
+    weight and friction (§2.4's "unfixed object", which a push can dislodge).
 
     rng seeds the mount's F/T sensor noise (unused for free objects).
     """
-    if mount not in ("free", "fixed"):
-        raise SpecError(f"mount {mount!r} must be 'free' or 'fixed'")
+    if mount not in MOUNTS:
+        raise SpecError(f"mount {mount!r} must be one of {', '.join(MOUNTS)}")
     kw = {"physicsClientId": client}
     table = make_table(client)
     x, y, z, yaw = spec.pose
     if z is None:
         z = -spec.z_extent()[0]  # lowest point on the table top (z = 0)
+    # a mesh held by the peg keeps its hollows; a seated one can move: its convex hull
     concave = mount == "fixed" and spec.shape == "mesh" and not _mesh_is_convex(spec)
     col, vis = _collision_and_visual(client, spec, concave)
     body = p.createMultiBody(spec.mass, col, vis, basePosition=[x, y, z],
@@ -259,18 +268,40 @@ def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
     p.changeDynamics(body, -1, lateralFriction=spec.mu,
                      rollingFriction=ROLLING_RESISTANCE_M / TABLE_MU, **kw)
     obj = SimObject(client, spec, body)
-    if mount == "fixed":
+    if mount in ("fixed", "seated"):
         obj.mount = FixedMount(client, body, table_id=table, rng=rng,
-                               bottom_local_z=spec.z_extent()[0])
+                               bottom_local_z=spec.z_extent()[0], peg=mount == "fixed")
     return obj
 
 
 # ----------------------------------------------------------------------------- fixed mount
 
-PEG_DEPTH_M = 0.02  # assumed: the thesis gives no depth of the square peg (§2.4)
+def _mount_config() -> dict:
+    """The `fixed_mount` section of config/sim.yaml (numbers and their sources there)."""
+    import yaml  # the mount's numbers only; read once at import
+
+    from grasp_nodes.core.config_files import CONFIG_DIR
+
+    path = CONFIG_DIR / "sim.yaml"
+    data = yaml.safe_load(path.read_text()) if path.exists() else {}
+    section = dict((data or {}).get("fixed_mount") or {})
+    section.pop("source", None)
+    known = {"peg_depth_m", "plate_mu", "dislodged_m", "dislodged_rad"}
+    if set(section) - known:
+        raise SpecError(f"{path}: unknown fixed_mount keys {sorted(set(section) - known)}")
+    return {k: positive(k, float(v), "fixed_mount") for k, v in section.items()}
+
+
+_MOUNT = _mount_config()
+PEG_DEPTH_M = _MOUNT.get("peg_depth_m", 0.02)  # config/sim.yaml fixed_mount
 MOUNT_PLATE_HALF = (0.04, 0.04, 0.005)  # m, the sensor's tool plate the object stands on
 MOUNT_PLATE_MASS = 0.1  # kg; tared out with the object's weight
 PEG_MAX_FORCE_N = 1.0e4  # the peg is rigid: far above any grasp force
+# Seated (no peg), config/sim.yaml fixed_mount: the plate's friction, and "dislodged" = the
+# object's origin moved this far in the plane from its rest pose or tilted this much
+PLATE_MU = _MOUNT.get("plate_mu", TABLE_MU)
+DISLODGED_M = _MOUNT.get("dislodged_m", 0.002)
+DISLODGED_RAD = _MOUNT.get("dislodged_rad", 0.05)
 
 
 class FixedMount:
@@ -285,6 +316,13 @@ class FixedMount:
     real sensor. When the object's bottom rises more than `peg_depth_m` the peg is out: the
     constraint is removed and the object is free.
 
+    ``peg=False`` ("seated"): the same plate and sensor without the peg. The object stands on
+    the plate held by its weight and the plate friction only, so a planar push beyond what
+    friction and its footprint resist (about mu m g sliding, m g b / h tipping: §2.4's "force
+    required to overcome friction and displace it") slides or tips it. Once it has moved
+    `DISLODGED_M` (or tilted `DISLODGED_RAD`) it is `dislodged()`, and from then on it also
+    stands on the table (the collision with the table is turned back on), off the sensor.
+
     Reading (`read_wrench`): [fx, fy, fz, tx, ty, tz], the load the object puts on the mount
     (push the object towards +x -> fx > 0), in the mount frame (origin at the plate's top
     centre under the object, axes = the object's yaw at spawn, z up), minus the static weight of
@@ -294,7 +332,7 @@ class FixedMount:
     def __init__(self, client: int, object_id: int, table_id: int | None = None,
                  sensor: ForceTorqueSensorModel | None = None,
                  rng: np.random.Generator | None = None, peg_depth_m: float = PEG_DEPTH_M,
-                 bottom_local_z: float | None = None):
+                 bottom_local_z: float | None = None, peg: bool = True):
         self.client = client
         self.object_id = object_id
         self.table_id = table_id
@@ -311,10 +349,18 @@ class FixedMount:
         self.yaw = yaw
         self._rot = rpy_matrix((0.0, 0.0, yaw))
         self.body_id = self._build_sensor_body()
-        self._peg = p.createConstraint(
-            self.body_id, 0, object_id, -1, p.JOINT_PRISMATIC, [0, 0, 1],
-            [0, 0, 0], [0, 0, self._bottom_local], **kw)
-        p.changeConstraint(self._peg, maxForce=PEG_MAX_FORCE_N, **kw)
+        self.peg = bool(peg)
+        self._peg: int | None = None
+        if self.peg:
+            self._peg = p.createConstraint(
+                self.body_id, 0, object_id, -1, p.JOINT_PRISMATIC, [0, 0, 1],
+                [0, 0, 0], [0, 0, self._bottom_local], **kw)
+            p.changeConstraint(self._peg, maxForce=PEG_MAX_FORCE_N, **kw)
+        else:
+            p.changeDynamics(self.body_id, 0, lateralFriction=PLATE_MU, **kw)
+        self._rest_pos = np.array(pos)
+        self._rest_quat = quat
+        self._dislodged = False
         if table_id is not None:  # the mount stands in a hole in the table
             p.setCollisionFilterPair(object_id, table_id, -1, -1, 0, **kw)
             for link in (-1, 0):
@@ -373,16 +419,36 @@ class FixedMount:
         return -np.asarray(reactions, dtype=float).reshape(-1, 6) - self._tare
 
     def update(self) -> None:
-        """Release the peg once the object is lifted past it (call after each physics step)."""
+        """Release the peg once the object is lifted past it; a seated object that has been
+        pushed off its rest pose is dislodged (call after each physics step)."""
         if self._lifted:
             return
-        z = p.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)[0][2]
-        if z + self._bottom_local - self._rest_bottom_z > self.peg_depth_m:
-            p.removeConstraint(self._peg, physicsClientId=self.client)
-            if self.table_id is not None:
-                p.setCollisionFilterPair(self.object_id, self.table_id, -1, -1, 1,
-                                         physicsClientId=self.client)
+        kw = {"physicsClientId": self.client}
+        pos, quat = p.getBasePositionAndOrientation(self.object_id, **kw)
+        if pos[2] + self._bottom_local - self._rest_bottom_z > self.peg_depth_m:
+            if self._peg is not None:
+                p.removeConstraint(self._peg, **kw)
+                self._peg = None
+            self._table_collision_on()
             self._lifted = True
+            return
+        if not self.peg and not self._dislodged:
+            moved = math.hypot(pos[0] - self._rest_pos[0], pos[1] - self._rest_pos[1])
+            tilt = p.getDifferenceQuaternion(self._rest_quat, quat, **kw)
+            angle = 2.0 * math.acos(min(1.0, abs(tilt[3])))
+            if moved > DISLODGED_M or angle > DISLODGED_RAD:
+                self._dislodged = True
+                self._table_collision_on()
+
+    def _table_collision_on(self) -> None:
+        if self.table_id is not None:
+            p.setCollisionFilterPair(self.object_id, self.table_id, -1, -1, 1,
+                                     physicsClientId=self.client)
+
+    def dislodged(self) -> bool:
+        """A seated object pushed off its rest pose (never for the peg: it holds)."""
+        self.update()
+        return self._dislodged
 
     def read_wrench(self) -> np.ndarray:
         """One 1 kHz F/T sample (6,) [fx, fy, fz, tx, ty, tz] N, N*m, mount frame, tared."""
@@ -395,7 +461,8 @@ class FixedMount:
 
     def remove(self) -> None:
         kw = {"physicsClientId": self.client}
-        if not self._lifted:
+        if self._peg is not None:
             p.removeConstraint(self._peg, **kw)
-            self._lifted = True
+            self._peg = None
+        self._lifted = True
         p.removeBody(self.body_id, **kw)

@@ -161,3 +161,68 @@ def test_pressing_down_loads_the_sensor(client):
     filt = _run(client, obj, 100, force=(0, 0, -4.0))
     assert filt[-50:, 2].mean() == pytest.approx(-4.0, abs=0.1)
     assert not obj.mount.lifted_out()
+
+
+def _push_until_let_go(client, obj, rate_n_s: float, f_max: float, height: float = 0.0):
+    """Ramp a +y world push at the object's origin (+ `height`) at `rate_n_s` up to `f_max`;
+    return (push when the object let go (moved 2 mm or dislodged) or None, the F/T y reading
+    (20-sample median) just before, the object's planar displacement at the end)."""
+    import pybullet as pb
+
+    _run(client, obj, 200)  # settle
+    start = obj.pose()
+    reads = []
+    for k in range(int(f_max / rate_n_s * 1000)):
+        f = rate_n_s * k / 1000
+        x, y, z = pb.getBasePositionAndOrientation(obj.body_id, physicsClientId=client)[0]
+        pb.applyExternalForce(obj.body_id, -1, [0.0, f, 0.0], [x, y, z + height],
+                              pb.WORLD_FRAME, physicsClientId=client)
+        pb.stepSimulation(physicsClientId=client)
+        moved = float(np.hypot(*(obj.pose()[:2] - start[:2])))
+        if moved > 0.002 or obj.mount.dislodged():
+            return f, float(median_filter(np.array(reads))[-1, 1]), moved
+        reads.append(obj.mount.read_wrench())
+    return None, float(median_filter(np.array(reads))[-1, 1]), moved
+
+
+@pytest.mark.integration
+def test_the_peg_holds_any_grasp_force(client):
+    """§2.4: the square peg fixes the object's planar position: a 200 N push (twice the
+    feed-forward maxima of ch. 2) at the hand's height moves it by micrometres."""
+    obj = _spawn(client, "pvc_tube")
+    let_go, f_ft, moved = _push_until_let_go(client, obj, 100.0, 200.0)
+    assert let_go is None and moved < 1e-4
+    assert f_ft == pytest.approx(200.0, rel=0.01)  # all of it on the sensor
+    assert not obj.mount.dislodged()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(("spec", "height"), [
+    ("pvc_tube", 0.0),  # at mid-height: slides at the plate friction
+    ("box:x=0.089,y=0.038,z=0.15,mass=0.28", 0.0),  # §2.4 block, pushed on its wide face
+    ("pvc_tube", 0.06),  # high up: tips over its base edge first
+])
+def test_a_seated_object_is_dislodged_by_the_force_friction_and_footprint_allow(
+        client, spec, height):
+    """§2.4: an unfixed object moves once the push beats "the force required to overcome
+    friction and displace it": mu m g to slide (pybullet's pair mu = mu_obj x mu_plate), or
+    m g b / h to tip over the base edge at half-depth b, push height h. Measured (session 9,
+    0.25 N/s ramp): tube 0.31 N (mu m g 0.27), block 0.78 N (0.69), tube pushed 13.5 cm up
+    0.22 N (tipping 0.19 N). The peg (above) holds 200 N."""
+    from sim_bridge.objects import PLATE_MU, parse_object_spec, spawn_object
+
+    s = parse_object_spec(spec)
+    obj = spawn_object(client, s, "seated", np.random.default_rng(3))
+    slide = s.mu * PLATE_MU * s.mass * G
+    z_push = -s.z_extent()[0] + height  # object origin at mid-height
+    dims = s.dims_dict
+    half_depth = dims["y"] / 2 if s.shape == "box" else dims["r"]
+    tip = s.mass * G * half_depth / z_push
+    expected = min(slide, tip)
+    let_go, f_ft, _ = _push_until_let_go(client, obj, 0.25, 4 * expected, height)
+    print(f"{spec} pushed {height * 100:.0f} cm above its centre: let go at {let_go} N "
+          f"(slide {slide:.2f} N, tip {tip:.2f} N); F/T y before it {f_ft:.2f} N")
+    assert let_go is not None
+    assert 0.9 * expected < let_go < 1.4 * expected
+    assert f_ft == pytest.approx(let_go, abs=0.15)  # the sensor saw the push it held
+    assert obj.mount.dislodged()
