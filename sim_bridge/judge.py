@@ -9,6 +9,15 @@ Success as the thesis means it:
   dropping the object": the judge shakes the arm for 3 s, then checks the object is still in
   the hand.
 
+What holds a success (recorded, never judged on): `holding_links`, the hand links pressing on the
+object when the judgement is made, and `across_palm`, whether they come from both sides of
+the palm (the hand's preshape fingers and the fingers opposing them, the thumb; None where the
+hand names no sides). In the spherical fingertip grasp of §5.4.3 a hold by one side only is
+the "edge pinch" (Fig. 5.9 b, d: the roll's rim pinched between the two preshape fingers),
+and §5.4.3 compares the controllers on the primary grasp ("The admissible offset in the
+primary grasp was larger than both open loop cases"). In the pinch preshape (§6.3.2) the two
+preshape fingers holding alone is the template grasp.
+
 Failure classes: "missed" (the object was never touched / not lifted and undisturbed),
 "pushed_away" (not lifted; the object was displaced — free objects — beyond `PUSH_TOL_M`),
 "slipped" (lifted at some point but no longer held, or lifted less than the hand),
@@ -39,10 +48,30 @@ class Judgement:
     reason: str
     rise_m: float
     displacement_m: float
+    holding_links: tuple[str, ...] = ()
+    across_palm: bool | None = None
 
     def as_dict(self) -> dict:
         return {"success": self.success, "outcome": self.outcome, "reason": self.reason,
-                "rise_m": float(self.rise_m), "displacement_m": float(self.displacement_m)}
+                "rise_m": float(self.rise_m), "displacement_m": float(self.displacement_m),
+                "holding_links": list(self.holding_links), "across_palm": self.across_palm}
+
+
+def grasp_sides(info) -> tuple[frozenset[str], frozenset[str]] | None:
+    """The two sides of a hand's grasp: its preshape fingers and the others (None: the hand
+    description names no preshape fingers)."""
+    pair = frozenset(info.params.get("preshape_fingers", ()))
+    others = frozenset(info.fingers) - pair
+    return (pair, others) if pair and others else None
+
+
+def holds_across_palm(info, links: tuple[str, ...]) -> bool | None:
+    """Links from both sides of the grasp press on the object (module doc)."""
+    sides = grasp_sides(info)
+    if sides is None:
+        return None
+    fingers = {lk.finger for lk in info.links if lk.name in links}
+    return all(fingers & side for side in sides)
 
 
 class TrialJudge:
@@ -78,6 +107,13 @@ class TrialJudge:
         return float(np.hypot(*(pose[:2] - self.start_pose[:2])))
 
     def judge(self, skill_outcome: str = "success") -> Judgement:
+        j = self._judge(skill_outcome)
+        info = self.world.hand.info()
+        j.holding_links = tuple(n for n, f in self.gt.contact_forces().items() if f > 0)
+        j.across_palm = holds_across_palm(info, j.holding_links) if j.holding_links else None
+        return j
+
+    def _judge(self, skill_outcome: str) -> Judgement:
         rise, disp = self.gt.object_rise_m(), self.displacement()
         held = self.gt.object_held(MIN_RISE_M)
         if held:

@@ -75,7 +75,8 @@ class Preset:
     # what the text does not give and how it was derived, and from what
     derived: str = ""
     # the thesis' direction of effect: (better, worse, metric) with metric "success" (higher
-    # success rate) or "force" (lower disturbance force); tested pair by pair in REPORT.md
+    # success rate), "primary_success" (the same without edge pinches, cells_of) or "force"
+    # (lower disturbance force); tested pair by pair in REPORT.md
     direction: tuple[tuple[str, str, str], ...] = ()
     # the trial field a force is measured by (the "force" directions, the force medians and the
     # force plot): max_planar_force_n (the whole skill, lift included) or
@@ -218,7 +219,11 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
                 "±80 mm in x and y at 20 mm (the preset's grid since session 1, set before any "
                 "tape result), and REPORT.md says whether a success lies on the grid's outer "
                 "ring (edge not discovered). Each offset ran once in the thesis; here 3 seeds.",
-        direction=(("compliant contact-relative", "stiff open-loop", "success"),
+        # the thesis compares the controllers on "the primary grasp" (edge pinches apart,
+        # sim_bridge.judge); total success kept beside it (session 9, docs/parameters.md)
+        direction=(("compliant contact-relative", "stiff open-loop", "primary_success"),
+                   ("compliant contact-relative", "compliant open-loop", "primary_success"),
+                   ("compliant contact-relative", "stiff open-loop", "success"),
                    ("stiff open-loop", "compliant open-loop", "success"))),
     Preset("ch5-forces", "§5.4.4, Fig. 5.10", "disturbance force on the 107 mm cylinder", (
         Condition("PD servo", "open_loop_close", "ihy", "cylinder_107",

@@ -173,9 +173,10 @@ def paired_direction(better: dict, worse: dict, metric: str,
                      force_key: str = WHOLE_TRIAL_FORCE) -> dict:
     """Does `better` beat `worse` (results dicts) on the cells both ran (same offset)? A cell
     is one unit whatever its seed count (module doc). metric "success": exact McNemar on the
-    discordant cells (a cell's success: the majority of its seeds); "force": Wilcoxon
-    signed-rank on the paired cell forces (the median of a cell's seeds' `force_key`; lower is
-    better). n counts cells, n_trials the trials in them."""
+    discordant cells (a cell's success: the majority of its seeds); "primary_success": the
+    same on cells_of's primary_success (no edge pinches; n = 0 when a trial lacks it);
+    "force": Wilcoxon signed-rank on the paired cell forces (the median of a cell's seeds'
+    `force_key`; lower is better). n counts cells, n_trials the trials in them."""
     from scipy.stats import wilcoxon  # scipy.stats: ~0.3 s of import, only for the statistics
 
     # generality pulls the sampler (trimesh)
@@ -184,16 +185,19 @@ def paired_direction(better: dict, worse: dict, metric: str,
     a = cells_of(better["trials"], force_key)
     b = cells_of(worse["trials"], force_key)
     common = sorted(set(a) & set(b))
-    if metric == "success":
-        only_a = sum(a[k]["success"] and not b[k]["success"] for k in common)
-        only_b = sum(b[k]["success"] and not a[k]["success"] for k in common)
+    if metric in ("success", "primary_success"):
+        if any(c[k][metric] is None for c in (a, b) for k in common):
+            common = []  # trials recorded before the judge said what holds (rerun the preset)
+        only_a = sum(a[k][metric] and not b[k][metric] for k in common)
+        only_b = sum(b[k][metric] and not a[k][metric] for k in common)
         p = mcnemar_p(only_a, only_b)
         return {"metric": metric, "n": len(common),
                 "n_trials": sum(a[k]["n"] + b[k]["n"] for k in common),
                 "only_better": only_a, "only_worse": only_b, "p": p,
                 "sign_ok": only_a > only_b, "holds": only_a > only_b and p < ALPHA}
     if metric != "force":
-        raise ConfigError(f"unknown direction metric {metric!r} (success, force)")
+        raise ConfigError(f"unknown direction metric {metric!r} (success, primary_success, "
+                          "force)")
     pairs = [(a[k]["force"], b[k]["force"]) for k in common]
     pairs = [(fa, fb) for fa, fb in pairs if fa is not None and fb is not None]
     d = np.array([fb - fa for fa, fb in pairs])  # > 0: `better` exerted less
@@ -211,8 +215,14 @@ def paired_direction(better: dict, worse: dict, metric: str,
 def _direction_txt(better: str, worse: str, r: dict) -> str:
     verdict = ("holds at 95 %" if r["holds"] else
                "right sign, not significant at 95 %" if r["sign_ok"] else "does not hold")
-    if r["metric"] == "success":
-        return (f"{better} > {worse} (success, {r['n']} paired cells of {r['n_trials']} "
+    if r["metric"] == "primary_success" and r["n"] == 0:
+        return (f"{better} > {worse} (primary grasps): not tested, the trials were recorded "
+                "before the judge recorded what holds the object: rerun the preset")
+    if r["metric"] in ("success", "primary_success"):
+        what = ("success" if r["metric"] == "success" else
+                "success in the primary grasp: held across the palm, edge pinches "
+                "counted as failures")
+        return (f"{better} > {worse} ({what}, {r['n']} paired cells of {r['n_trials']} "
                 f"trials: only {better} {r['only_better']}, only {worse} {r['only_worse']}, "
                 f"McNemar p = {r['p']:.3g}): {verdict}")
     what = pr.measure_text(r["force_key"])

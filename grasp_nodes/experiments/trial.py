@@ -268,6 +268,8 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
         "object_rise_m": float(verdict["rise_m"]),
         "object_displacement_m": float(verdict["displacement_m"]), "shaken": bool(shaken),
         "state_trace": result["state_trace"], "final_contacts": result["final_contacts"],
+        "holding_links": verdict.get("holding_links", []),
+        "across_palm": verdict.get("across_palm"),
         "skill_extra": json_safe(result.get("extra", {})),
     }
 

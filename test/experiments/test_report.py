@@ -283,3 +283,28 @@ def test_report_only_with_presets_missing_or_partly_there(tmp_path):
     tape = _section((tmp_path / "REPORT.md").read_text(), "ch5-tape")
     assert "compliant contact-relative > stiff open-loop (success, 81 paired cells of 486 " \
            "trials" in tape
+
+
+@pytest.mark.unit
+def test_primary_success_counts_edge_pinches_as_failures():
+    """§5.4.3 compares the controllers on the primary grasp: a success held by the fingers of
+    one side only (the judge's across_palm False, an edge pinch) is no primary success. B
+    holds 6 cells, 5 of them by an edge pinch; A holds 3, each across the palm: by success B
+    leads 0 vs 3, in the primary grasp A leads 2 vs 0. Trials recorded without `across_palm`
+    leave it untested."""
+    def run(cells):
+        trials = [{"offset": [x, 0.0, 0.0], "repeat": 0, "seed": 1, "success": held,
+                   "across_palm": opposed, "max_planar_force_n": 1.0} for x, held, opposed in cells]
+        return {"trials": trials}
+    xs = [0.01 * i for i in range(6)]
+    a = run([(x, i < 3, True if i < 3 else None) for i, x in enumerate(xs)])
+    b = run([(x, True, i == 0) for i, x in enumerate(xs)])
+    r = report.paired_direction(a, b, "success")
+    assert (r["only_better"], r["only_worse"]) == (0, 3) and not r["sign_ok"]
+    r = report.paired_direction(a, b, "primary_success")
+    assert (r["n"], r["only_better"], r["only_worse"]) == (6, 2, 0) and r["sign_ok"]
+    for t in b["trials"]:
+        del t["across_palm"]
+    r = report.paired_direction(a, b, "primary_success")
+    assert r["n"] == 0 and not r["sign_ok"]
+    assert "not tested" in report._direction_txt("a", "b", r)
