@@ -21,6 +21,10 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
   and the same force per skill state (``planar_force_by_state_n``) and before the lift
   (``max_planar_force_before_lift_n``: §5.4.4's "during this process", the close;
   grasp_nodes.experiments.phase_force). Records made elsewhere (the ROS path) carry None there.
+* What held a success, from the judge (ground truth, never fed back): ``holding_links`` and
+  ``across_palm`` (fingers of both sides of the palm; False: an edge pinch by one side,
+  sim_bridge.judge). ``skill_extra``: what the skill itself recorded (its stops, the lift's
+  slide, contact losses; JSON-safe). The ROS path's records carry [] / None there.
 """
 
 from __future__ import annotations
