@@ -261,22 +261,57 @@ def _sdf_scalar(kind, row, dims, x0, x1, x2):  # pragma: no cover - compiled
     return np.sqrt(out) + min(qm, 0.0)
 
 
-def classify_one(kinds, table, dims, x0, x1, x2, h, slack):  # pragma: no cover - compiled
-    """One cell (centre x, half edge h): the decisions of `_classify_numpy` as
-    (inside, touches, unsure); unsure = some distance fell within `slack` of its threshold."""
+ALL_LINKS = -1  # link mask of every link (bit k = link k; links from 63 on are always tested)
+CHILD_MARGIN = 4.0  # in units of the slack: a link this far beyond a cell is beyond its children
+
+
+def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask
+                    ):  # pragma: no cover - compiled
+    """One cell (centre x, half edge h) against the links in `mask`: (inside, touches, unsure,
+    child mask); unsure = some distance fell within `slack` of its threshold.
+
+    The decisions are those of `_classify_numpy` provided every link left out of `mask` lies
+    beyond the cell by more than its circumradius plus the slack. The child mask drops the
+    links lying beyond this cell by its circumradius plus `CHILD_MARGIN` slacks (by their
+    bounding box or their distance): signed distances are 1-Lipschitz and a child's centre
+    is its own circumradius from this one's, so such a link lies beyond every descendant by
+    its circumradius plus more than one slack — testing it there could neither set touches
+    nor unsure, so leaving it out changes nothing.
+
+    The corner test of a cell whose centre is inside a capsule tries first the corner on the
+    side the surface is nearest (the direction from the axis to the centre): a cell that
+    straddles the surface is then refuted by one corner instead of several. The result does
+    not depend on the order — the cell is inside iff no corner is outside; a corner refuting
+    it by more than the slack settles it whatever the corners not tried would have flagged."""
     reach = h * np.sqrt(float(dims))
     ins = False
     tch = False
     uns = False
+    child = mask
     far = (reach + 2.0 * slack) ** 2
     for k in range(kinds.shape[0]):
+        bit = np.int64(1) << np.int64(min(k, 63))
+        if k < 63 and (mask & bit) == 0:
+            continue
         row = table[k]  # bounding box first: the distance to it is a lower bound of sdf
         e0 = max(row[16] - x0, x0 - row[19], 0.0)
         e1 = max(row[17] - x1, x1 - row[20], 0.0)
         e2 = max(row[18] - x2, x2 - row[21], 0.0)
         if e0 * e0 + e1 * e1 + e2 * e2 > far:
+            if k < 63:
+                child &= ~bit
             continue
-        d = _sdf_scalar(kinds[k], row, dims, x0, x1, x2)
+        capsule = kinds[k] == 0
+        if capsule:  # _sdf_scalar's capsule distance, keeping the offset from the axis
+            p0, p1, p2 = x0 - row[0], x1 - row[1], x2 - row[2]
+            t = min(max((p0 * row[3] + p1 * row[4] + p2 * row[5]) / row[6], 0.0), 1.0)
+            g0, g1, g2 = p0 - t * row[3], p1 - t * row[4], p2 - t * row[5]
+            d = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2) - row[7]
+        else:
+            g0, g1, g2 = 0.0, 0.0, 0.0
+            d = _sdf_scalar(kinds[k], row, dims, x0, x1, x2)
+        if k < 63 and d >= reach + CHILD_MARGIN * slack:
+            child &= ~bit
         if abs(d - reach) <= slack:
             uns = True
         if d >= reach:
@@ -291,12 +326,34 @@ def classify_one(kinds, table, dims, x0, x1, x2, h, slack):  # pragma: no cover 
             continue
         if d > slack:  # centre outside: distance to a convex solid is convex, so some corner
             continue  # is at least as far out, and the corner test below would fail
+        # corner tried first: towards the surface (capsules), else corner 0
+        first = (g0 > 0.0) + 2 * (g1 > 0.0) + (4 * (g2 > 0.0) if dims == 3 else 0)
+        # a capsule corner compares its squared distance from the axis with (radius ± slack)²
+        # instead of taking a square root (the same three outcomes, up to rounding far inside
+        # the slack)
+        r = row[7]
+        out2 = (r + slack) * (r + slack)
+        in2 = (r - slack) * (r - slack) if r > slack else -1.0
         all_in = True  # a convex solid holds the cell iff it holds all its corners
-        for c in range(1 << dims):
+        for j in range(1 << dims):
+            c = first if j == 0 else (j - 1 if j <= first else j)
             y0 = x0 + (h if c & 1 else -h)
             y1 = x1 + (h if c & 2 else -h)
             y2 = (x2 + (h if c & 4 else -h)) if dims == 3 else 0.0
-            dc = _sdf_scalar(kinds[k], table[k], dims, y0, y1, y2)
+            if capsule:
+                q0, q1, q2 = y0 - row[0], y1 - row[1], y2 - row[2]
+                t = min(max((q0 * row[3] + q1 * row[4] + q2 * row[5]) / row[6], 0.0), 1.0)
+                q0, q1, q2 = q0 - t * row[3], q1 - t * row[4], q2 - t * row[5]
+                e2 = q0 * q0 + q1 * q1 + q2 * q2
+                if e2 > out2:
+                    all_in = False
+                    break
+                if e2 > in2:
+                    uns = True
+                    if e2 > r * r:
+                        all_in = False
+                continue
+            dc = _sdf_scalar(kinds[k], row, dims, y0, y1, y2)
             if dc > slack:
                 all_in = False
                 break
@@ -305,6 +362,12 @@ def classify_one(kinds, table, dims, x0, x1, x2, h, slack):  # pragma: no cover 
                 if dc > 0.0:
                     all_in = False
         ins = all_in
+    return ins, tch, uns, child
+
+
+def classify_one(kinds, table, dims, x0, x1, x2, h, slack):  # pragma: no cover - compiled
+    """One cell against every link: (inside, touches, unsure) of `classify_masked`."""
+    ins, tch, uns, _ = classify_masked(kinds, table, dims, x0, x1, x2, h, slack, ALL_LINKS)
     return ins, tch, uns
 
 
@@ -322,6 +385,7 @@ try:  # optional JIT (numba); without it the numpy reference does the same work,
     import numba
 
     _sdf_scalar = numba.njit(cache=True, inline="always")(_sdf_scalar)
+    classify_masked = numba.njit(cache=True, inline="always")(classify_masked)
     classify_one = numba.njit(cache=True, inline="always")(classify_one)
     _classify_kernel = numba.njit(cache=True)(_classify_kernel)
     HAVE_NUMBA = True

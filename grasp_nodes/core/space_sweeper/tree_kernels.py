@@ -4,7 +4,7 @@ Each kernel is plain Python over numpy arrays; with numba installed they are com
 (`KERNELS`), without it `SpatialTree` uses its numpy path. numba resolves a kernel's callees from
 this module's globals when the kernel is first compiled, so the helpers are rebound to their
 compiled versions at import, before any call. The cell classifier comes from finger_geometry
-(`classify_one`), the same solid that `finger_geometry.classify_cells` tests.
+(`classify_masked`), the same solid that `finger_geometry.classify_cells` tests.
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ import numpy as np
 from grasp_nodes.core.space_sweeper import finger_geometry as fg
 from grasp_nodes.core.space_sweeper.cell_states import EMPTY
 
-_classify_one = fg.classify_one  # compiled when numba is installed (finger_geometry)
+_classify_masked = fg.classify_masked  # compiled when numba is installed (finger_geometry)
+_ALL_LINKS = fg.ALL_LINKS
 
 
 def _grow(a: np.ndarray, n: int) -> np.ndarray:  # pragma: no cover - compiled
@@ -25,12 +26,25 @@ def _grow(a: np.ndarray, n: int) -> np.ndarray:  # pragma: no cover - compiled
     return out
 
 
+def _fit(a: np.ndarray, n: int) -> np.ndarray:  # pragma: no cover - compiled
+    """`a`, or a copy with room for at least n + 1 rows (and at least twice as many)."""
+    if n < a.shape[0]:
+        return a
+    out = np.empty((max(2 * a.shape[0] + 16, n + 1),) + a.shape[1:], a.dtype)  # noqa: RUF005
+    out[: a.shape[0]] = a
+    return out
+
+
 def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table, slack,
                     offsets):  # pragma: no cover - compiled
     """The level-by-level loop of `SpatialTree.sweep` for one solid, in the same order.
 
     Returns (ok, emptied, first-pass states/split/boundary flags, new rows (ijk, level, state,
     count), boundary cells among new rows (ijk, count)); ok = False when some cell was unsure.
+    Each cell carries the mask of links its parent could not rule out (`classify_masked`):
+    near the finger's surface most cells are near one link only, so the others are not
+    tested again at every finer level. The output arrays are grown once per level, for the
+    most rows the level can emit, not checked per row.
     """
     n0, dims = f_ijk.shape
     nd = 1 << dims
@@ -45,10 +59,17 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
     n_bnd = 0
     emptied = 0
     cur_ijk, cur_lev, cur_st = f_ijk, f_lev, f_st
+    cur_mask = np.full(n0, _ALL_LINKS, np.int64)
     first = True
     while cur_ijk.shape[0] > 0:
+        n_cur = cur_ijk.shape[0]  # emits at most nd rows per cell, one boundary cell per cell
+        n_ijk = _fit(n_ijk, n_new + nd * n_cur)
+        n_lev = _fit(n_lev, n_new + nd * n_cur)
+        n_st = _fit(n_st, n_new + nd * n_cur)
+        b_ijk = _fit(b_ijk, n_bnd + n_cur)
         n_split = 0
         split = np.zeros(cur_ijk.shape[0], np.bool_)
+        c_mask = np.empty(cur_ijk.shape[0], np.int64)  # links the children must test
         for i in range(cur_ijk.shape[0]):
             span = 1 << (depth - int(cur_lev[i]))
             fspan = float(span)
@@ -56,7 +77,8 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
             x0 = vmin[0] + (float(cur_ijk[i, 0]) + 0.5 * fspan) * size
             x1 = vmin[1] + (float(cur_ijk[i, 1]) + 0.5 * fspan) * size
             x2 = vmin[2] + (float(cur_ijk[i, 2]) + 0.5 * fspan) * size if dims == 3 else 0.0
-            ins, tch, uns = _classify_one(kinds, table, dims, x0, x1, x2, half, slack)
+            ins, tch, uns, c_mask[i] = _classify_masked(kinds, table, dims, x0, x1, x2, half,
+                                                        slack, cur_mask[i])
             if uns:
                 return (False, 0, st0, split0, bnd0, n_ijk, n_lev, n_st, 0, b_ijk, 0)
             st = cur_st[i]
@@ -74,22 +96,19 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
                 bnd0[i] = bnd
             else:
                 if not sp:
-                    n_ijk = _grow(n_ijk, n_new)
-                    n_lev = _grow(n_lev, n_new)
-                    n_st = _grow(n_st, n_new)
                     for a in range(dims):
                         n_ijk[n_new, a] = cur_ijk[i, a]
                     n_lev[n_new] = cur_lev[i]
                     n_st[n_new] = st
                     n_new += 1
                 if bnd:
-                    b_ijk = _grow(b_ijk, n_bnd)
                     for a in range(dims):
                         b_ijk[n_bnd, a] = cur_ijk[i, a]
                     n_bnd += 1
         nxt_ijk = np.empty((n_split * nd, dims), np.int64)
         nxt_lev = np.empty(n_split * nd, np.uint8)
         nxt_st = np.empty(n_split * nd, np.uint8)
+        nxt_mask = np.empty(n_split * nd, np.int64)
         n_nxt = 0
         for i in range(cur_ijk.shape[0]):
             if not split[i]:
@@ -107,17 +126,16 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
                         nxt_ijk[n_nxt, a] = cur_ijk[i, a] + offsets[k, a] * cs
                     nxt_lev[n_nxt] = cur_lev[i] + 1
                     nxt_st[n_nxt] = st
+                    nxt_mask[n_nxt] = c_mask[i]
                     n_nxt += 1
                 else:
-                    n_ijk = _grow(n_ijk, n_new)
-                    n_lev = _grow(n_lev, n_new)
-                    n_st = _grow(n_st, n_new)
                     for a in range(dims):
                         n_ijk[n_new, a] = cur_ijk[i, a] + offsets[k, a] * cs
                     n_lev[n_new] = cur_lev[i] + 1
                     n_st[n_new] = st
                     n_new += 1
         cur_ijk, cur_lev, cur_st = nxt_ijk[:n_nxt], nxt_lev[:n_nxt], nxt_st[:n_nxt]
+        cur_mask = nxt_mask[:n_nxt]
         first = False
     return (True, emptied, st0, split0, bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd)
 
@@ -198,19 +216,29 @@ def _bisect(a, lo, hi, v):  # pragma: no cover - compiled
 
 
 def _move_rows(codes, levels, states, ijk, dst, i0, i1):  # pragma: no cover - compiled
-    """Rows [i0, i1) to row dst, in place (the ranges may overlap; no temporary copy)."""
+    """Rows [i0, i1) to row dst, in place (the ranges may overlap; no temporary copy). One
+    loop per column array rather than one row at a time: these moves shift most of the table
+    on every update, and a plain loop over one array compiles to a block move."""
     if dst < i0:
         for i in range(i0, i1):
-            _move_row(codes, levels, states, ijk, dst + i - i0, i)
+            codes[dst + i - i0] = codes[i]
+        for i in range(i0, i1):
+            levels[dst + i - i0] = levels[i]
+        for i in range(i0, i1):
+            states[dst + i - i0] = states[i]
+        for i in range(i0, i1):
+            for a in range(ijk.shape[1]):
+                ijk[dst + i - i0, a] = ijk[i, a]
     elif dst > i0:
         for i in range(i1 - 1, i0 - 1, -1):
-            _move_row(codes, levels, states, ijk, dst + i - i0, i)
-
-
-def _move_row(codes, levels, states, ijk, dst, src):  # pragma: no cover - compiled
-    codes[dst], levels[dst], states[dst] = codes[src], levels[src], states[src]
-    for a in range(ijk.shape[1]):
-        ijk[dst, a] = ijk[src, a]
+            codes[dst + i - i0] = codes[i]
+        for i in range(i1 - 1, i0 - 1, -1):
+            levels[dst + i - i0] = levels[i]
+        for i in range(i1 - 1, i0 - 1, -1):
+            states[dst + i - i0] = states[i]
+        for i in range(i1 - 1, i0 - 1, -1):
+            for a in range(ijk.shape[1]):
+                ijk[dst + i - i0, a] = ijk[i, a]
 
 
 def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new,
@@ -539,9 +567,9 @@ if fg.HAVE_NUMBA:
     _inline = numba.njit(cache=True, inline="always")
     _jit = numba.njit(cache=True)
     _grow = _inline(_grow)
+    _fit = _inline(_fit)
     _spread_one = _inline(_spread_one)
     _morton_one = _inline(_morton_one)
-    _move_row = _inline(_move_row)
     _move_rows = _inline(_move_rows)
     _bisect = _inline(_bisect)
     _upper_bound = _inline(_upper_bound)
