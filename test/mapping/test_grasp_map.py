@@ -92,8 +92,11 @@ def test_block_2d_through_the_cli(tmp_path, monkeypatch, capsys):
 
     real = mapping.explore
     monkeypatch.setattr(mapping, "explore", lambda *a, **k: real(*a, probe=truth, **k))
+    # 6 approach directions (was 8: 112 s of simulated exploration, now 85 s): every check
+    # below still holds, contacts on >= 3 faces included; the mapper's thesis accuracy on the
+    # block is test/core/test_space_sweeper.py's (16 touches, 1 mm nodes)
     rc = grasp_main(["map", "--object", BLOCK, "--dims", "2", "--resolution", str(RES),
-                     "--directions", "8", "--out", str(tmp_path)])
+                     "--directions", "6", "--out", str(tmp_path)])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["outcome"] == "success"

@@ -31,7 +31,7 @@ from grasp_nodes.viz.server import ServerOptions
 from viz.foxglove_ws import call_service, watch
 
 ros_domain = launch_fixtures.ros_domain
-start_graph = launch_fixtures.start_graph
+start_module_graph = launch_fixtures.start_module_graph
 
 GRAPH = launch_fixtures.TEST_DIR.parent / "config" / "graph.yaml"
 WATCH_S = 12.0
@@ -65,73 +65,23 @@ def viz_node(port: int) -> NodeSpec:
                     parameters={"port": port}, required=True)
 
 
+@pytest.fixture(scope="module")
+def viz_graph(start_module_graph) -> tuple:
+    """One default graph plus the viz_bridge for both viewer tests (the first only watches and
+    makes calls that run nothing; the second runs a skill): (running graph, bridge URL)."""
+    port = free_port()
+    graph = load_graph(GRAPH)
+    graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node(port)))
+    running = start_module_graph(graph)
+    running.wait_ready(240)
+    time.sleep(2.0)  # discovery of every topic (0.5 s period) and a few ticks
+    return running, port
+
+
 def decode(channel: dict, payload: bytes):
     schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
                     data=channel["schema"].encode())
     return DecoderFactory().decoder_for("cdr", schema)(payload)
-
-
-@pytest.mark.integration
-@pytest.mark.timeout(420)
-def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(start_graph):
-    port = free_port()
-    graph = load_graph(GRAPH)
-    graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node(port)))
-    running = start_graph(graph)
-    running.wait_ready(240)
-    time.sleep(2.0)  # discovery of every topic (0.5 s period) and a few ticks
-    got = watch(f"ws://127.0.0.1:{port}", WATCH_S,
-                r"^/(tf|tf_static|robot_description|contacts|hand/taxels|"
-                r"viz/.*)$")
-    assert got.subprotocol == "foxglove.sdk.v1"  # the protocol's current name
-    for topic in ("/tf", "/tf_static", "/robot_description", "/contacts", "/hand/taxels"):
-        ch = got.channels[topic]
-        assert (ch["encoding"], ch["schemaEncoding"]) == ("cdr", "ros2msg"), ch
-        assert got.counts.get(topic, 0) > 0, (topic, got.counts)
-    tf = decode(got.channels["/tf"], got.first["/tf"])
-    assert tf.transforms and all(t.header.frame_id for t in tf.transforms)
-    urdf = decode(got.channels["/robot_description"], got.first["/robot_description"])
-    assert "<robot" in urdf.data
-    static = decode(got.channels["/tf_static"], got.first["/tf_static"])
-    assert {t.child_frame_id for t in static.transforms} >= {"table", "overhead_camera"}
-    contacts = decode(got.channels["/contacts"], got.first["/contacts"])
-    assert len(contacts.links) > 0
-
-    taxel_plots = [t for t in got.channels if t.startswith("/viz/hand/taxels/")]
-    assert taxel_plots, sorted(got.channels)
-    batches = got.counts["/hand/taxels"]
-    per_batch = decode(got.channels["/hand/taxels"], got.first["/hand/taxels"]).n_samples
-    for topic in taxel_plots:
-        assert got.channels[topic]["encoding"] == "json"
-        # one message per sample; the window's edges may cut a batch either way
-        assert abs(got.counts.get(topic, 0) - per_batch * batches) <= 2 * per_batch, \
-            (topic, got.counts)
-        body = json.loads(got.first[topic])
-        assert set(body["header"]["stamp"]) == {"sec", "nsec"}
-        assert any(k != "header" for k in body)
-    stamps = [json.loads(got.first[t]) for t in taxel_plots]
-    assert all(isinstance(v, float) for s in stamps for k, v in s.items() if k != "header")
-    # (this scene's object is free: no F/T mount, no /mount/wrench; test_unroll.py covers it)
-
-    # the skills' services, as Foxglove services with the .srv halves as ros2msg schemas
-    assert got.server_info["capabilities"].count("services") == 1, got.server_info
-    run = got.services["/skills/surface_grasp"]
-    assert run["type"] == "grasp_interfaces/srv/RunSkill"
-    assert run["request"]["schemaEncoding"] == "ros2msg"
-    assert "timeout_s" in run["request"]["schema"]
-    assert "/skills/scene_change" not in got.services  # the simulator's handshake, not offered
-    kind, body = call_when_served(f"ws://127.0.0.1:{port}", "/skills/cancel",
-                                  serialize_message(Trigger.Request()))
-    assert kind == "response", body
-    answer = deserialize_message(body, Trigger.Response)
-    assert isinstance(answer.success, bool) and answer.message, answer
-    kind, why = call_service(f"ws://127.0.0.1:{port}", "/skills/surface_grasp", b"\x00\x01")
-    assert kind == "failure" and why  # a malformed request is refused, the bridge lives on
-
-    listening = [c for c in psutil.net_connections(kind="inet")
-                 if c.status == psutil.CONN_LISTEN and c.laddr.port == port]
-    assert listening and {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
-    assert running.returncode is None  # every node still up
 
 
 @pytest.mark.unit
@@ -186,9 +136,68 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
         viz_node_spec(port=99999)
 
 
+# the two tests on the shared graph last: it is stopped with the module, right after them
+@pytest.mark.integration
+@pytest.mark.timeout(420)
+def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(viz_graph):
+    running, port = viz_graph
+    got = watch(f"ws://127.0.0.1:{port}", WATCH_S,
+                r"^/(tf|tf_static|robot_description|contacts|hand/taxels|"
+                r"viz/.*)$")
+    assert got.subprotocol == "foxglove.sdk.v1"  # the protocol's current name
+    for topic in ("/tf", "/tf_static", "/robot_description", "/contacts", "/hand/taxels"):
+        ch = got.channels[topic]
+        assert (ch["encoding"], ch["schemaEncoding"]) == ("cdr", "ros2msg"), ch
+        assert got.counts.get(topic, 0) > 0, (topic, got.counts)
+    tf = decode(got.channels["/tf"], got.first["/tf"])
+    assert tf.transforms and all(t.header.frame_id for t in tf.transforms)
+    urdf = decode(got.channels["/robot_description"], got.first["/robot_description"])
+    assert "<robot" in urdf.data
+    static = decode(got.channels["/tf_static"], got.first["/tf_static"])
+    assert {t.child_frame_id for t in static.transforms} >= {"table", "overhead_camera"}
+    contacts = decode(got.channels["/contacts"], got.first["/contacts"])
+    assert len(contacts.links) > 0
+
+    taxel_plots = [t for t in got.channels if t.startswith("/viz/hand/taxels/")]
+    assert taxel_plots, sorted(got.channels)
+    batches = got.counts["/hand/taxels"]
+    per_batch = decode(got.channels["/hand/taxels"], got.first["/hand/taxels"]).n_samples
+    for topic in taxel_plots:
+        assert got.channels[topic]["encoding"] == "json"
+        # one message per sample; the window's edges may cut a batch either way
+        assert abs(got.counts.get(topic, 0) - per_batch * batches) <= 2 * per_batch, \
+            (topic, got.counts)
+        body = json.loads(got.first[topic])
+        assert set(body["header"]["stamp"]) == {"sec", "nsec"}
+        assert any(k != "header" for k in body)
+    stamps = [json.loads(got.first[t]) for t in taxel_plots]
+    assert all(isinstance(v, float) for s in stamps for k, v in s.items() if k != "header")
+    # (this scene's object is free: no F/T mount, no /mount/wrench; test_unroll.py covers it)
+
+    # the skills' services, as Foxglove services with the .srv halves as ros2msg schemas
+    assert got.server_info["capabilities"].count("services") == 1, got.server_info
+    run = got.services["/skills/surface_grasp"]
+    assert run["type"] == "grasp_interfaces/srv/RunSkill"
+    assert run["request"]["schemaEncoding"] == "ros2msg"
+    assert "timeout_s" in run["request"]["schema"]
+    assert "/skills/scene_change" not in got.services  # the simulator's handshake, not offered
+    kind, body = call_when_served(f"ws://127.0.0.1:{port}", "/skills/cancel",
+                                  serialize_message(Trigger.Request()))
+    assert kind == "response", body
+    answer = deserialize_message(body, Trigger.Response)
+    assert isinstance(answer.success, bool) and answer.message, answer
+    kind, why = call_service(f"ws://127.0.0.1:{port}", "/skills/surface_grasp", b"\x00\x01")
+    assert kind == "failure" and why  # a malformed request is refused, the bridge lives on
+
+    listening = [c for c in psutil.net_connections(kind="inet")
+                 if c.status == psutil.CONN_LISTEN and c.laddr.port == port]
+    assert listening and {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
+    assert running.returncode is None  # every node still up
+
+
 @pytest.mark.integration
 @pytest.mark.timeout(600)
-def test_a_skill_called_through_foxglove_runs_through_a_viewer_dropping_out(start_graph):
+def test_a_skill_called_through_foxglove_runs_through_a_viewer_dropping_out(viz_graph):
     """surface_grasp started from the viewer's side (the Foxglove service, empty request =
     perception) while another viewer subscribes to everything and then vanishes mid-run: the
     skill ends as it would without viewers (not aborted / stalled) and the answer comes back."""
@@ -196,12 +205,7 @@ def test_a_skill_called_through_foxglove_runs_through_a_viewer_dropping_out(star
 
     from grasp_interfaces.srv import RunSkill
 
-    port = free_port()
-    graph = load_graph(GRAPH)
-    graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz_node(port)))
-    running = start_graph(graph)
-    running.wait_ready(240)
-    time.sleep(2.0)
+    running, port = viz_graph
     url = f"ws://127.0.0.1:{port}"
     # the bridge reaches /skills/surface_grasp (a request the executor refuses, timeout_s < 0,
     # runs nothing) before the real call, so the viewer below drops out mid-skill, not while
