@@ -136,7 +136,7 @@ class FingerPose:
             else:
                 arrays = (link.origin, link.rotation)
                 scalars = [link.length, link.thickness] + ([link.width] if link.dims == 3 else [])
-            if not all(math.isfinite(float(v)) for a in arrays for v in a.flat) or not all(
+            if not all(np.isfinite(np.asarray(a, float)).all() for a in arrays) or not all(
                     math.isfinite(v) for v in scalars):
                 raise MapError(f"finger link {link.name!r} has a non-finite pose or size")
             if link.dims != dims:
@@ -211,7 +211,7 @@ def compiled_links(finger: FingerPose) -> tuple[np.ndarray, np.ndarray, float]:
     scale = 1 + the largest coordinate of the links' bounding boxes (for the rounding slack)."""
     if _compiled_cache[0] is not finger:
         kinds, table = _link_table(finger)
-        boxes = np.concatenate([np.concatenate(link.aabb()) for link in finger.links])
+        boxes = table[:, 16:22]  # the links' bounding boxes (0 in the unused 2D column)
         _compiled_cache[:] = [finger, (kinds, table, 1.0 + float(np.max(np.abs(boxes))))]
     return _compiled_cache[1]
 

@@ -89,6 +89,9 @@ class SpatialTree:
             (self.volume_max - self.volume_min) / self.min_node_size - 1e-9
         ).astype(np.int64)  # minimum cells per axis that the volume touches
         self._offsets = _child_offsets(dims)
+        # largest |coordinate| of the root cube, for the compiled descent's rounding slack
+        self._root_extent = float(np.max(np.abs(np.concatenate(
+            [self.volume_min, self.volume_min + self.root_size]))))
         self.clear()
 
     # ---- storage ---------------------------------------------------------------------------
@@ -335,9 +338,7 @@ class SpatialTree:
                         ) -> tuple[np.ndarray, int] | None:
         """`sweep` with the compiled descent (tree_kernels); None (nothing changed) if unsure."""
         kinds, table, scale = compiled
-        ext = float(np.max(np.abs(np.concatenate([self.volume_min, self.volume_min
-                                                  + self.root_size]))))
-        slack = KERNELS["slack_eps"] * max(scale, 1.0 + ext)
+        slack = KERNELS["slack_eps"] * max(scale, 1.0 + self._root_extent)
         out = KERNELS["descend"](
             self.ijk[src].astype(np.int64), self.levels[src], self.states[src], lo, hi,
             self.depth, self.volume_min, self.min_node_size, kinds, table, slack, self._offsets)

@@ -168,40 +168,58 @@ def _morton_one(ijk, row, dims):  # pragma: no cover - compiled
 
 def _argsort_runs(keys):  # pragma: no cover - compiled
     """Stable argsort of keys made of a few ascending runs (the descent emits new rows level by
-    level, each batch already in Morton order): natural merge sort, O(n log runs)."""
+    level, each batch already in Morton order): natural merge sort, O(n log runs). Keys move
+    with their indices (contiguous reads in every pass, no indirect key lookups)."""
     n = keys.shape[0]
-    idx = np.arange(n)
-    tmp = np.empty(n, np.int64)
-    bounds = [0]
+    i_a = np.arange(n)
+    if n < 2:
+        return i_a
+    k_a = keys.copy()
+    k_b = np.empty(n, keys.dtype)
+    i_b = np.empty(n, np.int64)
+    bounds = np.empty(n + 1, np.int64)  # run starts, then n
+    nb = 1
+    bounds[0] = 0
     for i in range(1, n):
         if keys[i] < keys[i - 1]:
-            bounds.append(i)
-    bounds.append(n)
-    while len(bounds) > 2:
-        nb = [0]
-        for r in range(0, len(bounds) - 1, 2):
+            bounds[nb] = i
+            nb += 1
+    bounds[nb] = n
+    nb += 1
+    while nb > 2:
+        w = 1
+        for r in range(0, nb - 1, 2):
             a0, a1 = bounds[r], bounds[r + 1]
-            if r + 2 >= len(bounds):  # odd run out: carry over
-                tmp[a0:a1] = idx[a0:a1]
-                nb.append(a1)
+            if r + 2 >= nb:  # odd run out: carry over
+                k_b[a0:a1] = k_a[a0:a1]
+                i_b[a0:a1] = i_a[a0:a1]
+                bounds[w] = a1
+                w += 1
                 continue
             b1 = bounds[r + 2]
             i, j, o = a0, a1, a0
             while i < a1 and j < b1:
-                if keys[idx[j]] < keys[idx[i]]:
-                    tmp[o] = idx[j]
+                if k_a[j] < k_a[i]:
+                    k_b[o], i_b[o] = k_a[j], i_a[j]
                     j += 1
                 else:
-                    tmp[o] = idx[i]
+                    k_b[o], i_b[o] = k_a[i], i_a[i]
                     i += 1
                 o += 1
-            tmp[o:o + a1 - i] = idx[i:a1]
-            o += a1 - i
-            tmp[o:o + b1 - j] = idx[j:b1]
-            nb.append(b1)
-        idx, tmp = tmp, idx
-        bounds = nb
-    return idx
+            while i < a1:
+                k_b[o], i_b[o] = k_a[i], i_a[i]
+                i += 1
+                o += 1
+            while j < b1:
+                k_b[o], i_b[o] = k_a[j], i_a[j]
+                j += 1
+                o += 1
+            bounds[w] = b1
+            w += 1
+        nb = w
+        k_a, k_b = k_b, k_a
+        i_a, i_b = i_b, i_a
+    return i_a
 
 
 def _bisect(a, lo, hi, v):  # pragma: no cover - compiled
