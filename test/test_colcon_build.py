@@ -1,8 +1,16 @@
-"""colcon builds both packages in a scratch workspace exactly as the README says, the install
-layout is ROS-conventional, and a node starts from the install prefix and joins the graph."""
+"""colcon builds both packages in a workspace exactly as the README says, the install layout is
+ROS-conventional, and a node starts from the install prefix and joins the graph.
+
+The workspace: `make setup`'s (SETUP_WS) when there is one, else a scratch one. make setup
+compiles the interfaces with this same command in SETUP_WS and installs the venv's copy from
+there, so the interfaces are compiled once per change of msg_defs/ instead of twice (the
+compile is ~160 s of CPU on this machine); the test then runs the README's command in it again,
+which rebuilds whatever changed in either package and installs both, and checks the result.
+"""
 
 from __future__ import annotations
 
+import fcntl
 import os
 import subprocess
 import sys
@@ -15,13 +23,32 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.executable).parent.parent
 # The README's invocation, run from the workspace root with the repo at src/grasp_nodes.
 COLCON_BUILD = ["colcon", "build", "--base-paths", "src/grasp_nodes", "src/grasp_nodes/msg_defs"]
+SETUP_WS = ROOT / "build" / "colcon_ws"  # the Makefile's COLCON_WS
+
+
+def _setup_workspace() -> Path | None:
+    """make setup's workspace, if it is this checkout's and its interfaces build is there."""
+    link = SETUP_WS / "src" / "grasp_nodes"
+    if link.is_symlink() and link.resolve() == ROOT \
+            and (SETUP_WS / "build" / "grasp_interfaces" / "CMakeCache.txt").is_file():
+        return SETUP_WS
+    return None
 
 
 @pytest.fixture(scope="module")
 def workspace(tmp_path_factory):
-    ws = tmp_path_factory.mktemp("colcon_ws")
-    (ws / "src").mkdir()
-    (ws / "src" / "grasp_nodes").symlink_to(ROOT)
+    ws = _setup_workspace()
+    if ws is None:
+        ws = tmp_path_factory.mktemp("colcon_ws")
+        (ws / "src").mkdir()
+        (ws / "src" / "grasp_nodes").symlink_to(ROOT)
+    # make setup's workspace is shared by every test run in this checkout: one at a time
+    with open(ws / "test.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield _build(ws)
+
+
+def _build(ws: Path) -> tuple[Path, dict]:
     env = dict(os.environ)
     env["PATH"] = f"{VENV / 'bin'}:{env['PATH']}"
     # The ROS underlay here is the venv (PyPI wheels) instead of /opt/ros/jazzy.
@@ -37,12 +64,15 @@ def workspace(tmp_path_factory):
          f"-DPython3_EXECUTABLE={VENV / 'bin' / 'python'}"],
         cwd=ws, env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    # both packages built and installed by this command (in make setup's workspace too)
+    for pkg in ("grasp_interfaces", "grasp_nodes"):
+        assert f"Finished <<< {pkg}" in proc.stdout, proc.stdout[-3000:]
     return ws, env
 
 
-# The module's workspace fixture builds the C++ interfaces (colcon, ~3 min quiet, 18 min at load
-# 10): the suite-wide 300 s limit would cut the build, not catch a hang; the build's own
-# subprocess timeout (900 s) does that.
+# In a scratch workspace the fixture builds the C++ interfaces (colcon, ~3 min quiet, 18 min at
+# load 10): the suite-wide 300 s limit would cut the build, not catch a hang; the build's own
+# subprocess timeout (900 s) does that. In make setup's workspace it is an incremental build.
 pytestmark = [pytest.mark.timeout(960), pytest.mark.long(180)]
 
 
