@@ -54,7 +54,8 @@ arms:
                            # "by the time the manipulator was able to be stopped, the applied
                            # force rose substantially"). Assumed = max_accel: the trajectory
                            # generator stops at the rate it starts. From 0.05 m/s: 1.25 mm,
-                           # 50 ms. Session 9 (H2, #13); was an instant freeze (0.14 mm)
+                           # 50 ms. Session 9 (H2, #13); was an instant freeze of the
+                           # reference (0.6 mm servo overshoot; docs/parameters.md)
     arrive_tol_m: 0.001    # §2.4
     workspace_lo: [-0.6, -0.6, 0.0, -3.14159]
     workspace_hi: [0.6, 0.6, 0.6, 3.14159]

@@ -9,11 +9,10 @@ disabled, real moving masses):
   "arrived" = within 1 mm of the target (§2.4). The moving mass is several kg, so stopping
   after a contact takes time and force: manipulator inertia dominates the contact forces (§2.6).
   A "stop" is a trajectory-level stop: the reference keeps its direction and decelerates at
-  ``stop_decel_m_s2`` to rest (the trajectory generator cannot reverse the moving mass at
-  once; §2.6 "by the time the manipulator was able to be stopped, the applied force rose
-  substantially", §2.7 "deceleration of the arm inertia"); 0 freezes the reference at the
-  measured pose (an ideal stop). z is only used for the lift (§2.4: shoulder roll lifts the
-  object).
+  ``stop_decel_m_s2`` to rest (§2.6: "by the time the manipulator was able to be stopped, the
+  applied force rose substantially"; "the various time delays ... deceleration of the arm
+  inertia"); 0 freezes the reference at the measured pose (an ideal stop). z is only used for
+  the lift (§2.4: shoulder roll lifts the object).
 * ``ideal`` — the WAM-like controller with no imperfections (tests, baselines).
 * ``baxter`` — a Cartesian arm with the imperfections of §5.4.1: series-elastic compliance
   (low servo stiffness, no integral action), backlash (a dead band in the servo error) and a
