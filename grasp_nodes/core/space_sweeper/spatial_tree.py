@@ -104,32 +104,39 @@ class SpatialTree:
         self.ijk = np.zeros((1, self.dims), idx_dtype)
         self._buf: tuple | None = None  # capacity buffers behind the table (compiled path)
         self._views: tuple = ()
+        self._base = 0  # first table row in the buffers
 
     def _reserve(self, rows: int) -> tuple:
-        """Buffers with room for `rows` rows whose first n_leaves rows are the table.
+        """Buffers with room for the table to grow to `rows` rows in place, behind which the
+        table is rows [_base, _base + n_leaves).
 
         The compiled updates edit the table in place (splice, compaction) instead of copying
-        it; the table attributes are views of these buffers. Whoever assigns new arrays to the
-        attributes (loading, the numpy path) simply makes the buffers stale: they are rebuilt
-        from the current arrays on the next call."""
+        it; the table attributes are views of these buffers. The spare rows are split between
+        both ends, so an update can shift whichever side of its changes is shorter. Whoever
+        assigns new arrays to the attributes (loading, the numpy path) simply makes the
+        buffers stale: they are rebuilt from the current arrays on the next call."""
         current = (self.codes, self.levels, self.states, self.ijk)
         stale = self._buf is None or any(a is not b for a, b in zip(current, self._views,
                                                                      strict=False))
-        if stale or self._buf[0].shape[0] < rows:
+        if stale or self._base + rows > self._buf[0].shape[0]:
             n = self.n_leaves
-            cap = rows + rows // 8 + 256  # room for a few updates without reallocating
+            spare = rows // 8 + 256  # room for a few updates without reallocating
+            front = spare // 2
+            cap = rows + spare
             buf = (np.empty(cap, np.uint64), np.empty(cap, np.uint8), np.empty(cap, np.uint8),
                    np.empty((cap, self.dims), self.ijk.dtype))
             for b, a in zip(buf, current, strict=True):
-                b[:n] = a
+                b[front:front + n] = a
             self._buf = buf
-            self._set_rows(n)
+            self._set_rows(front, n)
         return self._buf
 
-    def _set_rows(self, n: int) -> None:
-        """Make the table the first n rows of the buffers."""
+    def _set_rows(self, base: int, n: int) -> None:
+        """Make the table rows [base, base + n) of the buffers."""
         b = self._buf
-        self.codes, self.levels, self.states, self.ijk = b[0][:n], b[1][:n], b[2][:n], b[3][:n]
+        self._base = base
+        self.codes, self.levels, self.states, self.ijk = (
+            b[0][base:base + n], b[1][base:base + n], b[2][base:base + n], b[3][base:base + n])
         self._views = (self.codes, self.levels, self.states, self.ijk)
 
     @property
@@ -352,10 +359,10 @@ class SpatialTree:
         n = self.n_leaves
         total = n + int(n_new) - int(np.count_nonzero(split0))
         buf = self._reserve(total)
-        total, self.touched, bnd = KERNELS["finish"](
-            *buf, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd, self.depth,
-            premerge)
-        self._set_rows(total)
+        base, total, self.touched, bnd = KERNELS["finish"](
+            *buf, self._base, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd,
+            self.depth, premerge)
+        self._set_rows(base, total)
         return bnd, int(emptied)
 
     def _splice(self, keep, n_codes, n_ijk, n_lev, n_st, was_touched) -> None:
@@ -432,9 +439,8 @@ class SpatialTree:
             cand_lev = np.concatenate([cand_lev[~at], np.full(int(ok.sum()), level - 1)])
         if kernels_on():
             if dead.size:
-                self._reserve(self.n_leaves)
-                self._set_rows(KERNELS["compact"](self.codes, self.levels, self.states,
-                                                   self.ijk, dead))
+                buf = self._reserve(self.n_leaves)
+                self._set_rows(*KERNELS["compact"](*buf, self._base, self.n_leaves, dead))
         elif dead.any():
             keep = ~dead
             self.codes, self.levels = self.codes[keep], self.levels[keep]

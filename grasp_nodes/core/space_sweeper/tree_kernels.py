@@ -259,13 +259,17 @@ def _move_rows(codes, levels, states, ijk, dst, i0, i1):  # pragma: no cover - c
                 ijk[dst + i - i0, a] = ijk[i, a]
 
 
-def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_lev, n_st, n_new,
-                   b_ijk, n_bnd, depth, premerge):  # pragma: no cover - compiled
-    """The sweep's bookkeeping after a compiled descent, in place: the first n rows of the
-    buffers are the table, which has room for the result. Each split row is replaced by its
-    new descendant leaves, which fill exactly its Morton range, so one backward pass moves the
-    rows after each split row up by the growth so far and writes the sorted descendants in the
-    gap (rows before the first split row do not move).
+def _finish_kernel(codes, levels, states, ijk, base, n, src, split0, bnd0, n_ijk, n_lev, n_st,
+                   n_new, b_ijk, n_bnd, depth, premerge):  # pragma: no cover - compiled
+    """The sweep's bookkeeping after a compiled descent, in place: rows [base, base + n) of the
+    buffers are the table, and there is room for the result after it. Each split row is
+    replaced by its new descendant leaves, which fill exactly its Morton range. The longest run
+    of rows between two split rows (or before the first, or after the last) stays where it
+    is: a backward pass moves the rows after it up by the growth so far, a forward pass the
+    rows before it down into the free rows before the table (as far as there are enough of
+    them), each writing the sorted descendants in the gaps. The changes of one update lie
+    in the finger's part of the Morton order, so this moves about half as many rows as always
+    moving the tail.
 
     `premerge`: first merge full sibling groups among each split row's descendants (at most
     back up to the split row itself), as `SpatialTree.merge` would right after this sweep —
@@ -274,9 +278,9 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
     converges to one fixpoint). Only for updates without contact: merged away boundary cells
     are then not needed.
 
-    Returns (rows in the table, touched rows: kept rows of `src` and every new row ascending,
-    boundary cells: first the old rows flagged in `bnd0` in `src` order, then `b_ijk` in
-    emission order)."""
+    Returns (new base, rows in the table, touched rows: kept rows of `src` and every new row
+    ascending, boundary cells: first the old rows flagged in `bnd0` in `src` order, then `b_ijk`
+    in emission order; both relative to the new base)."""
     dims = ijk.shape[1]
     nd = 1 << dims
     nc = np.empty(n_new, np.uint64)
@@ -299,7 +303,7 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
         if not split0[s_i]:
             continue
         r = src[s_i]
-        end = codes[r] + (np.uint64(1) << np.uint64(dims * (depth - int(levels[r]))))
+        end = codes[base + r] + (np.uint64(1) << np.uint64(dims * (depth - int(levels[base + r]))))
         start = n_out
         while j < n_new and nc[order[j]] < end:
             jj = order[j]
@@ -310,7 +314,7 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
             while premerge and n_out - start >= nd:  # the stack top a full sibling group?
                 g = n_out - nd
                 lev = int(o_lev[g])
-                if lev <= int(levels[r]) or o_st[g] > EMPTY:
+                if lev <= int(levels[base + r]) or o_st[g] > EMPTY:
                     break
                 step = np.uint64(1) << np.uint64(dims * (depth - lev))
                 if o_code[g] % (step << np.uint64(dims)) != 0:
@@ -328,14 +332,25 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
         rows[k], cnt[k] = r, n_out - start
         k += 1
     total = n + n_out - m
-    shift = total - n
+    # the run of rows that stays: before split row piv (0: the head, m: the tail); the
+    # growth of the split rows before it goes to the free rows before the table
+    piv, best, down = 0, rows[0] if m else n, 0
+    grow = 0
+    for k in range(m):
+        grow += cnt[k] - 1
+        gap = (rows[k + 1] if k + 1 < m else n) - rows[k] - 1
+        if grow > base:
+            break
+        if gap > best:
+            piv, best, down = k + 1, gap, grow
+    shift = total - n - down  # backward pass: split rows piv .. m-1, rows after them move up
     hi_old = n
     jn = n_out
-    for k in range(m - 1, -1, -1):
+    for k in range(m - 1, piv - 1, -1):
         r = rows[k]
-        _move_rows(codes, levels, states, ijk, r + 1 + shift, r + 1, hi_old)
+        _move_rows(codes, levels, states, ijk, base + r + 1 + shift, base + r + 1, base + hi_old)
         shift -= cnt[k] - 1
-        at = r + shift
+        at = base + r + shift
         for q in range(cnt[k]):
             jj = jn - cnt[k] + q
             codes[at + q], levels[at + q], states[at + q] = o_code[jj], o_lev[jj], o_st[jj]
@@ -343,6 +358,23 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
                 ijk[at + q, a] = n_ijk[o_row[jj], a]
         jn -= cnt[k]
         hi_old = r
+    shift = -down  # forward pass: split rows 0 .. piv-1, rows before them move down
+    lo_old = 0
+    jn = 0
+    for k in range(piv):
+        r = rows[k]
+        _move_rows(codes, levels, states, ijk, base + lo_old + shift, base + lo_old, base + r)
+        at = base + r + shift
+        for q in range(cnt[k]):
+            jj = jn + q
+            codes[at + q], levels[at + q], states[at + q] = o_code[jj], o_lev[jj], o_st[jj]
+            for a in range(dims):
+                ijk[at + q, a] = n_ijk[o_row[jj], a]
+        jn += cnt[k]
+        shift += cnt[k] - 1
+        lo_old = r + 1
+    base -= down
+    t_codes, t_levels = codes[base:base + total], levels[base:base + total]
     n_new = n_out
     touched = np.empty(src.shape[0] - m + n_new, np.int64)
     bnd = np.empty(n_bnd + src.shape[0], np.int64)
@@ -367,11 +399,11 @@ def _finish_kernel(codes, levels, states, ijk, n, src, split0, bnd0, n_ijk, n_le
                 n_b += 1
     for q in range(n_bnd):
         c = _morton_one(b_ijk, q, dims)
-        p = _bisect(codes, 0, total, c)
-        if p < total and codes[p] == c and levels[p] == depth:
+        p = _bisect(t_codes, 0, total, c)
+        if p < total and t_codes[p] == c and t_levels[p] == depth:
             bnd[n_b] = p
             n_b += 1
-    return total, touched, bnd[:n_b]
+    return base, total, touched, bnd[:n_b]
 
 
 def _splice_kernel(codes, levels, states, ijk, keep, was_touched, n_codes, n_lev, n_st, n_ijk
@@ -488,14 +520,28 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
     return np.sort(dead[:n_dead])
 
 
-def _compact_kernel(codes, levels, states, ijk, dead):  # pragma: no cover - compiled
-    """Drop the rows `dead` (ascending) in place, the merge's final compaction; returns the new
-    row count. Rows before the first dead one stay where they are."""
-    n = codes.shape[0]
-    for k in range(dead.shape[0]):
-        end = dead[k + 1] if k + 1 < dead.shape[0] else n
-        _move_rows(codes, levels, states, ijk, dead[k] - k, dead[k] + 1, end)
-    return n - dead.shape[0]
+def _compact_kernel(codes, levels, states, ijk, base, n, dead):  # pragma: no cover - compiled
+    """Drop the rows `dead` (ascending, relative to the table at rows [base, base + n) of the
+    buffers) in place, the merge's final compaction; returns (new base, new row count). The
+    longest run of rows between two dead ones (or before the first, or after the last) stays
+    where it is: the rows after it move down, the rows before it move up."""
+    n_dead = dead.shape[0]
+    if n_dead == 0:
+        return base, n
+    q, best = 0, dead[0]  # the run that stays ends at dead row q (q = n_dead: the tail)
+    for k in range(n_dead):
+        gap = (dead[k + 1] if k + 1 < n_dead else n) - dead[k] - 1
+        if gap > best:
+            q, best = k + 1, gap
+    for k in range(q, n_dead):  # rows after dead row k move down by k - q + 1
+        end = dead[k + 1] if k + 1 < n_dead else n
+        _move_rows(codes, levels, states, ijk, base + dead[k] - (k - q), base + dead[k] + 1,
+                   base + end)
+    for k in range(q - 1, -1, -1):  # rows before dead row k move up by q - k
+        start = dead[k - 1] + 1 if k > 0 else 0
+        _move_rows(codes, levels, states, ijk, base + start + (q - k), base + start,
+                   base + dead[k])
+    return base + q, n - n_dead
 
 
 def _overlap_kernel(ijk, levels, first, last, lo, hi, depth):  # pragma: no cover - compiled
