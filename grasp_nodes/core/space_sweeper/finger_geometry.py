@@ -265,10 +265,12 @@ ALL_LINKS = -1  # link mask of every link (bit k = link k; links from 63 on are 
 CHILD_MARGIN = 4.0  # in units of the slack: a link this far beyond a cell is beyond its children
 
 
-def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask
+def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask, deep
                     ):  # pragma: no cover - compiled
     """One cell (centre x, half edge h) against the links in `mask`: (inside, touches, unsure,
-    child mask); unsure = some distance fell within `slack` of its threshold.
+    child mask, deep hit); unsure = some distance fell within `slack` of its threshold, deep
+    hit = some tested link's signed distance at the centre is <= `deep` (links not tested
+    lie farther than the circumradius).
 
     The decisions are those of `_classify_numpy` provided every link left out of `mask` lies
     beyond the cell by more than its circumradius plus the slack. The child mask drops the
@@ -288,6 +290,7 @@ def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask
     tch = False
     uns = False
     child = mask
+    hit = False
     far = (reach + 2.0 * slack) ** 2
     for k in range(kinds.shape[0]):
         bit = np.int64(1) << np.int64(min(k, 63))
@@ -310,6 +313,8 @@ def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask
         else:
             g0, g1, g2 = 0.0, 0.0, 0.0
             d = _sdf_scalar(kinds[k], row, dims, x0, x1, x2)
+        if d <= deep:
+            hit = True
         if k < 63 and d >= reach + CHILD_MARGIN * slack:
             child &= ~bit
         if abs(d - reach) <= slack:
@@ -362,12 +367,13 @@ def classify_masked(kinds, table, dims, x0, x1, x2, h, slack, mask
                 if dc > 0.0:
                     all_in = False
         ins = all_in
-    return ins, tch, uns, child
+    return ins, tch, uns, child, hit
 
 
 def classify_one(kinds, table, dims, x0, x1, x2, h, slack):  # pragma: no cover - compiled
     """One cell against every link: (inside, touches, unsure) of `classify_masked`."""
-    ins, tch, uns, _ = classify_masked(kinds, table, dims, x0, x1, x2, h, slack, ALL_LINKS)
+    ins, tch, uns, _, _ = classify_masked(kinds, table, dims, x0, x1, x2, h, slack, ALL_LINKS,
+                                          -np.inf)
     return ins, tch, uns
 
 

@@ -348,7 +348,8 @@ class SpatialTree:
         slack = KERNELS["slack_eps"] * max(scale, 1.0 + self._root_extent)
         out = KERNELS["descend"](
             self.ijk[src].astype(np.int64), self.levels[src], self.states[src], lo, hi,
-            self.depth, self.volume_min, self.min_node_size, kinds, table, slack, self._offsets)
+            self.depth, self.volume_min, self.min_node_size, kinds, table, slack, self._offsets,
+            premerge)
         ok, emptied, st0, split0, bnd0, n_ijk, n_lev, n_st, n_new, b_ijk, n_bnd = out
         if not ok:
             return None

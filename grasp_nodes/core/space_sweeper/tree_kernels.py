@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from grasp_nodes.core.space_sweeper import finger_geometry as fg
-from grasp_nodes.core.space_sweeper.cell_states import EMPTY
+from grasp_nodes.core.space_sweeper.cell_states import EMPTY, UNEXPLORED
 
 _classify_masked = fg.classify_masked  # compiled when numba is installed (finger_geometry)
 _ALL_LINKS = fg.ALL_LINKS
@@ -36,7 +36,7 @@ def _fit(a: np.ndarray, n: int) -> np.ndarray:  # pragma: no cover - compiled
 
 
 def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table, slack,
-                    offsets):  # pragma: no cover - compiled
+                    offsets, premerge):  # pragma: no cover - compiled
     """The level-by-level loop of `SpatialTree.sweep` for one solid, in the same order.
 
     Returns (ok, emptied, first-pass states/split/boundary flags, new rows (ijk, level, state,
@@ -45,6 +45,16 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
     near the finger's surface most cells are near one link only, so the others are not
     tested again at every finer level. The output arrays are grown once per level, for the
     most rows the level can emit, not checked per row.
+
+    `premerge` (no contact; the finish merges refinement back): an UNEXPLORED cell that
+    touches the solid is not split when no descendant can end up inside it. A descendant
+    (half edge g, centre within its parent's circumradius minus its own of the parent's
+    centre) lies inside a convex link only if the link holds its inscribed ball, i.e. its
+    centre is >= g deep; signed distances being 1-Lipschitz, none can be if the link's
+    distance at this cell's centre exceeds reach - (1 + sqrt(dims)) * min half edge + 4 slacks
+    (the smallest descendants are the deepest-reaching). Its descendants would all stay
+    UNEXPLORED and merge back into it, so the table ends the same; none of them is
+    classified (most of the refinement outside the finger's surface).
     """
     n0, dims = f_ijk.shape
     nd = 1 << dims
@@ -60,6 +70,7 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
     emptied = 0
     cur_ijk, cur_lev, cur_st = f_ijk, f_lev, f_st
     cur_mask = np.full(n0, _ALL_LINKS, np.int64)
+    deep_off = (1.0 + np.sqrt(float(dims))) * 0.5 * size - 4.0 * slack
     first = True
     while cur_ijk.shape[0] > 0:
         n_cur = cur_ijk.shape[0]  # emits at most nd rows per cell, one boundary cell per cell
@@ -77,8 +88,9 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
             x0 = vmin[0] + (float(cur_ijk[i, 0]) + 0.5 * fspan) * size
             x1 = vmin[1] + (float(cur_ijk[i, 1]) + 0.5 * fspan) * size
             x2 = vmin[2] + (float(cur_ijk[i, 2]) + 0.5 * fspan) * size if dims == 3 else 0.0
-            ins, tch, uns, c_mask[i] = _classify_masked(kinds, table, dims, x0, x1, x2, half,
-                                                        slack, cur_mask[i])
+            reach = half * np.sqrt(float(dims))
+            ins, tch, uns, c_mask[i], deep = _classify_masked(
+                kinds, table, dims, x0, x1, x2, half, slack, cur_mask[i], reach - deep_off)
             if uns:
                 return (False, 0, st0, split0, bnd0, n_ijk, n_lev, n_st, 0, b_ijk, 0)
             st = cur_st[i]
@@ -86,7 +98,8 @@ def _descend_kernel(f_ijk, f_lev, f_st, lo, hi, depth, vmin, size, kinds, table,
                 st = EMPTY
                 emptied += span ** dims
             at_min = int(cur_lev[i]) == depth
-            sp = tch and not ins and not at_min
+            sp = tch and not ins and not at_min and (
+                deep or not premerge or cur_st[i] != UNEXPLORED)
             bnd = tch and not ins and at_min
             split[i] = sp
             n_split += sp
