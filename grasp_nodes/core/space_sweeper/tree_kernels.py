@@ -455,6 +455,34 @@ def _splice_kernel(codes, levels, states, ijk, keep, was_touched, n_codes, n_lev
     return o_codes, o_lev, o_st, o_ijk, touched[:n_t]
 
 
+def _gallop(a, lo, v):  # pragma: no cover - compiled
+    """np.searchsorted(a, v) (first index with a[index] >= v) when it is known to be >= lo:
+    doubling steps from lo, then bisection — a few probes near lo instead of a search of the
+    whole table (the merge looks up ascending codes)."""
+    n = a.shape[0]
+    if lo >= n or a[lo] >= v:
+        return lo
+    step = 1
+    while lo + step < n and a[lo + step] < v:
+        step *= 2
+    return _bisect(a, lo + step // 2 + 1, min(lo + step, n), v)
+
+
+def _sorted_unique(x):  # pragma: no cover - compiled
+    """np.unique(x); linear when x is already non-decreasing (the merge's candidates come in
+    table order, so their parents do too, except the merged parents of the level below)."""
+    for i in range(1, x.shape[0]):
+        if x[i] < x[i - 1]:
+            return np.unique(x)
+    out = np.empty(x.shape[0], x.dtype)
+    m = 0
+    for i in range(x.shape[0]):
+        if m == 0 or x[i] != out[m - 1]:
+            out[m] = x[i]
+            m += 1
+    return out[:m]
+
+
 def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
                   ):  # pragma: no cover - compiled
     """`SpatialTree.merge` level by level, one parent group at a time (groups of one level are
@@ -479,9 +507,10 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
                 n_par += 1
         if n_par == 0:
             continue
-        parents = np.unique(parents[:n_par])
+        parents = _sorted_unique(parents[:n_par])
         merged = np.empty(parents.shape[0], np.uint64)
         n_m = 0
+        last0 = 0  # parents ascend, so do their first children's rows
         for g in range(parents.shape[0]):
             first = parents[g] << shift
             ok = True
@@ -489,7 +518,9 @@ def _merge_kernel(codes, levels, states, cand_codes, cand_lev, depth, dims
                 child = first + np.uint64(k) * step
                 p = pos[k - 1] + 1 if k else 0  # siblings usually follow each other
                 if k == 0 or p >= n or codes[p] != child:
-                    p = min(np.searchsorted(codes, child), n - 1)
+                    p = min(_gallop(codes, last0 if k == 0 else p, child), n - 1)
+                    if k == 0:
+                        last0 = p
                 if codes[p] != child or levels[p] != level:
                     ok = False
                     break
@@ -649,6 +680,8 @@ if fg.HAVE_NUMBA:
     _morton_one = _inline(_morton_one)
     _move_rows = _inline(_move_rows)
     _bisect = _inline(_bisect)
+    _gallop = _inline(_gallop)
+    _sorted_unique = _jit(_sorted_unique)
     _upper_bound = _inline(_upper_bound)
     _argsort_runs = _jit(_argsort_runs)
     _overlap_kernel = _jit(_overlap_kernel)
