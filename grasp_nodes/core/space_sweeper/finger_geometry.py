@@ -136,15 +136,16 @@ class FingerPose:
             else:
                 arrays = (link.origin, link.rotation)
                 scalars = [link.length, link.thickness] + ([link.width] if link.dims == 3 else [])
-            if not all(np.isfinite(np.asarray(a, float)).all() for a in arrays) or not all(
+            if not all(math.isfinite(float(v)) for a in arrays for v in a.flat) or not all(
                     math.isfinite(v) for v in scalars):
                 raise MapError(f"finger link {link.name!r} has a non-finite pose or size")
             if link.dims != dims:
                 raise MapError("finger links disagree on dimension")
             if min(scalars) <= 0.0:
                 raise MapError(f"finger link {link.name!r} has a non-positive size")
-            if isinstance(link, Capsule) and np.all(  # np.allclose(base, tip), cheaper
-                    np.abs(link.base - link.tip) <= 1e-8 + 1e-5 * np.abs(link.tip)):
+            if isinstance(link, Capsule) and all(  # np.allclose(base, tip), on floats: cheaper
+                    abs(b - t) <= 1e-8 + 1e-5 * abs(t)
+                    for b, t in zip(link.base.tolist(), link.tip.tolist(), strict=True)):
                 raise MapError(f"finger link {link.name!r} has zero length")
 
 
