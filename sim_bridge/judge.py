@@ -10,13 +10,17 @@ Success as the thesis means it:
   the hand.
 
 What holds a success (recorded, never judged on): `holding_links`, the hand links pressing on the
-object when the judgement is made, and `across_palm`, whether they come from both sides of
-the palm (the hand's preshape fingers and the fingers opposing them, the thumb; None where the
-hand names no sides). In the spherical fingertip grasp of §5.4.3 a hold by one side only is
-the "edge pinch" (Fig. 5.9 b, d: the roll's rim pinched between the two preshape fingers),
-and §5.4.3 compares the controllers on the primary grasp ("The admissible offset in the
-primary grasp was larger than both open loop cases"). In the pinch preshape (§6.3.2) the two
-preshape fingers holding alone is the template grasp.
+object when the judgement is made, and `encloses`: the object's centre of mass, seen from
+above, lies inside the convex hull of those contact points grown by half a finger width (a
+contact point stands for a pad that wide; `hold_offset_m` is the COM's distance from the
+ungrown hull, 0 inside). §5.4.3 tells the primary grasp from the "edge pinch" (Fig. 5.9 b, d:
+"the geometry of the object ... allows both an external grasp and an edge pinch"), and
+compares the controllers on the primary grasp ("The admissible offset in the primary grasp was
+larger than both open loop cases"). Measured on the tape roll (stiff open-loop, session 9): an
+edge pinch holds the roll's wall between a finger on the core (38 mm from the axis) and one on
+the outside (58 mm), 38 mm from the COM; the external grasp at the nominal pose has its three
+contacts round the outside. Which fingers pinch varies (f0 + f1, or the thumb inside the core
+with f0), so no finger naming could tell them apart.
 
 Failure classes: "missed" (the object was never touched / not lifted and undisturbed),
 "pushed_away" (not lifted; the object was displaced — free objects — beyond `PUSH_TOL_M`),
@@ -30,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
 
@@ -49,29 +54,43 @@ class Judgement:
     rise_m: float
     displacement_m: float
     holding_links: tuple[str, ...] = ()
-    across_palm: bool | None = None
+    hold_offset_m: float | None = None  # the COM's distance from the contacts' hull (doc)
+    encloses: bool | None = None
 
     def as_dict(self) -> dict:
         return {"success": self.success, "outcome": self.outcome, "reason": self.reason,
                 "rise_m": float(self.rise_m), "displacement_m": float(self.displacement_m),
-                "holding_links": list(self.holding_links), "across_palm": self.across_palm}
+                "holding_links": list(self.holding_links), "hold_offset_m": self.hold_offset_m,
+                "encloses": self.encloses}
 
 
-def grasp_sides(info) -> tuple[frozenset[str], frozenset[str]] | None:
-    """The two sides of a hand's grasp: its preshape fingers and the others (None: the hand
-    description names no preshape fingers)."""
-    pair = frozenset(info.params.get("preshape_fingers", ()))
-    others = frozenset(info.fingers) - pair
-    return (pair, others) if pair and others else None
+def hull_distance(points: np.ndarray, q: np.ndarray) -> float:
+    """Distance (m) of the 2-D point `q` from the convex hull of `points` (k, 2); 0 inside.
+    One point: the distance to it; collinear points: to the segment they span."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) >= 3:
+        try:
+            hull = ConvexHull(pts)
+        except QhullError:  # collinear (or repeated) points: the segment they span
+            hull = None
+        if hull is not None:
+            if np.all(hull.equations[:, :2] @ q + hull.equations[:, 2] <= 1e-12):
+                return 0.0
+            ring = pts[hull.vertices]
+            return min(_segment_distance(ring[i], ring[(i + 1) % len(ring)], q)
+                       for i in range(len(ring)))
+    if len(pts) >= 2:
+        axis = pts[-1] - pts[0] if len(pts) == 2 else np.linalg.svd(pts - pts.mean(0))[2][0]
+        t = (pts - pts[0]) @ axis
+        return _segment_distance(pts[int(np.argmin(t))], pts[int(np.argmax(t))], q)
+    return float(np.linalg.norm(q - pts[0]))
 
 
-def holds_across_palm(info, links: tuple[str, ...]) -> bool | None:
-    """Links from both sides of the grasp press on the object (module doc)."""
-    sides = grasp_sides(info)
-    if sides is None:
-        return None
-    fingers = {lk.finger for lk in info.links if lk.name in links}
-    return all(fingers & side for side in sides)
+def _segment_distance(a: np.ndarray, b: np.ndarray, q: np.ndarray) -> float:
+    ab = b - a
+    length2 = float(ab @ ab)  # 0 also when tiny components underflow on squaring
+    t = 0.0 if length2 == 0.0 else float(np.clip((q - a) @ ab / length2, 0.0, 1.0))
+    return float(np.linalg.norm(q - (a + t * ab)))
 
 
 class TrialJudge:
@@ -108,9 +127,14 @@ class TrialJudge:
 
     def judge(self, skill_outcome: str = "success") -> Judgement:
         j = self._judge(skill_outcome)
-        info = self.world.hand.info()
-        j.holding_links = tuple(n for n, f in self.gt.contact_forces().items() if f > 0)
-        j.across_palm = holds_across_palm(info, j.holding_links) if j.holding_links else None
+        points = self.gt.hand_object_contact_points()
+        j.holding_links = tuple(sorted({name for name, _, _ in points}))
+        pose = self.gt.object_pose()
+        if points and pose is not None:
+            xy = np.array([pos[:2] for _, pos, _ in points])
+            j.hold_offset_m = hull_distance(xy, np.asarray(pose[:2], dtype=float))
+            half_pad = 0.5 * float(self.world.hand.info().params.get("finger_width_m", 0.0))
+            j.encloses = j.hold_offset_m <= half_pad
         return j
 
     def _judge(self, skill_outcome: str) -> Judgement:

@@ -171,6 +171,21 @@ class GroundTruth:
         """World-frame force (N) the hand applies to the object (normal + friction), last step."""
         return self._w._object_force.copy()
 
+    def hand_object_contact_points(self) -> list[tuple[str, np.ndarray, float]]:
+        """(link name, world position of the point on the object, normal force N) of every
+        hand-object contact with a positive force, now."""
+        w = self._w
+        if w.obj is None:
+            return []
+        links = w.hand.info().links
+        out = []
+        for cp in p.getContactPoints(bodyA=w.hand.body, bodyB=w.obj.body_id,
+                                     physicsClientId=w.client):
+            k = w.hand._link_slot.get(cp[3])
+            if k is not None and cp[9] > 0:
+                out.append((links[k].name, np.array(cp[6], dtype=float), float(cp[9])))
+        return out
+
     def contact_forces(self) -> dict[str, float]:
         links = self._w.hand.info().links
         return {lk.name: float(f) for lk, f in zip(links, self._w._object_link_forces,

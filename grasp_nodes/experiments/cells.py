@@ -38,8 +38,8 @@ def finite(v) -> float | None:
 def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[tuple, dict]:
     """Cells by offset key, in the order first seen: offset, seeds n, held k, success (majority,
     tie = success), tie, force (median over seeds of `force_key`), force_spread, forces;
-    primary_success: the same majority counting only holds across the palm (the
-    judge's `across_palm` not False: no edge pinch, sim_bridge.judge), None when a trial was
+    primary_success: the same majority counting only holds that enclose the object (the
+    judge's `encloses` not False: no edge pinch, sim_bridge.judge), None when a trial was
     recorded without it."""
     groups: dict[tuple, list[dict]] = {}
     for t in trials:
@@ -47,7 +47,7 @@ def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[
     out = {}
     for key, ts in groups.items():
         k, n = sum(bool(t["success"]) for t in ts), len(ts)
-        k_primary = sum(bool(t["success"]) and t.get("across_palm") is not False for t in ts)
+        k_primary = sum(bool(t["success"]) and t.get("encloses") is not False for t in ts)
         forces = [f for f in (finite(t.get(force_key)) for t in ts) if f is not None]
         out[key] = {
             "offset": [float(v) for v in ts[0]["offset"]], "n": n, "k": k,
@@ -56,7 +56,7 @@ def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[
             "force_spread": max(forces) - min(forces) if len(forces) > 1 else None,
             "forces": forces,
             "primary_success": (k_primary >= SUCCESS_CELL_FRACTION * n
-                                if all("across_palm" in t for t in ts) else None),
+                                if all("encloses" in t for t in ts) else None),
         }
     return out
 

@@ -220,8 +220,8 @@ def _direction_txt(better: str, worse: str, r: dict) -> str:
                 "before the judge recorded what holds the object: rerun the preset")
     if r["metric"] in ("success", "primary_success"):
         what = ("success" if r["metric"] == "success" else
-                "success in the primary grasp: held across the palm, edge pinches "
-                "counted as failures")
+                "success in the primary grasp: the contacts enclose the object, "
+                "edge pinches counted as failures")
         return (f"{better} > {worse} ({what}, {r['n']} paired cells of {r['n_trials']} "
                 f"trials: only {better} {r['only_better']}, only {worse} {r['only_worse']}, "
                 f"McNemar p = {r['p']:.3g}): {verdict}")

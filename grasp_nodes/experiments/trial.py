@@ -21,9 +21,9 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
   and the same force per skill state (``planar_force_by_state_n``) and before the lift
   (``max_planar_force_before_lift_n``: §5.4.4's "during this process", the close;
   grasp_nodes.experiments.phase_force). Records made elsewhere (the ROS path) carry None there.
-* What held a success, from the judge (ground truth, never fed back): ``holding_links`` and
-  ``across_palm`` (fingers of both sides of the palm; False: an edge pinch by one side,
-  sim_bridge.judge). ``skill_extra``: what the skill itself recorded (its stops, the lift's
+* What held a success, from the judge (ground truth, never fed back): ``holding_links``,
+  ``hold_offset_m`` and ``encloses`` (the COM inside the contacts' hull; False: an edge
+  pinch, sim_bridge.judge). ``skill_extra``: what the skill itself recorded (its stops, the lift's
   slide, contact losses; JSON-safe). The ROS path's records carry [] / None there.
 """
 
@@ -273,7 +273,7 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
         "object_displacement_m": float(verdict["displacement_m"]), "shaken": bool(shaken),
         "state_trace": result["state_trace"], "final_contacts": result["final_contacts"],
         "holding_links": verdict.get("holding_links", []),
-        "across_palm": verdict.get("across_palm"),
+        "hold_offset_m": verdict.get("hold_offset_m"), "encloses": verdict.get("encloses"),
         "skill_extra": json_safe(result.get("extra", {})),
     }
 

@@ -288,13 +288,13 @@ def test_report_only_with_presets_missing_or_partly_there(tmp_path):
 @pytest.mark.unit
 def test_primary_success_counts_edge_pinches_as_failures():
     """§5.4.3 compares the controllers on the primary grasp: a success held by the fingers of
-    one side only (the judge's across_palm False, an edge pinch) is no primary success. B
-    holds 6 cells, 5 of them by an edge pinch; A holds 3, each across the palm: by success B
-    leads 0 vs 3, in the primary grasp A leads 2 vs 0. Trials recorded without `across_palm`
+    one side only (the judge's encloses False, an edge pinch) is no primary success. B
+    holds 6 cells, 5 of them by an edge pinch; A holds 3, each enclosing it: by success B
+    leads 0 vs 3, in the primary grasp A leads 2 vs 0. Trials recorded without `encloses`
     leave it untested."""
     def run(cells):
         trials = [{"offset": [x, 0.0, 0.0], "repeat": 0, "seed": 1, "success": held,
-                   "across_palm": opposed, "max_planar_force_n": 1.0} for x, held, opposed in cells]
+                   "encloses": opposed, "max_planar_force_n": 1.0} for x, held, opposed in cells]
         return {"trials": trials}
     xs = [0.01 * i for i in range(6)]
     a = run([(x, i < 3, True if i < 3 else None) for i, x in enumerate(xs)])
@@ -304,7 +304,7 @@ def test_primary_success_counts_edge_pinches_as_failures():
     r = report.paired_direction(a, b, "primary_success")
     assert (r["n"], r["only_better"], r["only_worse"]) == (6, 2, 0) and r["sign_ok"]
     for t in b["trials"]:
-        del t["across_palm"]
+        del t["encloses"]
     r = report.paired_direction(a, b, "primary_success")
     assert r["n"] == 0 and not r["sign_ok"]
     assert "not tested" in report._direction_txt("a", "b", r)

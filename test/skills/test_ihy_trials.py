@@ -26,10 +26,8 @@ def test_ihy_skill_succeeds_on_its_template_from_the_nominal_pose(skill):
     print(skill, obj, r["outcome"], r["reason"], f"rise {r['object_rise_m'] * 1000:.0f} mm")
     assert r["shaken"] and r["success"], r
     assert r["object_rise_m"] > 0.02  # still up in the hand after the 3 s shake
-    # the judge says what holds it: both sides of the palm, except the pinch (§6.3.2: the
-    # two preshape fingers face each other)
-    assert r["holding_links"], r
-    assert r["across_palm"] is (skill != "pinch_grasp"), r["holding_links"]
+    # the judge says what holds it: a template grasp encloses its object (no edge pinch)
+    assert r["holding_links"] and r["encloses"] is True, (r["holding_links"], r["hold_offset_m"])
 
 
 def test_surface_grasp_reports_a_miss_off_the_end_of_the_wrench():
