@@ -48,9 +48,26 @@ $(STAMPS)/requirements: $(STAMPS)/venv requirements.lock
 	@$(PY) -c "import rclpy, pybullet, numpy, rosbags, mcap" 
 	@touch $@
 
+# grasp_interfaces is compiled once: by the README's colcon command in $(COLCON_WS), which
+# test/test_colcon_build.py runs again there (an incremental build of both packages) and
+# checks, and installed into the venv from that build (cmake --install --prefix: the same 695
+# files as build_into_venv.sh installs; compared, equal but for build paths, the order of two
+# includes in the generated *__description.c, ament_index's parent_prefix_path, the egg-info's
+# SOURCES.txt and local_setup.sh's default AMENT_CURRENT_PREFIX, unused with pip ROS). Before,
+# the suite's colcon test compiled them a second time (~160 s of CPU, 156 s of a worker).
+COLCON_WS := build/colcon_ws
+COLCON_ENV := PATH=$(CURDIR)/$(VENV)/bin:$$PATH AMENT_PREFIX_PATH=$(CURDIR)/$(VENV) \
+  CMAKE_PREFIX_PATH=$(CURDIR)/$(VENV) MAKEFLAGS=-j2
 $(STAMPS)/interfaces: $(STAMPS)/requirements $(MSG_FILES) $(IFACE_TOOLS)
-	@echo "[setup] building grasp_interfaces (msg_defs/) into $(VENV)"
-	@msg_defs/build_into_venv.sh msg_defs $(IFACE_BUILD) $(VENV)
+	@echo "[setup] building grasp_interfaces (msg_defs/, colcon in $(COLCON_WS)) into $(VENV)"
+	@command -v cmake >/dev/null || $(PIP) install cmake
+	@mkdir -p $(COLCON_WS)/src && ln -sfn $(CURDIR) $(COLCON_WS)/src/grasp_nodes
+	@cd $(COLCON_WS) && $(COLCON_ENV) colcon build --base-paths src/grasp_nodes \
+	  src/grasp_nodes/msg_defs --packages-select grasp_interfaces --cmake-args \
+	  -DBUILD_TESTING=OFF -DPython3_EXECUTABLE=$(CURDIR)/$(VENV)/bin/python > colcon.log 2>&1 \
+	  || { tail -n 30 colcon.log; exit 1; }
+	@cmake --install $(COLCON_WS)/build/grasp_interfaces --prefix $(VENV) \
+	  > $(COLCON_WS)/install-venv.log 2>&1 || { tail -n 30 $(COLCON_WS)/install-venv.log; exit 1; }
 	@$(PY) -c "import grasp_interfaces.msg, grasp_interfaces.srv, grasp_interfaces.action"
 	@touch $@
 
