@@ -7,8 +7,11 @@ fingers: [tf]                     # links tf_base, tf_distal; the sensed joint t
 sources: >-
   §4.3.4, Fig. 4.4: two solid links joined by a compliant joint, angle across the joint read
   by sensors (trackers, 0.5 deg angular precision; here a joint-angle encoder), contact when
-  the deflection passes 15 deg; moved by a (planar) arm. Dimensions and stiffness assumed.
-arm: wam                        # §4.3.4: moved by a planar arm
+  the deflection passes 15 deg; moved by hand in the thesis (here an ideal arm). Dimensions and stiffness assumed.
+arm: ideal                      # §4.3.4: "To eliminate arm control issues, the position of the
+                                # finger was controlled manually": the arm with no imperfection
+                                # (a stop freezes; was wam, whose braking stop of session 9
+                                # moved the u-channel map: docs/parameters.md)
 mechanics:
   base_length_m: 0.060            # assumed: link held by the arm
   distal_length_m: 0.060          # assumed
