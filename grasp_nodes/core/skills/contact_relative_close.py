@@ -92,7 +92,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
         for f in sorted(self.kept - self._touching(contacts)):
             self.broke[f] = round(t, 3)
             self.kept.discard(f)
-        self.extra["contact_broke_at_s"] = dict(self.broke)
+            self.extra["contact_broke_at_s"] = dict(self.broke)  # only when one breaks
 
     def holds_nothing(self, contacts) -> str:
         """Why the lifted hand holds nothing ("" if it may hold the object), module doc: only
