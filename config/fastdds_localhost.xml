@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
   Keep all DDS traffic on this machine: shared memory + UDPv4 on 127.0.0.1 only, no builtin
-  transports, 127.0.0.1 as the only initial peer (see docs/dds.md). grasp_nodes' launcher, CLI
+  transports, 127.0.0.1 as the only initial peer (README, "DDS stays on this machine"). grasp_nodes' launcher, CLI
   and tests set FASTDDS_DEFAULT_PROFILES_FILE to this file unless the user already points it
   elsewhere (do that on a real robot network).
 -->
@@ -39,5 +39,25 @@
         </builtin>
       </rtps>
     </participant>
+
+    <!--
+      A service's reply writer waits max_blocking_time for the calling client's reply reader to
+      be matched before it gives up ("failed to send response (timeout): client will not
+      receive response"; rmw_fastrtps reads this from the "service" publisher profile, default
+      100 ms). A client's request can arrive before discovery has matched its reply reader; on
+      a loaded 2-core machine that took longer than 100 ms and a /space_sweeper/save_map reply
+      was lost (clean-clone CI, session 9). One second covers discovery under load; the wait
+      only happens for a client that exists and is not yet matched, never for one that left.
+    -->
+    <publisher profile_name="service">
+      <qos>
+        <reliability>
+          <max_blocking_time>
+            <sec>1</sec>
+            <nanosec>0</nanosec>
+          </max_blocking_time>
+        </reliability>
+      </qos>
+    </publisher>
   </profiles>
 </dds>

@@ -1,0 +1,84 @@
+"""The shipped Fast DDS profile: loopback only, and a service reply wait that survives discovery
+under load. (Fast DDS ignores a profile it cannot parse without a word and falls back to every
+interface: test_launch_api's bound-address check is what catches that.)"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import launch_fixtures
+import pytest
+
+from grasp_nodes.dds import PROFILE_VARS, default_profile
+
+pytestmark = pytest.mark.integration
+
+ros_domain = launch_fixtures.ros_domain
+
+NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+MIN_REPLY_WAIT_S = 1.0  # rmw_fastrtps' default 100 ms lost a save_map reply on a loaded CI run
+
+# A service and 20 clients, each created fresh and called once: every call is a new discovery
+# race between the request and the client's reply reader (the case the reply wait covers).
+CALLS = """
+import sys, time, rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import SetBool
+rclpy.init()
+server = rclpy.create_node("profile_server")
+client_node = rclpy.create_node("profile_client")
+def echo(req, resp):
+    resp.success = req.data
+    resp.message = "echo"
+    return resp
+server.create_service(SetBool, "echo", echo)
+ex = SingleThreadedExecutor()
+ex.add_node(server); ex.add_node(client_node)
+answered = 0
+for i in range(20):
+    cli = client_node.create_client(SetBool, "echo")
+    deadline = time.monotonic() + 10.0
+    while not cli.service_is_ready() and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    fut = cli.call_async(SetBool.Request(data=bool(i % 2)))
+    while not fut.done() and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    answered += fut.done() and fut.result().success == bool(i % 2)
+    client_node.destroy_client(cli)
+print("answered", answered)
+rclpy.shutdown()
+"""
+
+
+def profile_root() -> ET.Element:
+    return ET.parse(default_profile()).getroot()
+
+
+def test_profile_uses_only_shared_memory_and_loopback() -> None:
+    root = profile_root()
+    participant = root.find(".//f:participant[@is_default_profile='true']", NS)
+    assert participant is not None
+    assert participant.findtext(".//f:useBuiltinTransports", namespaces=NS) == "false"
+    addresses = {a.text for a in root.iter(f"{{{NS['f']}}}address")}
+    assert addresses == {"127.0.0.1"}
+
+
+def test_service_replies_wait_at_least_a_second_for_the_client() -> None:
+    reply = profile_root().find(".//f:publisher[@profile_name='service']", NS)
+    assert reply is not None, "no 'service' publisher profile: replies wait only 100 ms"
+    wait = reply.find("f:qos/f:reliability/f:max_blocking_time", NS)
+    seconds = float(wait.findtext("f:sec", "0", NS)) + float(wait.findtext("f:nanosec", "0",
+                                                                            NS)) * 1e-9
+    assert seconds >= MIN_REPLY_WAIT_S
+
+
+def test_fresh_clients_get_every_reply(ros_domain) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
+               **{var: str(default_profile()) for var in PROFILE_VARS})
+    run = subprocess.run([sys.executable, "-c", CALLS], env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "answered 20" in run.stdout, run.stdout + run.stderr
