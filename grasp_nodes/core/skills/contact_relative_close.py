@@ -45,7 +45,7 @@ from grasp_nodes.core.skills.ihy_common import (
     OVERHEAD_PARAMS,
     CloseGeometry,
     OverheadIhySkill,
-    finger_in_contact,
+    fingers_in_contact,
     preshape_param,
     tighten_param,
 )
@@ -84,8 +84,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
         return self.hold_move(batch, contacts)
 
     def _touching(self, contacts) -> set[str]:
-        return {f for f in self.hand.fingers
-                if finger_in_contact(self.hand, contacts, f, sources=self.src)}
+        return fingers_in_contact(self.hand, contacts, self.hand.fingers, self.src)
 
     def _track_kept(self, contacts, t: float) -> None:
         """Drop from `kept` each finger whose contact broke since the tighten (module doc)."""

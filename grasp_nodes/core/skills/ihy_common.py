@@ -28,8 +28,9 @@ from grasp_nodes.core.skills.guarded import GuardedMove
 CONTROL_DT = 0.01  # s, design.md control tick
 
 IHY_PARAMS = {
-    "use_deflection": Param(0.0, 0.0, 1.0, "1 = count distal-deflection contacts (§6.3); off "
-                            "until the trials are re-run with it (module doc)"),
+    "use_deflection": Param(0.0, 0.0, 1.0, "1 = count distal-deflection contacts (§6.3); 0 "
+                            "where the skill's algorithm senses by taxels only (§5.4.1, Alg. 4); "
+                            "Algs. 2-3 (surface_grasp, pinch_grasp) default to 1"),
     "approach_speed_m_s": Param(0.05, 0.001, 0.25, "arm speed to the pre-grasp pose; assumed"),
     "close_rate_m_s": Param(0.01, 0.0005, 0.1, "tendon travel rate while closing; assumed"),
     "max_travel_m": Param(0.045, 0.001, 0.045, "servo spool travel limit (RX-28 range)"),
@@ -98,6 +99,12 @@ def touching_links(hand: HandInfo, contacts, finger: str,
 def finger_in_contact(hand: HandInfo, contacts, finger: str, links=(0, 1),
                       sources: frozenset[str] = TRUSTED_SOURCES) -> bool:
     return any(lk.index in links for lk, _ in touching_links(hand, contacts, finger, sources))
+
+
+def fingers_in_contact(hand: HandInfo, contacts, fingers,
+                       sources: frozenset[str] = TRUSTED_SOURCES) -> set[str]:
+    """The subset of `fingers` with a link touching by one of `sources`."""
+    return {f for f in fingers if finger_in_contact(hand, contacts, f, sources=sources)}
 
 
 def touching_on(sources: frozenset[str], links=None):
@@ -521,8 +528,7 @@ class ContactRelativeClose:
 
     def step(self, hand: HandInfo, contacts) -> bool:
         """One tick; True once every finger stopped and the tighten was applied."""
-        touching_now = {f for f in self.fingers
-                        if finger_in_contact(hand, contacts, f, sources=self.sources)}
+        touching_now = fingers_in_contact(hand, contacts, self.fingers, self.sources)
         at_tip = {f for f in touching_now
                   if fingertip_end_contact(hand, contacts, f, self.sources)}
         if self._resting is None:
