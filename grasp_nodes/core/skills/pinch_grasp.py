@@ -12,6 +12,12 @@ plane is set by the preshape and the target yaw; the hand instead rises by `back
 fingertips leave the table (their taxels would otherwise keep reporting the table);
 6 close f0, f1 until their taxels show the object (each finger independently, §5.4.3 rule);
 7 tighten by the §5.4.3 4 mm; then lift.
+
+Contact sources (`use_deflection`, default 1): Alg. 3 step 3 preshapes the hand "so it can
+detect contact through tactile sensing and joint deflection" and step 6 closes "until distal
+joint deflection or tactile sensors shows object in fingers", so the taxels and the §6.3
+distal-deflection channel both count, in the descent and in the close (fixed from the text
+before any trial, docs/parameters.md).
 """
 
 from __future__ import annotations
@@ -42,6 +48,9 @@ class PinchGrasp(DescendingIhySkill):
     LIFTED = "pinched and lifted"
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
+        "use_deflection": Param(1.0, 0.0, 1.0, "1 = count distal-deflection contacts with the "
+                                "taxels: Alg. 3 step 3 'tactile sensing and joint deflection', "
+                                "step 6 'distal joint deflection or tactile sensors'"),
         "pinch_x_m": Param(0.035, 0.0, 0.1, "palm x of the f0/f1 bases where the pinch "
                            "closes (config/hands/ihy.yaml geometry.finger_x)"),
         "preshape_travel_m": Param(0.006, 0.0, 0.045, "f0/f1 partly closed: r_prox x "

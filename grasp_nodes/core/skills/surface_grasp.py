@@ -23,6 +23,13 @@ no information) and only after the base angles have been seen increasing once (a
 RATE change needs a closure first; fingers still pressed on the table right after the
 guarded stop do not close during the first rise). The first reading is the one at the surface
 contact: a narrow object's edges may be reached while the first STEP is still being taken up.
+
+Contact sources (`use_deflection`, default 1): Alg. 2 step 3 preshapes the hand "so it can
+detect contact through tactile sensing and joint deflection", and the guarded move "stops
+when the fingers contact the surface as detected by a threshold on the tactile sensors or
+deflection of the distal joints" (§6.3.1); the deflection fills the flexure's taxel blind
+spot (§6.3). So the taxels and the §6.3 distal-deflection channel both count, in every step
+that senses contact (fixed from the text before any trial, docs/parameters.md).
 """
 
 from __future__ import annotations
@@ -53,6 +60,9 @@ class SurfaceGrasp(DescendingIhySkill):
     LIFTED = "surface grasp closed and lifted"
     PARAMS: ClassVar[dict[str, Param]] = {
         **OVERHEAD_PARAMS,
+        "use_deflection": Param(1.0, 0.0, 1.0, "1 = count distal-deflection contacts with the "
+                                "taxels: Alg. 2 step 3 'tactile sensing and joint deflection', "
+                                "§6.3.1 'tactile sensors or deflection of the distal joints'"),
         "preshape_travel_m": Param(
             0.004, 0.0, 0.045, "partly-closed preshape (Alg. 2 step 3): 4 mm of tendon puts "
             "the free fingertips' inner edges 52 mm from the palm centre (free_fingertip; "
