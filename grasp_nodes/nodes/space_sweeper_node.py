@@ -25,8 +25,9 @@ directory, created at start): a request names an .npz file relative to it; absol
 file that is not a space-sweeper map.
 
 Hands: "test_finger" maps its two links; for other hands (i-HY, SDM) the hand's first finger is
-mapped if it has two links, with the approximations documented in `finger_state` (proximal
-angle from its encoder, distal at its rest angle).
+mapped if it has two links, with the approximations documented in `finger_state` (each joint
+from its encoder, else from its calibrated ch. 3 flexure angle on /hand/joint_angles, else at
+its rest angle: SDM both joints by flexure sensor, i-HY proximal by encoder, distal by fibre).
 """
 
 from __future__ import annotations

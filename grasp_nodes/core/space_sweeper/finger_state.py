@@ -18,11 +18,19 @@ distal deflection the pad normal is the link axis turned by -90°, otherwise by 
 face is always part of the forward surface (fingertip tracing, Fig. 4.3d).
 
 Hands: "test_finger" (+ "_stiff"): base at the palm origin along palm +y, proximal link rigid,
-distal angle = encoder `tf_joint`. Any other hand whose first finger has two links (SDM, i-HY):
-that finger is used, its base at `params["palm_width_m"] / 2` across the palm (0 if unknown),
-along the palm normal, proximal angle from the finger's encoder if present (else its rest
-angle), distal angle = its rest angle — an approximation documented in the node (§4.3 maps with
-one finger; the distal flexure of those hands is not read here).
+distal angle = encoder `tf_joint` (the stand-in for §4.3.4's trackers: "this experiment was
+performed before the creation of the sensors in Chapter 3"). Any other hand whose first finger
+has two links (SDM, i-HY): that finger is used, its base at `params["palm_width_m"] / 2` across
+the palm (0 if unknown), along the palm normal. Each joint's angle comes from the finger's
+proximal encoder if it has one, else from the hand's ch. 3 flexure sensor on that joint (the
+calibrated flexion θx from rest that the contact detector publishes on /hand/joint_angles; a
+joint's sensor is named after the link it carries, "<link>_..."), else the joint stays at its
+rest angle. Why the flexure sensors: §4.3.2 localises the finger "using joint sensors and a
+kinematic model", and ch. 3's sensors are those joint sensors (§3.4 "serve to enable the
+methods described in Chapter 4"; §3.3.4, Fig. 3.13: in the i-HY's distal flexures, "used in
+both control and display"). SDM: both joints from the phototransistor units (§3.2); i-HY:
+proximal from the 14-bit encoder (§6.3), distal from the fibre unit (§3.3). The planar model
+stays an approximation for the overhead i-HY (documented in the node).
 """
 
 from __future__ import annotations
@@ -149,9 +157,15 @@ def kinematics_for(hand: HandInfo, link_radius_m: float | None = None,
     enc = next((j for j in hand.encoder_joints if j.startswith(finger)), None)
     rest = (float(prm.get("proximal_rest_rad", prm.get("prox_rest_rad", 0.0))),
             float(prm.get("distal_rest_rad", prm.get("dist_rest_rad", 0.0))))
-    return FingerKinematics(names, lengths, (enc, None), rest,
+    sources = (enc or _flexure_joint(hand, names[0]), _flexure_joint(hand, names[1]))
+    return FingerKinematics(names, lengths, sources, rest,
                             base_xy=(-0.5 * float(prm.get("palm_width_m", 0.0)), 0.0),
                             link_radius_m=radius, link_width_m=height)
+
+
+def _flexure_joint(hand: HandInfo, link: str) -> str | None:
+    """The flexure-sensed joint that carries `link` (named "<link>_..."), None if none."""
+    return next((j for j in hand.flexure_joints if j.startswith(link + "_")), None)
 
 
 def finger_pose_from_batch(batch: SensorBatch, kin: FingerKinematics, dims: int = 2,
