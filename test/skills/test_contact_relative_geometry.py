@@ -443,3 +443,64 @@ def test_contact_along_finger_counts_the_proximal_link_before_a_distal_contact()
     assert contact_along_finger(IHY, _state({"f0_proximal": 0.02}), "f0") == \
         pytest.approx(0.02)
     assert math.isnan(contact_along_finger(IHY, _state({}), "f0"))
+
+
+# ---- a finger that sprang closed let go of the object (session 10) ----------------------
+
+
+class _EncoderPort(_TravelPort):
+    """_TravelPort whose proximal encoders read `angle_of(finger, travel, t)` (rad)."""
+
+    def __init__(self, angle_of) -> None:
+        super().__init__()
+        self.angle_of = angle_of
+
+    def read(self):
+        from grasp_nodes.core.hand_port import JointSample
+
+        batch = super().read()
+        names = tuple(IHY.params["finger_encoder"][f] for f in IHY.fingers)
+        batch.encoders = [JointSample(names, batch.t, np.array(
+            [self.angle_of(f, self.travel[f], batch.t) for f in IHY.fingers]))]
+        return batch
+
+
+def _held_then(release_at: float | None):
+    """Every finger touches an object 3 mm into the close and is held 15 deg open of its free
+    angle; from `release_at` (s) on, the object is gone: each finger sits at its free angle,
+    while f1 goes on reading contact (it now presses on f2)."""
+    from grasp_nodes.core.skills.ihy_common import free_finger_angles
+
+    def gone(t: float) -> bool:
+        return release_at is not None and t >= release_at
+
+    def angle_of(f: str, s: float, t: float) -> float:
+        free = free_finger_angles(IHY, s)[0]
+        return free if gone(t) else max(0.0, free - math.radians(15.0))
+
+    port = _EncoderPort(angle_of)
+
+    def contacts(s):
+        where = {f"{f}_distal": _taxels(f"{f}_distal")[1] for f in IHY.fingers
+                 if s[f] >= 0.003}
+        if gone(port.now()):
+            where = {"f1_distal": _taxels("f1_distal")[1]}
+        return where
+
+    return port, _TravelDetector(port, contacts)
+
+
+def test_a_finger_reading_contact_after_it_sprang_closed_does_not_keep_the_claim():
+    port, det = _held_then(release_at=None)
+    res = run_skill(make_skill("contact_relative_close"), port, det,
+                    SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
+    assert res.outcome == "success", res.reason
+    assert "sprang_closed_at_s" not in res.extra
+    settle = next(t for t, s in res.state_trace if s == "settle")  # the fake lift is instant
+    port, det = _held_then(release_at=settle + 0.2)
+    res = run_skill(make_skill("contact_relative_close"), port, det,
+                    SkillRequest(target=(0.0, 0.0, 0.2, 0.0)))
+    assert res.outcome == "missed" and not res.success, res.reason
+    assert "f1 sprang closed" in res.reason
+    assert set(res.extra["sprang_closed_at_s"]) == {"f1"}
+    assert set(res.extra["contact_broke_at_s"]) == {"f0", "f2"}

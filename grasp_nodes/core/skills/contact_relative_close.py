@@ -29,7 +29,17 @@ broke contact when (`extra["contact_broke_at_s"]`), whatever the taxels read aft
 f2 then closed onto each other and read contact through the lift, and the skill claimed the
 lift; 13 of 81 cells of ch5-tape's contact-relative condition claimed success with the roll
 left on the table). A finger holding the object keeps its contact through the lift, so one
-finger that never broke contact is enough to keep the claim.
+finger that never broke contact is enough to keep the claim, unless it sprang closed: the
+tendons hold their travel through the settle and the lift, so only the object holds a compliant
+finger open short of the proximal angle that travel reaches with nothing touching it
+(ihy_common.free_finger_angles, from the hand description). A finger whose gap (that free angle
+less its encoder's angle) falls below half its largest value since the tighten started has lost
+what held it open, whatever its taxels read: it counts as having let go
+(`extra["sprang_closed_at_s"]`). Session 10, ch5-tape x -20 / y -40 mm: the tighten squeezed the
+roll out during the lift; f0 and f2 broke contact but f1 went on reading, now pressed on f2,
+while the encoders showed every finger spring in (gaps 21.5 / 21.6 / 27.0 deg to -0.2 / 4.0 /
+8.5 deg; f0 at 21.6 deg, the free model's 21.5 for its 4.2 mm). Fingers that press on each
+other without ever holding the object (their gap never fell) are not caught by this.
 
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
@@ -42,13 +52,23 @@ from typing import ClassVar
 
 from grasp_nodes.core.skills.base import Param, register
 from grasp_nodes.core.skills.ihy_common import (
+    FREE_MODEL_ERROR_M,
     OVERHEAD_PARAMS,
     CloseGeometry,
     OverheadIhySkill,
     fingers_in_contact,
+    free_finger_angles,
     preshape_param,
+    proximal_angles,
     tighten_param,
 )
+
+# A finger whose held-open gap (module doc) fell below this fraction of its largest value since
+# the tighten started sprang closed: the midpoint between held (the gap stays) and free (it
+# goes to zero). Chosen from the physics of one trace (session 10, ch5-tape -20/-40 mm: gaps
+# 21.5 / 21.6 / 27.0 deg at the lift's start, -0.2 / 4.0 / 8.5 deg once the roll was squeezed
+# out; held rolls changed theirs by < 1.2 deg), before the preset was rerun.
+SPRANG_FRACTION = 0.5
 
 
 @register
@@ -75,6 +95,8 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
         if self.crc.step(self.hand, contacts):
             self.kept = self._touching(contacts)  # the object's contacts as the tighten starts
             self.broke: dict[str, float] = {}
+            self.sprang: dict[str, float] = {}
+            self.held_open: dict[str, float] = {}  # largest gap per kept finger (rad)
             self.extra["stopped"] = dict(self.crc.stopped)
             if self.crc.met:
                 self.extra["met_each_other_at_m"] = dict(self.crc.met)
@@ -86,12 +108,35 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     def _touching(self, contacts) -> set[str]:
         return fingers_in_contact(self.hand, contacts, self.hand.fingers, self.src)
 
-    def _track_kept(self, contacts, t: float) -> None:
-        """Drop from `kept` each finger whose contact broke since the tighten (module doc)."""
+    def _track_kept(self, batch, contacts, t: float) -> None:
+        """Drop from `kept` each finger whose contact broke, or that sprang closed, since the
+        tighten started (module doc)."""
         for f in sorted(self.kept - self._touching(contacts)):
             self.broke[f] = round(t, 3)
             self.kept.discard(f)
             self.extra["contact_broke_at_s"] = dict(self.broke)  # only when one breaks
+        min_gap = FREE_MODEL_ERROR_M / float(self.hand.params.get("finger_length_m", 0.1))
+        for f, gap in sorted(self._gaps(batch).items()):
+            top = self.held_open[f] = max(self.held_open.get(f, gap), gap)
+            if top > min_gap and gap < SPRANG_FRACTION * top:
+                self.sprang[f] = round(t, 3)
+                self.kept.discard(f)
+                self.extra["sprang_closed_at_s"] = dict(self.sprang)
+
+    def _gaps(self, batch) -> dict[str, float]:
+        """Per kept finger with an encoder: the proximal angle its held travel reaches with
+        nothing touching it less the encoder's angle (rad); {} for a hand without the statics."""
+        angles, names = proximal_angles(batch), self.hand.params.get("finger_encoder", {})
+        out = {}
+        for f in self.kept:
+            q = angles.get(names.get(f, ""))
+            if q is None:
+                continue
+            try:
+                out[f] = free_finger_angles(self.hand, self.tr.s[f])[0] - q
+            except KeyError:  # the hand description lacks the tendon statics
+                return {}
+        return out
 
     def holds_nothing(self, contacts) -> str:
         """Why the lifted hand holds nothing ("" if it may hold the object), module doc: only
@@ -103,18 +148,21 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             at = ", ".join(f"{f} {s * 1000:.1f} mm" for f, s in sorted(met.items()))
             return (f"after the lift only {sorted(touching) or 'no finger'} read contact; "
                     f"{' and '.join(sorted(met))} met each other (travel {at}): nothing held")
-        if self.broke and not self.kept:
-            at = ", ".join(f"{f} at {s:.2f} s" for f, s in sorted(self.broke.items()))
-            return (f"every finger's contact broke after the tighten started ({at}): the object "
-                    f"left the grasp; what {sorted(touching) or 'no finger'} read after the lift "
-                    f"is not the object")
+        if (self.broke or self.sprang) and not self.kept:
+            at = ", ".join([f"{f} broke contact at {s:.2f} s"
+                            for f, s in sorted(self.broke.items())]
+                           + [f"{f} sprang closed at {s:.2f} s"
+                              for f, s in sorted(self.sprang.items())])
+            return (f"every finger holding the object when the tighten started let go ({at}): "
+                    f"the object left the grasp; what {sorted(touching) or 'no finger'} read "
+                    f"after the lift is not the object")
         return ""
 
     def _on_settle(self, batch, contacts, t):
-        self._track_kept(contacts, t)
+        self._track_kept(batch, contacts, t)
         self.lift_after(self.p["settle_s"], batch, t)
         return self.hold_move(batch, contacts)
 
     def _on_lift(self, batch, contacts, t):
-        self._track_kept(contacts, t)
+        self._track_kept(batch, contacts, t)
         return super()._on_lift(batch, contacts, t)
