@@ -127,6 +127,9 @@ def validate_arm_cmd(cmd: ArmCmd) -> None:
             raise CommandError(f"arm target must be finite, got {target.tolist()}")
 
 
+_AT_REST = [0.0, 0.0, 0.0, 0.0]  # a reference velocity at rest (`Arm.pid`)
+
+
 class Arm:
     """Controller of the arm joints of one multibody; `control(dt)` once per physics step."""
 
@@ -342,10 +345,13 @@ class Arm:
         Per joint: err = ref - (q - offset) (dead band of width backlash around the reference),
         anti-windup-clamped integral, F = kp err + ki I + kd (ref_vel - qd) + gravity, clamped
         to the force limit."""
-        q = self._q = [s[0] for s in states]
-        qd = self._qd = [s[1] for s in states]
+        s0, s1, s2, s3 = states  # x, y, z, yaw (no comprehension: a call per step)
+        q = self._q = [s0[0], s1[0], s2[0], s3[0]]
+        qd = self._qd = [s0[1], s1[1], s2[1], s3[1]]
         if self.mode == "position":
-            self._advance_reference(dt)
+            # arrived and at rest, advancing the reference changes nothing: skip its cost
+            if self._ref != self._goal or self._ref_vel != _AT_REST:
+                self._advance_reference(dt)
         elif self.mode == "stop" and self._ref_vel[:3] != [0.0, 0.0, 0.0]:
             self._brake_reference(dt)
         backlash = self._has_backlash

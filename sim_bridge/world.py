@@ -390,8 +390,20 @@ class SimWorld:
                                              rng=np.random.default_rng(seeds[1]))
         n_piezo = -(-n_steps // self._div["piezo"])
         self._piezo_force_buf = np.zeros((n_piezo, len(self._pad_names)))
+        # the joint sensors read from the step's one joint-state read of arm + hand where it
+        # covers their joints: slots of their joints in it (None: the hand reads them itself)
+        ids = self.arm.joint_ids + self.hand.actuation_ids
+        self._encoder_slots = self._slots_in(ids, self.hand.encoder_joint_ids())
+        self._flexure_slots = self._slots_in(ids, self.hand.flexure_joint_ids())
         self._object_link_forces = np.zeros(len(links))
         self._object_force = np.zeros(3)
+
+    @staticmethod
+    def _slots_in(ids: list[int], wanted: list[int] | None) -> list[int] | None:
+        """Positions of ``wanted`` in ``ids`` (None if any is missing or nothing is wanted)."""
+        if not wanted or any(i not in ids for i in wanted):
+            return None
+        return [ids.index(i) for i in wanted]
 
     # ------------------------------------------------------------------ stepping
     def validate_command(self, cmd: ControlCmd) -> None:
@@ -456,8 +468,24 @@ class SimWorld:
         reaction = mount.reaction if ft_div else None
         last = t0_step + self._n_steps
         points: tuple = ()
+        # joint sensors sampled at step s read the joint state after step s: the state read
+        # that starts step s + 1 (nothing moves the joints in between), or for the tick's last
+        # step one read after the loop; None: the hand reads its joints itself (issue #17)
+        enc_slots = self._encoder_slots if encoder_div else None
+        flex_slots = self._flexure_slots if flex_div else None
+        enc_due = flex_due = 0  # the step whose joint-sensor sample waits for the next read
         for s in range(t0_step + 1, last + 1):
             states = read_joints(body, joint_ids, physicsClientId=client)
+            if enc_due:
+                encoders.append(self._encoder_sample(encoder_joints, enc_due * dt, states,
+                                                     enc_slots))
+                enc_due = 0
+            if flex_due:
+                row = hand.sample_flexure_from(flex_due * dt, [states[k][0] for k in flex_slots])
+                if row is not None:
+                    flex_rows.append(np.asarray(row, dtype=float))
+                    flex_t.append(flex_due * dt)
+                flex_due = 0
             forces = pid(dt, states[:n_arm])
             forces += actuate(dt, states[n_arm:])
             apply_torques(body, joint_ids, torque_mode, forces=forces, physicsClientId=client)
@@ -476,8 +504,11 @@ class SimWorld:
                 pf_buf[n_piezo] = hand.link_normal_forces(points)[self._pad_slots]
                 n_piezo += 1
             if encoder_div and s % encoder_div == 0:
-                q = (hand.encoder_angles() / self._encoder_step).round() * self._encoder_step
-                encoders.append(JointSample(encoder_joints, s * dt, q))
+                if enc_slots is not None:
+                    enc_due = s
+                else:
+                    encoders.append(JointSample(encoder_joints, s * dt,
+                                                self._quantise_encoders(hand.encoder_angles())))
             if taxel_div and s % taxel_div == 0:
                 taxel_rows.append(self._baro.sample(hand.link_contact_profile(points)))
                 taxel_t.append(s * dt)
@@ -486,10 +517,23 @@ class SimWorld:
                 if sample is not None:
                     servos.append(sample)
             if flex_div and s % flex_div == 0:
-                row = hand.sample_flexure(s * dt)
+                if flex_slots is not None:
+                    flex_due = s
+                else:
+                    row = hand.sample_flexure(s * dt)
+                    if row is not None:
+                        flex_rows.append(np.asarray(row, dtype=float))
+                        flex_t.append(s * dt)
+        if enc_due or flex_due:  # sampled on the last step: the joint state after it
+            states = read_joints(body, joint_ids, physicsClientId=client)
+            if enc_due:
+                encoders.append(self._encoder_sample(encoder_joints, enc_due * dt, states,
+                                                     enc_slots))
+            if flex_due:
+                row = hand.sample_flexure_from(flex_due * dt, [states[k][0] for k in flex_slots])
                 if row is not None:
                     flex_rows.append(np.asarray(row, dtype=float))
-                    flex_t.append(s * dt)
+                    flex_t.append(flex_due * dt)
         self.tick += 1
         self._record_object_contacts(points, obj_id)
         t_end = self.step_count * dt
@@ -521,6 +565,16 @@ class SimWorld:
         batch.encoders = encoders
         batch.servos = servos
         return batch
+
+    def _quantise_encoders(self, angles: np.ndarray) -> np.ndarray:
+        """The proximal encoders' resolution (``encoder_bits``)."""
+        return (angles / self._encoder_step).round() * self._encoder_step
+
+    def _encoder_sample(self, names: tuple[str, ...], t: float, states, slots: list[int]
+                        ) -> JointSample:
+        """The encoders at time ``t`` from a joint-state read taken at that time."""
+        q = self.hand.encoder_angles_from([states[k][0] for k in slots])
+        return JointSample(names, t, self._quantise_encoders(q))
 
     def _record_object_contacts(self, points, obj_id: int) -> None:
         """Ground truth of the hand's contact forces on the object (last physics step)."""

@@ -41,7 +41,10 @@ How a hand lives in the simulation (all of this is binding for every hand module
   the links that carry ``piezo_pad``), taxels (``LinkInfo.taxels``), proximal encoders
   (`encoder_angles()` for ``HandInfo.encoder_joints``; the world quantises to 14 bit at 200 Hz).
   Hand-specific sensors the hand samples itself: `sample_servos(t)` (20 Hz) and
-  `sample_flexure(t)` (rate `flexure_rate_hz`, channels `flexure_channels()`).
+  `sample_flexure(t)` (rate `flexure_rate_hz`, channels `flexure_channels()`). Joint sensors
+  whose joints the step's state read covers are fed from it instead of their own pybullet
+  read: `encoder_angles_from(positions)` (ids `encoder_joint_ids()`) and
+  `sample_flexure_from(t, positions)` (ids `flexure_joint_ids()`, None = not supported).
 * `set_command(cmd)` validates the whole HandCmd first (CommandError on NaN/inf, unknown
   actuator, bad mode) and only then changes state.
 * Stiff variants: ``create_hand("sdm_stiff")`` builds the same geometry with the distal joint
@@ -370,7 +373,17 @@ class SimHand(ABC):
         if not self._encoder_ids:
             return np.zeros(0)
         states = p.getJointStates(self.body, self._encoder_ids, physicsClientId=self.client)
-        return np.array([s[0] for s in states], dtype=float)
+        return self.encoder_angles_from([s[0] for s in states])
+
+    def encoder_joint_ids(self) -> list[int]:
+        """pybullet ids of ``info().encoder_joints`` (`encoder_angles_from` takes their
+        positions in this order)."""
+        return list(self._encoder_ids)
+
+    def encoder_angles_from(self, positions: list[float]) -> np.ndarray:
+        """`encoder_angles` from the joints' positions (rad) as the world's one joint-state
+        read of a step gives them: what the encoder does to the true angle (here nothing)."""
+        return np.array(positions, dtype=float)
 
     def sample_servos(self, t: float) -> JointSample | None:
         """Servo encoders + load at ``servo_rate_hz`` (None if the hand has no servos)."""
@@ -383,6 +396,16 @@ class SimHand(ABC):
     def sample_flexure(self, t: float) -> np.ndarray | None:
         """One sample of every flexure channel (V) at ``flexure_rate_hz``."""
         return None
+
+    def flexure_joint_ids(self) -> list[int] | None:
+        """pybullet ids of the joints whose positions one flexure sample reads, for
+        `sample_flexure_from` (None: the hand reads them itself in `sample_flexure`)."""
+        return None
+
+    def sample_flexure_from(self, t: float, positions: list[float]) -> np.ndarray | None:
+        """`sample_flexure` from the positions of `flexure_joint_ids` (the world's one
+        joint-state read of the step): the same sample, one pybullet call fewer."""
+        return self.sample_flexure(t)
 
     def true_joint_angles(self) -> dict[str, float]:
         """Ground truth of every hand joint (for judges/metrics only)."""

@@ -51,8 +51,8 @@ class ExplorationFinger(SimHand):
         k, c = self.k["joint_k_nm_per_rad"], self.k["joint_damping_nms_per_rad"]
         return [float(-k * s[0] - c * s[1]) for s in states]
 
-    def encoder_angles(self) -> np.ndarray:
+    def encoder_angles_from(self, positions: list[float]) -> np.ndarray:
         """Angle across the joint at the §4.3.4 sensor precision (0.5°)."""
-        q = super().encoder_angles()
+        q = super().encoder_angles_from(positions)
         step = self.k["encoder_resolution_rad"]
         return np.round(q / step) * step

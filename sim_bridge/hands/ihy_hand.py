@@ -261,20 +261,31 @@ class IhyHand(SimHand):
         for i in range(n):
             servo = servos[i]
             qp, qpd = states[i][0], states[i][1]
+            r, angle, speed = servo.r, servo.angle, servo.speed
             if stiff:  # the flexure is locked: the tendon spans the proximal joint only
-                stretch = servo.angle * servo.r - r_p * qp
-                rate = servo.speed * servo.r - r_p * qpd
+                stretch = angle * r - r_p * qp
+                rate = speed * r - r_p * qpd
             else:
                 qf, qfd = states[n + i][0], states[n + i][1]
-                stretch = servo.angle * servo.r - r_p * qp - r_d * qf
-                rate = servo.speed * servo.r - r_p * qpd - r_d * qfd
+                stretch = angle * r - r_p * qp - r_d * qf
+                rate = speed * r - r_p * qpd - r_d * qfd
             # a slack tendon transmits nothing; a taut one never pushes (T >= 0):
             # T = max(0, k_t e + c_t de/dt) if e > 0 else 0
             tension = k_t * stretch + c_t * rate if stretch > 0.0 else 0.0
             if not tension > 0.0:
                 tension = 0.0
             tensions[i] = tension
-            servo.step(dt, tension)
+            # = servo.step(dt, tension), inlined (the same operations; one call fewer per
+            # finger and step at 1 kHz, issue #17)
+            drive = servo.kp * (servo.target - angle) - servo.kd * speed
+            limit = servo.limit
+            drive = limit if drive > limit else (-limit if drive < -limit else drive)
+            load = servo.load = tension * r
+            free = speed + dt * (drive - load) / servo.inertia
+            if dt != servo._damping_dt:
+                servo._damping_dt, servo._damping = dt, 1.0 + dt * servo.back_emf / servo.inertia
+            speed = servo.speed = free / servo._damping
+            servo.angle = angle + dt * speed
             torques[i] = r_p * tension - (k_p * qp + pre_p) - c_p * qpd
             if not stiff:
                 torques[n + i] = r_d * tension - (k_d * qf + pre_d) - c_d * qfd
@@ -322,14 +333,27 @@ class IhyHand(SimHand):
         simulated flexure has no lateral DOF (the stiff axis, §3.3.1), so θy = 0.
         """
         states = p.getJointStates(self.body, self._flex_twist_ids, physicsClientId=self.client)
+        return self._flexure_angles_of([s[0] for s in states])
+
+    def _flexure_angles_of(self, q: list[float]) -> np.ndarray:
+        """`flexure_angles` from the positions of the flexion then the twist joints."""
         n = len(self._flex)
-        return np.array([(states[i][0], 0.0, states[n + i][0]) for i in range(n)], dtype=float)
+        return np.array([(q[i], 0.0, q[n + i]) for i in range(n)], dtype=float)
 
     def sample_flexure(self, t: float) -> np.ndarray | None:
         """One sample (V) of the 8 fibre channels of every distal flexure (§3.3.2, eq. 3.3)."""
         if self._flex_bank is None:
             return None
         return self._flex_bank.sample(self.flexure_angles())
+
+    def flexure_joint_ids(self) -> list[int] | None:
+        return list(self._flex_twist_ids) if self._flex_bank is not None else None
+
+    def sample_flexure_from(self, t: float, positions: list[float]) -> np.ndarray | None:
+        if self._flex_bank is None:
+            return None
+        n = len(self._flex)  # flexion joints, then twist joints (= `flexure_angles` θx, θz)
+        return self._flex_bank.sample_uniform(positions[:n], positions[n:])
 
     def distal_deflection_estimate(self, spool_travel: np.ndarray, proximal: np.ndarray,
                                    load: np.ndarray | None = None) -> np.ndarray:

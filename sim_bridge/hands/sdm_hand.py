@@ -185,6 +185,17 @@ class SdmHand(SimHand):
             return None
         return self._flex_bank.sample(self.flexure_angles())
 
+    def flexure_joint_ids(self) -> list[int] | None:
+        if self._flex_bank is None:
+            return None
+        return [self.joint_index[j] for j in self._flex_bank.joints]
+
+    def sample_flexure_from(self, t: float, positions: list[float]) -> np.ndarray | None:
+        if self._flex_bank is None:
+            return None
+        q = np.array(positions, dtype=float)  # = flexure_angles from these positions
+        return self._flex_bank.sample(np.stack([q, np.zeros_like(q), np.zeros_like(q)], axis=1))
+
     def sample_servos(self, t: float) -> JointSample:
         """The tendon motor: spool travel (m) and tension (N)."""
         pos = self.spool if self.mode == "position" else self._excursion

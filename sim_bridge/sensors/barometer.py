@@ -66,9 +66,13 @@ class BarometerTaxelModel:
         for i, link in enumerate(self.link_names):
             self._by_link.setdefault(link, np.zeros(0, dtype=int))
             self._by_link[link] = np.append(self._by_link[link], i)
-        # per link: its taxels' indices and positions (column), gathered once, not per sample
-        self._link_taxels = {link: (idx, self.positions_m[idx][:, None])
-                             for link, idx in self._by_link.items()}
+        # per link: its taxels as a row slice when they are consecutive (a hand's strips are),
+        # else as an index array; the positions of all taxels as one column (gathered once)
+        self._link_rows: dict[str, slice | np.ndarray] = {
+            link: (slice(int(idx[0]), int(idx[-1]) + 1)
+                   if np.array_equal(idx, np.arange(idx[0], idx[-1] + 1)) else idx)
+            for link, idx in self._by_link.items()}
+        self._taxel_col = self.positions_m[:, None]
         self._drift_step = float(np.sqrt(self.period) * self.drift_pa_per_sqrt_s)
 
     @property
@@ -76,16 +80,38 @@ class BarometerTaxelModel:
         return len(self.taxel_names)
 
     def true_forces(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
-        """Noise-free normal force (N) each taxel transmits from the given contacts."""
+        """Noise-free normal force (N) each taxel transmits from the given contacts.
+
+        Taxel i on link L: sum over L's contacts j of exp(-d_ij^2 / (2 spread^2)) * max(F_j, 0).
+        The kernel of every (taxel, contact) pair in one array pass, then per link one
+        matrix-vector product of its block (a view: the same BLAS product on the same numbers
+        as a separate per-link array, so bit-equal to it); the per-link array calls cost more
+        than the arithmetic at 100 Hz (issue #17)."""
         out = np.zeros(self.n_taxels)
+        pos: list[float] = []
+        force: list[float] = []
+        spans: list[tuple[slice | np.ndarray, int, int]] = []
         for link, contacts in link_contacts.items():
-            if len(contacts) == 0 or link not in self._link_taxels:
+            if len(contacts) == 0 or link not in self._link_rows:
                 continue
-            idx, taxel_pos = self._link_taxels[link]
-            c = np.asarray(contacts, dtype=float).reshape(-1, 2)
-            pos, force = c[:, 0], np.maximum(c[:, 1], 0.0)
-            d = taxel_pos - pos[None, :]
-            out[idx] += np.exp(-0.5 * (d / self.spread_m) ** 2) @ force
+            start = len(pos)
+            try:
+                for x, f in contacts:
+                    pos.append(x)
+                    force.append(f)
+            except (TypeError, ValueError):  # not pairs: read as numbers, two by two
+                del pos[start:], force[start:]
+                c = np.asarray(contacts, dtype=float).reshape(-1, 2)
+                pos.extend(c[:, 0].tolist())
+                force.extend(c[:, 1].tolist())
+            spans.append((self._link_rows[link], start, len(pos)))
+        if not spans:
+            return out
+        f_all = np.maximum(np.array(force, dtype=float), 0.0)
+        d = self._taxel_col - np.array(pos, dtype=float)[None, :]
+        kernel = np.exp(-0.5 * (d / self.spread_m) ** 2)
+        for rows, a, b in spans:
+            out[rows] += kernel[rows, a:b] @ f_all[a:b]
         return out
 
     def sample(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:

@@ -23,6 +23,7 @@ depth, spacings, variation spreads) are stated assumptions of a plausible part, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -292,6 +293,38 @@ def fibre_expected_uniform(c: dict, flexion: np.ndarray, twist: np.ndarray) -> n
     slope = (flexion / L) * c["embed_pt"] + (twist / L) * c["corner_x_pt"]
     u = c["depth_pt"] * np.tan(slope) + c["half_embed_pt"] * slope + c["tip_offset_pt"]
     return _volts(c, u)
+
+
+def fibre_unit_scalars(c: dict) -> list[list[tuple[float, ...]]]:
+    """The per-PT constants of `fibre_constants` ``c`` as plain floats, per unit and PT:
+    (embed, corner_x, depth, half_embed, tip_offset, pt, two_sigma_sq, spread, peak_gain,
+    ambient), for `fibre_ir_uniform`."""
+    keys = ("embed_pt", "corner_x_pt", "depth_pt", "half_embed_pt", "tip_offset_pt")
+    n = np.shape(c["embed_pt"])[0]
+    cols = [np.broadcast_to(c[k], (n, 8)).tolist() for k in keys]
+    cols.append(np.broadcast_to(c["pts"], (n, 8)).tolist())
+    cols += [np.broadcast_to(c[k], (n, 8)).tolist()
+             for k in ("two_sigma_sq", "spread", "peak_gain", "ambient")]
+    return [list(zip(*(col[i] for col in cols), strict=True)) for i in range(n)]
+
+
+def fibre_ir_uniform(c: dict, units: list[list[tuple[float, ...]]], flexion, twist
+                     ) -> list[float]:
+    """``ir / v_max`` of `_volts` for a uniform deformation (see `fibre_expected_uniform`),
+    one unit per (flexion, twist) pair, flattened unit by unit: the same IEEE operations per
+    element in scalar floats (math.tan/exp equal numpy's on this machine's libm; the tanh
+    stays numpy's, in the caller). 24 elements: scalar floats cost a fraction of the ~20
+    array calls of the vector form (issue #17)."""
+    L, v_max = c["joint_length"], c["v_max"]
+    tan, exp = math.tan, math.exp
+    out: list[float] = []
+    for pts, fl, tw in zip(units, flexion, twist, strict=True):
+        a, b = fl / L, tw / L
+        for embed, corner, depth, half_embed, tip, pt, tss, spread, gain, ambient in pts:
+            slope = a * embed + b * corner
+            x = depth * tan(slope) + half_embed * slope + tip - pt
+            out.append((gain * (exp(-(x * x) / tss) * spread) + ambient) / v_max)
+    return out
 
 
 def _volts(c: dict, u: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ under ``flexure_calibration.units.<hand>.<joint>``. Reading those calibrations i
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -62,38 +63,71 @@ class FlexureSensorBank:
             raise ConfigError("a flexure sensor bank's units share one nominal design")
         self._geometry: dict[str, np.ndarray] | None = None
         self._fibre_constants: dict | None = None
+        self._fibre_scalars: list | None = None
         n = self.units[0].n_channels if self.units else 0
         self.channels = tuple(f"{j}/{k}" for j in self.joints for k in range(n))
 
     def sample(self, theta_xyz: np.ndarray) -> np.ndarray:
         """Joint angles (n_joints, 3) [θx flexion, θy lateral, θz twist] rad -> volts row.
 
-        Every unit in one vectorised pass (`_expected`); each unit's noise still comes from its
-        own stream, drawn in unit order, and the ADC quantisation is elementwise, so this equals
-        sampling the units one by one (`_OpticalFlexureModel._measure`).
-        """
+        Every unit in one pass (`_expected`; the fibre sensor's in scalar floats,
+        `sample_uniform`); each unit's noise still comes from its own stream, drawn in unit
+        order, and the ADC quantisation is elementwise, so this equals sampling the units one
+        by one (`_OpticalFlexureModel._measure`)."""
         if not self.units:
             return np.zeros(0)
-        clean = self._expected(np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3))
+        t = np.asarray(theta_xyz, dtype=float).reshape(len(self.joints), 3)
+        if self.sensor_type == "fibre":
+            if not np.isfinite(t).all():
+                raise ConfigError("flexure joint angles contain NaN or inf")
+            return self.sample_uniform(t[:, 0].tolist(), t[:, 2].tolist())
+        return self._measure(self._expected(t))
+
+    def sample_uniform(self, flexion: list[float], twist: list[float]) -> np.ndarray:
+        """`sample` of a fibre bank from each joint's flexion θx and twist θz (rad; θy is the
+        stiff axis the fibre model drops): `_expected` in scalar floats
+        (`flexure_optics.fibre_ir_uniform`), then the same noise and ADC."""
+        if self.sensor_type != "fibre":
+            raise ConfigError(f"sample_uniform is the fibre sensor's, not {self.sensor_type}'s")
+        if not all(math.isfinite(v) for v in (*flexion, *twist)):
+            raise ConfigError("flexure joint angles contain NaN or inf")
+        c = self._constants()
+        if self._fibre_scalars is None:
+            self._fibre_scalars = fo.fibre_unit_scalars(c)
+        ir = np.array(fo.fibre_ir_uniform(c, self._fibre_scalars, flexion, twist))
+        v_max = c["v_max"]
+        return self._measure(v_max * np.tanh(ir.reshape(len(self.units), -1)))
+
+    def _measure(self, clean: np.ndarray) -> np.ndarray:
+        """Each unit's noise from its own stream (in unit order), then the ADC, elementwise:
+        = `_OpticalFlexureModel._measure` unit by unit."""
         shape = (1, clean.shape[1])
         noise = np.concatenate([u.rng.normal(0.0, u.params.noise_v, shape) for u in self.units])
         first = self.units[0]
         return quantise(clean + noise, first.params.adc_bits, first.adc_vref).reshape(-1)
 
-    def _expected(self, t: np.ndarray) -> np.ndarray:
-        """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
-        if self._geometry is None:  # the units' drawn geometry, stacked once
+    def _constants(self) -> dict:
+        """`flexure_optics.fibre_constants` of the units' stacked geometry (computed once)."""
+        if self._fibre_constants is None:
+            self._fibre_constants = fo.fibre_constants(self.units[0].params, self._stacked())
+        return self._fibre_constants
+
+    def _stacked(self) -> dict[str, np.ndarray]:
+        """The units' drawn geometry, stacked once."""
+        if self._geometry is None:
             keys = fo.FIBRE_GEOMETRY if self.sensor_type == "fibre" else fo.PT_GEOMETRY
             self._geometry = {k: np.stack([getattr(u, k) for u in self.units]) for k in keys}
+        return self._geometry
+
+    def _expected(self, t: np.ndarray) -> np.ndarray:
+        """Noise-free volts (n_joints, channels) of every unit at its joint's angles."""
         params = self.units[0].params
         if self.sensor_type == "fibre":
-            if self._fibre_constants is None:
-                self._fibre_constants = fo.fibre_constants(params, self._geometry)
             if not np.isfinite(t).all():
                 raise ConfigError("flexure joint angles contain NaN or inf")
             # each simulated flexure is one lumped segment: a uniform rate along the joint
             # (`deformation_from_segments` of one segment: [θx, θz, θx, θz])
-            return fo.fibre_expected_uniform(self._fibre_constants, t[:, 0:1], t[:, 2:3])
+            return fo.fibre_expected_uniform(self._constants(), t[:, 0:1], t[:, 2:3])
         from grasp_nodes.core.flexure_kinematics import (
             constant_rate_pose,
             euler_xyz_to_matrix,
@@ -103,7 +137,7 @@ class FlexureSensorBank:
         t = fo._finite(t, (3,), "theta_xyz")
         R, p = constant_rate_pose(matrix_to_rotvec(euler_xyz_to_matrix(t)),
                                   params.joint_length_m)
-        return fo.pt_expected_from_pose(params, self._geometry, R, p)
+        return fo.pt_expected_from_pose(params, self._stacked(), R, p)
 
 
 def simulated_unit_runs(sensor_type: str, unit_seed: int, n: int = CALIBRATION_SAMPLES,
