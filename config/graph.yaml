@@ -26,8 +26,9 @@ arguments:
   mount:
     default: free
     type: string
-    choices: [free, fixed]
-    description: "fixed: the object on the F/T mount (thesis 2.4); free: on the table"
+    choices: [free, fixed, seated]   # grasp_nodes.core.mounts.MOUNTS
+    description: "fixed: the object on the F/T mount (thesis 2.4, square peg); free: on the
+      table; seated: on the F/T plate without the peg (a push can dislodge it)"
   pacing:
     default: lockstep
     type: string

@@ -4,7 +4,7 @@
   ros__parameters:
     hand: ihy                # sdm | ihy | test_finger (+ _stiff)
     object: allen_wrench     # §6.3.1 template object of the surface grasp
-    mount: free              # fixed (F/T mount, §2.4) | free
+    mount: free              # free | fixed (F/T mount, §2.4 peg) | seated (plate, no peg)
     object_pose: [0.0, 0.0, 0.0]   # [x, y, yaw] m, rad
     seed: 0
     pacing: lockstep         # lockstep (deterministic) | realtime

@@ -4,7 +4,11 @@ Success as the thesis means it:
 
 * ch. 2 (fixed mount, §2.4): "a successful grasp was defined as one where the object was able
   to be successfully lifted out of the force sensor mount without slipping out of the hand":
-  out of the mount, risen with the hand, still touched by it.
+  out of the mount, risen with the hand, still touched by it. The same on the "seated" mount
+  (the F/T plate without the peg, grasp_nodes.core.mounts): lifted off the plate by
+  `MIN_RISE_M` and held. A seated object can also be pushed off its rest pose
+  (`FixedMount.dislodged`, §2.6 "dislodging it from its rest position"); not lifted after
+  that, it is "pushed_away" and the reason says "dislodged".
 * ch. 5/6 (free objects, §5.4.3): "successful ... if they withstood 3 seconds of shaking without
   dropping the object": the judge shakes the arm for 3 s, then checks the object is still in
   the hand.
@@ -23,7 +27,8 @@ contacts round the outside. Which fingers pinch varies (f0 + f1, or the thumb in
 with f0), so no finger naming could tell them apart.
 
 Failure classes: "missed" (the object was never touched / not lifted and undisturbed),
-"pushed_away" (not lifted; the object was displaced — free objects — beyond `PUSH_TOL_M`),
+"pushed_away" (not lifted; the object was displaced beyond `PUSH_TOL_M`, or, seated,
+dislodged from the plate: the mount's own threshold, config/sim.yaml fixed_mount),
 "slipped" (lifted at some point but no longer held, or lifted less than the hand),
 "ejected" (the object left the hand fast, thrown out by the fingers, §5.4.3 Fig. 5.9e).
 """
@@ -105,6 +110,10 @@ class TrialJudge:
         self.max_rise = 0.0
         self.max_speed = 0.0
         self._last = self.start_pose
+        # the F/T plate without the peg (mount "seated"), whose object can be dislodged
+        mount = getattr(world.obj, "mount", None)
+        self.seated = mount if mount is not None and not mount.peg else None
+        self.dislodged_rise_m: float | None = None  # the object's rise when first dislodged
 
     def observe(self) -> None:
         pose = self.gt.object_pose()
@@ -113,6 +122,8 @@ class TrialJudge:
         if np.any(self.gt.hand_object_forces() > 0):
             self.touched = True
         self.max_rise = max(self.max_rise, self.gt.object_rise_m())
+        if self.seated is not None and self.dislodged_rise_m is None and self.seated.dislodged():
+            self.dislodged_rise_m = self.gt.object_rise_m()
         if self._last is not None:
             dt = self.world.config.control_period
             self.max_speed = max(self.max_speed, float(np.linalg.norm(pose[:3] - self._last[:3]))
@@ -124,6 +135,26 @@ class TrialJudge:
         if pose is None or self.start_pose is None:
             return 0.0
         return float(np.hypot(*(pose[:2] - self.start_pose[:2])))
+
+    def _dislodged_note(self) -> str:
+        """A seated object that was pushed off its rest pose on the way to a lift: when (the
+        mount stops checking once the object is off the plate, so this is before the lift
+        out; a rise near 0 = pushed before the lift began)."""
+        if self.dislodged_rise_m is None:
+            return ""
+        return (f"; dislodged from the seated mount first, at "
+                f"{round(self.dislodged_rise_m * 1000) + 0} mm of rise")
+
+    def tilt(self) -> float:
+        """How far (rad) the object's vertical axis has turned since the start."""
+        pose = self.gt.object_pose()
+        if pose is None or self.start_pose is None:
+            return 0.0
+
+        def up_angle(roll: float, pitch: float) -> float:  # the body z axis from world z
+            return math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+
+        return abs(up_angle(*pose[3:5]) - up_angle(*self.start_pose[3:5]))
 
     def judge(self, skill_outcome: str = "success") -> Judgement:
         j = self._judge(skill_outcome)
@@ -141,13 +172,18 @@ class TrialJudge:
         rise, disp = self.gt.object_rise_m(), self.displacement()
         held = self.gt.object_held(MIN_RISE_M)
         if held:
-            return Judgement(True, "success", "lifted and still held", rise, disp)
+            return Judgement(True, "success", "lifted and still held" + self._dislodged_note(),
+                             rise, disp)
         if self.max_rise >= MIN_RISE_M:
             if self.max_speed >= EJECT_SPEED_M_S and rise < MIN_RISE_M:
                 return Judgement(False, "ejected", f"thrown out at {self.max_speed:.2f} m/s",
                                  rise, disp)
-            return Judgement(False, "slipped", "rose with the hand but is no longer held",
-                             rise, disp)
+            return Judgement(False, "slipped", "rose with the hand but is no longer held"
+                             + self._dislodged_note(), rise, disp)
+        if self.seated is not None and self.seated.dislodged():
+            return Judgement(False, "pushed_away", "dislodged from the seated mount (moved "
+                             f"{disp * 1000:.0f} mm, tilted {math.degrees(self.tilt()):.0f} "
+                             "deg), not lifted", rise, disp)
         if disp > PUSH_TOL_M:
             return Judgement(False, "pushed_away", f"displaced {disp * 1000:.0f} mm, not lifted",
                              rise, disp)

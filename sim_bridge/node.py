@@ -20,7 +20,9 @@ Services: /sim/load_scene (grasp_interfaces/LoadScene), /sim/reset (grasp_interf
 ResetScene), and the lab's judgement /sim/judge (grasp_interfaces/JudgeTrial: ground truth —
 lifted out of the mount, held through 3 s of shaking — for trial scripts only; no node of the
 graph reads it). A bad scene or command is refused with a reason and the current scene keeps
-running.
+running. The scene's object mount (LoadScene's scene.object.mount, the `mount` parameter) is
+one of grasp_nodes.core.mounts.MOUNTS: free | fixed (the §2.4 peg) | seated (the F/T plate
+without the peg: a push can dislodge the object); empty = free.
 
 Scene changes (docs/design.md "Epochs and ticks"): load and reset first ask the skill executor
 (`/skills/scene_change`, grasp_nodes.nodes.scene_change): while a skill runs they are refused
@@ -38,7 +40,8 @@ Robot and frames (docs/design.md "Frames"): /robot_description (std_msgs/String,
 local) is the URDF the simulator loaded (`grasp_nodes.core.urdf`), /joint_states every movable
 joint of it (flexures included; /hand/joint_states stays the 200 Hz proximal encoders),
 /tf the movable joints, /tf_static the fixed joints and the fixed frames world -> arm_base,
-table, mount (fixed mount only) and overhead_camera (the optical frame of the camera image).
+table, mount (fixed and seated mounts: the F/T plate) and overhead_camera (the optical frame
+of the camera image).
 This node does robot_state_publisher's job itself because it holds the robot model already
 (no URDF parse, no extra process and DDS hop per tick on a 2-core machine); a real hand's
 driver publishes /robot_description + /joint_states and a ROS install's robot_state_publisher
@@ -70,6 +73,7 @@ from tf2_msgs.msg import TFMessage
 from grasp_nodes import ros_conversions as rc
 from grasp_nodes.core.errors import GraspNodesError
 from grasp_nodes.core.hand_port import ControlCmd, SampleBatch, SensorBatch
+from grasp_nodes.core.mounts import MOUNTS, check_mount, mounts_help
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
 from grasp_nodes.core.pinhole import STRAIGHT_DOWN_ROTATION
 from grasp_nodes.core.planar_orientation import planar_yaw
@@ -105,8 +109,8 @@ PARAMS = ParamSchema("sim_bridge", (
     ParamSpec("object", "allen_wrench",
               "object spec or config/objects.yaml name; 'none' for no object", read_only=True,
               source="§6.3.1 template object of the surface grasp"),
-    ParamSpec("mount", "free", "fixed (F/T mount) | free", choices=("fixed", "free"),
-              read_only=True, source="§2.4 F/T mount"),
+    ParamSpec("mount", "free", mounts_help(), choices=MOUNTS, read_only=True,
+              source="§2.4 F/T mount (grasp_nodes.core.mounts)"),
     ParamSpec("object_pose", [0.0, 0.0, 0.0], "[x, y, yaw] (m, rad) of the object in the world",
               length=(3,), read_only=True),
     ParamSpec("seed", 0, "scene seed (noise, variation)", lo=0, hi=2**31 - 1, read_only=True),
@@ -480,7 +484,9 @@ class SimBridgeNode(Node):
             if len(start) not in (0, 4):
                 raise GraspNodesError(f"arm_start must be [x, y, z, yaw] or empty, got "
                                       f"{list(start)}")
-            args = (scene.hand or self.world.scene.hand, o.spec or "none", o.mount or "free",
+            # a bad mount is refused here, before the skill executor is asked to give way
+            args = (scene.hand or self.world.scene.hand, o.spec or "none",
+                    check_mount(o.mount or "free"),
                     [o.pose.position.x, o.pose.position.y, yaw], int(scene.seed),
                     scene.arm or None, start or None)
         except (GraspNodesError, ValueError) as exc:

@@ -27,6 +27,7 @@ import numpy as np
 import pybullet as p
 
 from grasp_nodes.core.errors import SpecError
+from grasp_nodes.core.mounts import FT_MOUNTS, MOUNTS, check_mount
 from sim_bridge.object_spec import (
     COMMON_KEYS,
     DEFAULT_CATALOG,
@@ -238,9 +239,6 @@ def _solid_inertia(spec: ObjectSpec) -> list[float]:
     return solid_inertia_diagonal(spec)
 
 
-MOUNTS = ("free", "fixed", "seated")
-
-
 def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
                  rng: np.random.Generator | None = None) -> SimObject:
     """Create `spec` in the world: "free" resting on the table, "fixed" in a FixedMount (the
@@ -249,8 +247,7 @@ def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
 
     rng seeds the mount's F/T sensor noise (unused for free objects).
     """
-    if mount not in MOUNTS:
-        raise SpecError(f"mount {mount!r} must be one of {', '.join(MOUNTS)}")
+    check_mount(mount)  # the mount names: grasp_nodes.core.mounts
     kw = {"physicsClientId": client}
     table = make_table(client)
     x, y, z, yaw = spec.pose
@@ -268,7 +265,7 @@ def spawn_object(client: int, spec: ObjectSpec, mount: str = "free",
     p.changeDynamics(body, -1, lateralFriction=spec.mu,
                      rollingFriction=ROLLING_RESISTANCE_M / TABLE_MU, **kw)
     obj = SimObject(client, spec, body)
-    if mount in ("fixed", "seated"):
+    if mount in FT_MOUNTS:
         obj.mount = FixedMount(client, body, table_id=table, rng=rng,
                                bottom_local_z=spec.z_extent()[0], peg=mount == "fixed")
     return obj

@@ -39,6 +39,7 @@ import yaml
 from grasp_nodes.core.config_files import CONFIG_DIR
 from grasp_nodes.core.errors import CommandError, ConfigError, SpecError
 from grasp_nodes.core.hand_port import ControlCmd, JointSample, SampleBatch, SensorBatch
+from grasp_nodes.core.mounts import check_mount
 from grasp_nodes.core.urdf import RobotModel, robot_model
 from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge import objects
@@ -262,8 +263,7 @@ class SimWorld:
         SimConfig.arm and the hand's default; ``hand_params`` overrides keys of the hand's
         config section (e.g. ``{"mounting": "side"}`` for the i-HY hand).
         """
-        if mount not in ("fixed", "free"):
-            raise SpecError(f"mount {mount!r} must be 'fixed' or 'free'")
+        check_mount(mount)  # free | fixed | seated: grasp_nodes.core.mounts
         if hand_params is not None and not isinstance(hand_params, dict):
             raise SpecError(f"hand_params must be a mapping, got {hand_params!r}")
         rng = np.random.default_rng(seed)

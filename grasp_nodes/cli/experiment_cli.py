@@ -19,6 +19,7 @@ from pathlib import Path
 import yaml
 
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.mounts import MOUNTS, mounts_help
 
 _TRIAL_FN_HELP = argparse.SUPPRESS  # "module:function" stand-in trial (tests, plug-ins)
 
@@ -62,8 +63,8 @@ def _add_grid_args(p: argparse.ArgumentParser, required: bool) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="skill parameter")
     p.add_argument("--seeds", type=int, default=1, help="trials per grid cell (default 1)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    p.add_argument("--mount", choices=("fixed", "free"), default=None,
-                   help="object on the F/T mount or free on the table (default: the hand's "
+    p.add_argument("--mount", choices=MOUNTS, default=None,
+                   help=f"where the object stands: {mounts_help()} (default: the hand's "
                         "protocol: SDM fixed, i-HY free)")
 
 

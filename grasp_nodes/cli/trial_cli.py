@@ -11,6 +11,7 @@ import math
 import sys
 
 from grasp_nodes.core.errors import GraspNodesError, SkillError
+from grasp_nodes.core.mounts import MOUNTS, mounts_help
 
 
 class TrialCliError(GraspNodesError):
@@ -108,9 +109,9 @@ def add_trial_subcommands(subparsers) -> None:
     p.add_argument("--hand", choices=("sdm", "ihy", "sdm_stiff", "ihy_stiff"), default=None)
     p.add_argument("--offset", default="0,0", help="DX,DY[,DYAW] perception error (m, rad)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--mount", choices=("fixed", "free"), default=None,
-                   help="object on the F/T mount (fixed; §2.4, §5.4.4) or free on the table; "
-                   "default: fixed for the SDM hand, free for the i-HY")
+    p.add_argument("--mount", choices=MOUNTS, default=None,
+                   help=f"where the object stands: {mounts_help()}; default: fixed for the "
+                   "SDM hand (§2.4), free for the i-HY (§5.4.4 puts the cylinder on fixed)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="skill parameter")
     p.add_argument("--ros", action="store_true", help="run through the ROS graph")
     p.add_argument("--record", metavar="DIR", help="record a bag of the trial (ROS)")

@@ -42,8 +42,9 @@ from typing import Any
 
 import numpy as np
 
-from grasp_nodes.core.errors import ConfigError, GraspNodesError, SkillError, SpecError
+from grasp_nodes.core.errors import ConfigError, GraspNodesError, SkillError
 from grasp_nodes.core.hand_description import load_hand_description
+from grasp_nodes.core.mounts import check_mount
 from grasp_nodes.experiments.grid import Grid
 
 TrialFn = Callable[..., dict]
@@ -85,7 +86,7 @@ class SweepSpec:
     seeds: int = 1
     base_seed: int = 0
     params: dict = field(default_factory=dict)
-    mount: str | None = None  # "fixed" (F/T mount) | "free" | None = the trial protocol's
+    mount: str | None = None  # core.mounts: free | fixed | seated; None = the trial protocol's
 
     def to_dict(self) -> dict:
         d = {"skill": self.skill, "object": self.object_spec, "hand": self.hand,
@@ -132,10 +133,8 @@ def validate_spec(spec: SweepSpec, check_object: bool = True) -> None:
         raise SkillError(f"unknown skill {spec.skill!r}; skills: {', '.join(known)}")
     if spec.hand is not None:  # a described hand (config/hands/, '_stiff' allowed), parsed
         load_hand_description(spec.hand)
-    from grasp_nodes.experiments.trial import MOUNTS  # trial machinery: ~1.5 s of import
-
-    if spec.mount is not None and spec.mount not in MOUNTS:
-        raise SpecError(f"unknown mount {spec.mount!r}; mounts: {', '.join(MOUNTS)}")
+    if spec.mount is not None:
+        check_mount(spec.mount)  # SpecError naming the mounts (grasp_nodes.core.mounts)
     if not isinstance(spec.seeds, int) or spec.seeds < 1:
         raise ConfigError(f"--seeds must be an integer >= 1 (got {spec.seeds!r})")
     if check_object:

@@ -14,8 +14,11 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
   perception targets use too). It starts 100 mm above that pre-grasp pose and the target =
   pre-grasp + (dx, dy, dyaw) (dx, dy in world x, y). After the skill the judge shakes the
   object for 3 s (§5.4.3). A side-mounted i-HY (hand_params mounting: side) is not used here.
-* ``mount`` overrides where the object stands: "fixed" = the F/T mount of §2.4 (the SDM
-  default), "free" = loose on the table (the i-HY default). The i-HY on the fixed mount is the
+* ``mount`` overrides where the object stands (grasp_nodes.core.mounts): "fixed" = the F/T
+  mount of §2.4 (the SDM default), "free" = loose on the table (the i-HY default), "seated" =
+  the F/T plate without the peg, where a push can dislodge the object (no preset's protocol;
+  the judge calls a seated object pushed off its rest pose and not lifted "pushed_away", its
+  reason saying "dislodged"). The i-HY on the fixed mount is the
   §5.4.4 force experiment: the 107 mm cylinder "mounted on a force-torque sensor", so the
   trial reports the largest planar disturbance force (``max_planar_force_n``, Fig. 5.10),
   and the same force per skill state (``planar_force_by_state_n``) and before the lift
@@ -37,6 +40,7 @@ import numpy as np
 
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.errors import SkillError, SpecError
+from grasp_nodes.core.mounts import check_mount
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class, json_safe
 from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
@@ -48,7 +52,6 @@ FIRST_TOUCH_SEARCH_M = 0.25  # SDM zero position: start the touch search this fa
 # skills also apply to perception targets (guarded descent from above the top for surface /
 # pinch, the palm above the top for fingerwalk and power grasps, the open tips at mid-height
 # for the other closes, every closing sweep clear of the table).
-MOUNTS = ("fixed", "free")
 ELONGATED_RATIO = 1.2  # horizontal extents differing this much define a major axis (assumed)
 
 
@@ -197,9 +200,8 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
     if not cls.supports(hand):
         raise SkillError(f"skill {skill!r} runs on {list(cls.hands)}, not {hand!r}")
     dx, dy, dyaw = parse_offset(offset)
-    if mount is not None and mount not in MOUNTS:
-        raise SkillError(f"mount must be one of {MOUNTS} (or None = the hand's default), "
-                         f"got {mount!r}")
+    if mount is not None:
+        check_mount(mount)  # SpecError naming the mounts (None = the hand's default)
     resolved = cls(params or {}).p  # bad overrides fail here, before any simulation
     sdm = hand.startswith("sdm")
     arm = "wam" if sdm else "baxter"

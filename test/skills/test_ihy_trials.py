@@ -173,12 +173,12 @@ def test_contact_relative_close_holds_the_tape_roll_where_compliant_open_loop_fa
 def test_fixed_mount_ihy_trial_measures_the_disturbance_force():
     """§5.4.4: the 107 mm cylinder "mounted on a force-torque sensor"; the trial reports the
     largest planar mount force (Fig. 5.10). The default i-HY trial keeps the object free."""
-    from grasp_nodes.core.errors import SkillError
+    from grasp_nodes.core.errors import SpecError
 
     assert plan_trial("open_loop_close", "cylinder_107").mount == "free"
     plan = plan_trial("open_loop_close", "cylinder_107", mount="fixed")
     assert plan.mount == "fixed" and plan.hand == "ihy"
-    with pytest.raises(SkillError, match="mount"):
+    with pytest.raises(SpecError, match="unknown mount 'glued'"):  # grasp_nodes.core.mounts
         plan_trial("open_loop_close", "cylinder_107", mount="glued")
     r = run_trial("open_loop_close", "cylinder_107", mount="fixed", shake=False)
     print(r["outcome"], r["reason"], f"max planar force {r['max_planar_force_n']:.2f} N")
