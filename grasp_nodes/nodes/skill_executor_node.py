@@ -37,7 +37,8 @@ replaced; ticks, contact states and images of older epochs are dropped, the hand
 SimTick.hand, and a skill still running on the old scene (a scene change nobody asked us
 about) ends "aborted" at once. Watchdog: a running skill that gets no tick for
 `tick_timeout_s` of wall time ends with outcome "stalled" (its sim-time limit cannot fire
-without ticks) and the executor is idle again.
+without ticks) and the executor is idle again; a tick that came and waits for its /contacts
+is not a stall (contacts_timeout_s bounds that wait).
 
 Service calls block until the skill ends, while the ticks must keep flowing (~1,000 messages
 per second under real-time pacing). The services therefore live on a node of their own,
@@ -470,8 +471,15 @@ class SkillExecutorNode(Node):
                     self._stall(run, limit)
 
     def _tick_silence(self, run: _Run) -> float:
-        """Wall s since a tick last reached `run` or was assembled (a tick waiting for its
-        /contacts is the contacts timeout's business, not a stalled simulator)."""
+        """Wall s since a tick last reached `run` or was assembled; 0 while an assembled tick
+        waits for its /contacts. That tick came: the simulator waits on our answer, so its
+        wait is the contacts timeout's business (which aborts the run), not a stalled
+        simulator. Also when the tick came before the run: a skill started right after the
+        graph was up, on a tick 0 the detector had not answered yet (its subscriptions still
+        matching under load), ended "stalled" 1 s later while the simulator re-announced
+        that tick every lockstep_resend_s."""
+        if self._waiting:
+            return 0.0
         return time.monotonic() - max(run.last_tick_wall, self._last_batch_wall)
 
     def _stall(self, run: _Run, limit: float) -> None:
