@@ -20,6 +20,7 @@ import launch_fixtures
 import pytest
 from grasp_interfaces.msg import (
     ArmCommand,
+    ContactState,
     ControlCommand,
     ObjectEstimate,
     SimTick,
@@ -126,6 +127,20 @@ class GraphClient:
             lambda: any(s.busy and s.skill == skill and s.elapsed_s >= elapsed_s
                         for s in self.states[n:]), 120.0), f"{skill} never reported busy"
 
+    def wait_loop_closed(self) -> None:
+        """Until the contact detector has answered a tick, so a skill's first tick can be
+        answered at once. wait_ready sees every node, topic and service, not that each
+        subscription has matched its publisher: under load the detector answered tick 0 up to
+        1.8 s later (the simulator re-announces it every 0.5 s until then)."""
+        answered: list[ContactState] = []
+        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        sub = self.probe.node.create_subscription(ContactState, "/contacts", answered.append,
+                                                  deep)
+        try:
+            assert self.probe.spin_until(lambda: bool(answered), 120.0), "no /contacts"
+        finally:
+            self.probe.node.destroy_subscription(sub)
+
     def wait_idle_state(self) -> None:
         """An idle /skills/state after everything so far (the executor's 1 Hz idle report)."""
         n = len(self.states)
@@ -221,6 +236,7 @@ def test_stalled_simulator_ends_the_skill_stalled_and_cancel_ends_busy(start_gra
     running = start_graph(_stall_graph(plan))
     running.wait_ready(120.0)
     graph = GraphClient(ros_probe)
+    graph.wait_loop_closed()  # the ticks must flow before the test stops them
     sim = running.pids()["sim_bridge"]
     for bad in (-5.0, math.nan, math.inf):  # RunSkill: 0 = default; negative/non-finite refused
         resp = graph.wait(graph.run_async("feed_forward_grasp",
