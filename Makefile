@@ -29,6 +29,9 @@ PYTEST_XDIST ?= -n 2 --dist loadfile --no-loadscope-reorder
 # node a test launches recompiles the package from source and pytest re-rewrites every test
 # module's asserts (~20 s of a collection). Bytecode caches are wanted here.
 unexport PYTHONDONTWRITEBYTECODE
+# make test writes a per-test timeline (worker, start, end, CPU incl. the nodes it launched) and
+# prints per-worker span, CPU and the tail at the end (test/timeline.py): where the time goes.
+TEST_TIMELINE ?= $(CURDIR)/build/test-timeline
 DEMO_OUT ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: setup chromium test test-unit test-integration demo bench lint lock clean
@@ -118,7 +121,7 @@ $(STAMPS)/numba-cache: $(STAMPS)/editable $(NUMBA_SOURCES)
 	@touch $@
 
 test: setup chromium $(STAMPS)/numba-cache
-	@$(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
+	@GRASP_TEST_TIMELINE=$(TEST_TIMELINE) $(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
 
 test-unit: setup $(STAMPS)/numba-cache
 	@$(PY) -m pytest -q -m unit $(PYTEST_XDIST) $(PYTEST_ARGS)

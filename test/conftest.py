@@ -6,12 +6,33 @@ claim (a lock file) is held for the whole session, so parallel test runs never c
 
 import os
 
+import timeline
+import trial_cache
+from timeline import pytest_runtest_protocol  # noqa: F401 - the per-test timeline's hook
+
 from grasp_nodes.dds import claim_domain_id, localhost_dds_env
 
 localhost_dds_env(os.environ)
 _SESSION_DOMAIN = claim_domain_id()
 os.environ["ROS_DOMAIN_ID"] = str(_SESSION_DOMAIN.id)
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def pytest_configure(config) -> None:
+    """The run's in-process trial store (test/trial_cache.py), made by the controlling process
+    only: xdist workers (`workerinput`) inherit its directory through the environment."""
+    if not hasattr(config, "workerinput"):
+        trial_cache.open_store()
+    timeline.configure(config)
+
+
+def pytest_unconfigure(config) -> None:
+    if not hasattr(config, "workerinput"):
+        trial_cache.close_store()
+
+
+def pytest_terminal_summary(terminalreporter, config) -> None:
+    timeline.terminal_summary(terminalreporter, config)
 
 
 def _module_estimate_s(item) -> float:

@@ -18,11 +18,12 @@ import math
 import launch_fixtures
 import pytest
 from rosbags.highlevel import AnyReader
+from trial_cache import cached_trial
 
 from grasp_nodes.core.skills.base import get_skill_class
 from grasp_nodes.experiments.demo import run_demo
 from grasp_nodes.experiments.skill_client import SkillClient
-from grasp_nodes.experiments.trial import plan_trial, run_trial
+from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import TrialSession, trial_graph
 from grasp_nodes.launch import claim_domain_id
 
@@ -55,7 +56,9 @@ def _trace(record: dict) -> list[tuple[float, str]]:
                                    "tactile_force_close", "fingerwalk"])
 def test_in_process_and_ros_trials_agree(session, skill):
     obj = get_skill_class(skill).template_object
-    local = run_trial(skill, obj, seed=0)
+    # the in-process record, simulated once per session (trial_cache: test_ihy_trials.py and
+    # test_back_to_back_trials.py assert on the same trials)
+    local = cached_trial(skill, obj, seed=0)
     ros = session.run(plan_trial(skill, obj, seed=0), timeout_s=300.0)
     print(f"{skill} on {obj}: in-process {local['outcome']} in {local['duration_s']:.3f} s, "
           f"rise {local['object_rise_m'] * 1000:.1f} mm, force {local['max_planar_force_n']}; "

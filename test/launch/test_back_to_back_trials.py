@@ -18,9 +18,10 @@ import math
 
 import launch_fixtures
 import pytest
+from trial_cache import cached_trial
 
 from grasp_nodes.experiments.skill_client import SkillClient
-from grasp_nodes.experiments.trial import plan_trial, run_trial
+from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import TrialSession, run_trial_ros, trial_graph
 
 ros_domain = launch_fixtures.ros_domain
@@ -99,7 +100,8 @@ def test_twenty_trials_back_to_back_on_one_graph(start_graph, ros_domain):
                 _same(results[i], results[i - 1])
         if row[8]:
             skill, obj, hand, mount, offset, seed, params = row[:7]
-            _same(results[i], run_trial(skill, obj, hand, offset, seed, params, None, mount))
+            # in-process, once per session (trial_cache: the first row is test_ros_path's)
+            _same(results[i], cached_trial(skill, obj, hand, offset, seed, params, None, mount))
     running.stop()  # the fresh graph gets the domain to itself
     skill, obj, hand, mount, offset, seed, params = TRIALS[FRESH_GRAPH_TRIAL][:7]
     fresh = run_trial_ros(skill, obj, hand, offset, seed, params, None, None, 300.0, mount)
