@@ -14,6 +14,10 @@ fixtures in a conftest's `pytest_plugins = ["launch_fixtures"]`.
 - `ros_probe` (function): an rclpy node on the session domain in its own context, with
   `wait_for_message` and `call` helpers that loop `spin_once(timeout_sec=...)` (the wheels'
   spin_until_future_complete defects, ros2-on-pip.md).
+- `load_plan_scene(probe, plan)`: a trial plan's scene on a running graph through
+  /sim/load_scene, so the tests of a module share one graph (issue #12) and each still starts
+  from the scene a fresh `trial_graph(plan)` launch would have (test_back_to_back_trials.py
+  checks that a loaded scene gives a fresh graph's result).
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from grasp_nodes.launch.environment import apply_dds_env_here
 
 TEST_DIR = Path(__file__).resolve().parent
 
-__all__ = ["TEST_DIR", "RosProbe", "ros_domain", "ros_probe", "start_graph",
+__all__ = ["TEST_DIR", "RosProbe", "load_plan_scene", "ros_domain", "ros_probe", "start_graph",
            "start_module_graph"]
 
 
@@ -164,3 +168,16 @@ def ros_probe(ros_domain):
         yield probe
     finally:
         probe.close()
+
+
+def load_plan_scene(probe: RosProbe, plan) -> None:
+    """/sim/load_scene with the scene `trial_graph(plan)` launches (hand, arm and its start,
+    object and mount, seed; the object at its spec's pose); fails the test if refused."""
+    from grasp_interfaces.msg import SceneSpec
+    from grasp_interfaces.srv import LoadScene
+
+    scene = SceneSpec(hand=plan.hand, arm=plan.arm, arm_start=[float(v) for v in plan.start],
+                      seed=int(plan.seed))
+    scene.object.spec, scene.object.mount = plan.object_spec, plan.mount
+    loaded = probe.call(LoadScene, "/sim/load_scene", LoadScene.Request(scene=scene), 60.0)
+    assert loaded is not None and loaded.success, loaded

@@ -2,8 +2,10 @@
 this package did not write): /skills/surface_grasp/run (grasp_interfaces/action/RunSkill) and
 /gripper_controller/gripper_cmd (control_msgs/action/GripperCommand).
 
-Each test launches the trial graph (sim_bridge in lockstep, contact_detector, skill_executor,
-each its own process) on the i-HY: surface_grasp on the allen wrench (§6.3.1), and the
+The module's tests share one trial graph (sim_bridge in lockstep, contact_detector,
+skill_executor, each its own process) on the i-HY; each test loads its own scene through
+/sim/load_scene first (a loaded scene is what a fresh graph gives:
+test/launch/test_back_to_back_trials.py): surface_grasp on the allen wrench (§6.3.1), and the
 GripperCommand close on the tape roll (§5.4.3) with the palm started at open_loop_close's
 closing pose.
 """
@@ -33,7 +35,8 @@ from sim_bridge.hands.base import create_hand
 
 ros_domain = launch_fixtures.ros_domain
 ros_probe = launch_fixtures.ros_probe
-start_graph = launch_fixtures.start_graph
+start_module_graph = launch_fixtures.start_module_graph
+load_plan_scene = launch_fixtures.load_plan_scene
 
 pytestmark = pytest.mark.integration
 
@@ -99,6 +102,15 @@ def _result(probe, handle, timeout: float = RUN_TIMEOUT_S):
     return future.result()
 
 
+@pytest.fixture(scope="module")
+def graph(start_module_graph):
+    """One trial graph for the module's tests (issue #12: one launch, scenes by load_scene)."""
+    running = start_module_graph(trial_graph(plan_trial("surface_grasp", "allen_wrench")))
+    running.wait_ready(90.0)
+    return running
+
+
+
 def _skill_goal(target) -> RunSkill.Goal:
     goal = RunSkill.Goal(has_target=True)
     x, y, z, yaw = target
@@ -113,10 +125,52 @@ def _gripper_goal(position: float, max_effort: float) -> GripperCommand.Goal:
     return goal
 
 
-def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
+# These two come first: the remap test starts a skill executor in this process on the session
+# domain, which must not share it with the module graph's (started by the first test below
+# and stopped after the last).
+@pytest.mark.integration
+def test_the_gripper_action_name_is_remappable(ros_domain):
+    import rclpy
+    from rclpy.action import get_action_server_names_and_types_by_node
+    from rclpy.signals import SignalHandlerOptions
+
+    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=ros_domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = SkillExecutorNode(context=context, use_global_arguments=False, cli_args=[
+        "--ros-args", "-r", "/gripper_controller/gripper_cmd:=/left_hand/gripper_cmd"])
+    try:
+        host = node._service_host.node
+        names: set[str] = set()
+        deadline = time.monotonic() + 30.0  # discovery under load (10 s ran out at load 11)
+        while "/left_hand/gripper_cmd" not in names and time.monotonic() < deadline:
+            names = {n for n, _ in get_action_server_names_and_types_by_node(
+                host, host.get_name(), host.get_namespace())}
+            time.sleep(0.1)
+        assert "/left_hand/gripper_cmd" in names, names
+        assert "/gripper_controller/gripper_cmd" not in names
+        assert "/skills/surface_grasp/run" in names
+    finally:
+        node.destroy_node()
+        context.shutdown()
+
+
+@pytest.mark.unit
+def test_remapped_applies_the_first_matching_rule():
+    from grasp_nodes.nodes.skill_actions import remapped
+
+    rules = ["-r", "/a/b:=/c/d", "-r", "gripper_cmd:=other", "-r", "/a/b:=/never"]
+    assert remapped("/a/b", rules) == "/c/d"
+    assert remapped("/hand/gripper_cmd", rules, "/hand") == "/hand/other"
+    assert remapped("/x", rules) == "/x" and remapped("/a/b", []) == "/a/b"
+
+
+def test_run_skill_action_feedback_busy_and_cancel(graph, ros_probe):
     plan = plan_trial("surface_grasp", "allen_wrench")
-    running = start_graph(trial_graph(plan))
-    running.wait_ready(90.0)
+    running = graph
+    load_plan_scene(ros_probe, plan)
     recorder = Recorder(ros_probe)
     client = _client(ros_probe, RunSkill, "/skills/surface_grasp/run")
 
@@ -189,12 +243,11 @@ def test_run_skill_action_feedback_busy_and_cancel(start_graph, ros_probe):
     assert running.returncode is None
 
 
-def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(start_graph,
-                                                                             ros_probe):
+def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(graph, ros_probe):
     plan = plan_trial("open_loop_close", "tape_roll")
     at_object = dataclasses.replace(plan, start=plan.target)  # palm where the close happens
-    running = start_graph(trial_graph(at_object))
-    running.wait_ready(90.0)
+    running = graph
+    load_plan_scene(ros_probe, at_object)
     client = _client(ros_probe, GripperCommand, "/gripper_controller/gripper_cmd")
     travel_max = float(IHY.params["travel_max"])
 
@@ -260,42 +313,3 @@ def test_gripper_command_stalls_on_the_tape_roll_and_reaches_an_empty_close(star
     assert r.reached_goal and not r.stalled
     assert abs(r.position - position) <= 0.001
     assert running.returncode is None
-
-
-@pytest.mark.integration
-def test_the_gripper_action_name_is_remappable(ros_domain):
-    import rclpy
-    from rclpy.action import get_action_server_names_and_types_by_node
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = SkillExecutorNode(context=context, use_global_arguments=False, cli_args=[
-        "--ros-args", "-r", "/gripper_controller/gripper_cmd:=/left_hand/gripper_cmd"])
-    try:
-        host = node._service_host.node
-        names: set[str] = set()
-        deadline = time.monotonic() + 30.0  # discovery under load (10 s ran out at load 11)
-        while "/left_hand/gripper_cmd" not in names and time.monotonic() < deadline:
-            names = {n for n, _ in get_action_server_names_and_types_by_node(
-                host, host.get_name(), host.get_namespace())}
-            time.sleep(0.1)
-        assert "/left_hand/gripper_cmd" in names, names
-        assert "/gripper_controller/gripper_cmd" not in names
-        assert "/skills/surface_grasp/run" in names
-    finally:
-        node.destroy_node()
-        context.shutdown()
-
-
-@pytest.mark.unit
-def test_remapped_applies_the_first_matching_rule():
-    from grasp_nodes.nodes.skill_actions import remapped
-
-    rules = ["-r", "/a/b:=/c/d", "-r", "gripper_cmd:=other", "-r", "/a/b:=/never"]
-    assert remapped("/a/b", rules) == "/c/d"
-    assert remapped("/hand/gripper_cmd", rules, "/hand") == "/hand/other"
-    assert remapped("/x", rules) == "/x" and remapped("/a/b", []) == "/a/b"

@@ -1,9 +1,11 @@
 """skill_executor node through the real graph: bad requests, busy, cancel, a dead detector.
 
-Each test launches the trial graph (sim_bridge in lockstep, contact_detector, skill_executor,
-each its own process) for feed_forward_grasp on the SDM hand and the PVC tube standing in the
-F/T mount (§2.4 protocol, grasp_nodes.experiments.trial.plan_trial), and talks to the node as a
-client would: /skills/<name>, /skills/cancel, /skills/state, /control/command.
+The module's tests share one trial graph (sim_bridge in lockstep, contact_detector,
+skill_executor, each its own process) for feed_forward_grasp on the SDM hand and the PVC tube
+standing in the F/T mount (§2.4 protocol, grasp_nodes.experiments.trial.plan_trial); each test
+loads that scene through /sim/load_scene first (what a fresh graph gives:
+test/launch/test_back_to_back_trials.py) and talks to the node as a client would:
+/skills/<name>, /skills/cancel, /skills/state, /control/command.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from sim_bridge.hands.base import create_hand
 
 ros_domain = launch_fixtures.ros_domain
 ros_probe = launch_fixtures.ros_probe
-start_graph = launch_fixtures.start_graph
+start_module_graph = launch_fixtures.start_module_graph
+load_plan_scene = launch_fixtures.load_plan_scene
 
 pytestmark = pytest.mark.integration
 
@@ -52,6 +55,16 @@ def _graph(plan, detector_required: bool = True) -> GraphSpec:
     nodes = tuple(dataclasses.replace(n, required=False) if n.name == "contact_detector" else n
                   for n in graph.nodes)
     return dataclasses.replace(graph, nodes=nodes)
+
+
+@pytest.fixture(scope="module")
+def graph(start_module_graph, plan):
+    """One graph for the module (issue #12: one launch). Its contact detector is not
+    `required`, so that the last test can kill it and see the executor abort the skill while
+    the launcher keeps the rest of the graph running (a required node's death stops all)."""
+    running = start_module_graph(_graph(plan, detector_required=False))
+    running.wait_ready(90.0)
+    return running
 
 
 def _request(target, params: dict[str, str] | None = None, timeout_s: float = 0.0):
@@ -133,9 +146,9 @@ def _is_safe_stop(cmd: ControlCommand) -> bool:
             and all(v == 0.0 for v in cmd.hand.setpoints))
 
 
-def test_bad_requests_are_refused_and_the_node_keeps_serving(start_graph, ros_probe, plan):
-    running = start_graph(_graph(plan))
-    running.wait_ready(90.0)
+def test_bad_requests_are_refused_and_the_node_keeps_serving(graph, ros_probe, plan):
+    running = graph
+    load_plan_scene(ros_probe, plan)
     client = Client(ros_probe)
     name = f"/skills/{SKILL}"
 
@@ -177,9 +190,9 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(start_graph, ros_pr
     assert running.returncode is None
 
 
-def test_busy_refusal_and_cancel(start_graph, ros_probe, plan):
-    running = start_graph(_graph(plan))
-    running.wait_ready(90.0)
+def test_busy_refusal_and_cancel(graph, ros_probe, plan):
+    running = graph
+    load_plan_scene(ros_probe, plan)
     client = Client(ros_probe)
     name = f"/skills/{SKILL}"
 
@@ -218,9 +231,10 @@ def test_busy_refusal_and_cancel(start_graph, ros_probe, plan):
     assert running.returncode is None
 
 
-def test_dead_contact_detector_aborts_the_skill(start_graph, ros_probe, plan):
-    running = start_graph(_graph(plan, detector_required=False))
-    running.wait_ready(90.0)
+# last: it kills the shared graph's contact detector
+def test_dead_contact_detector_aborts_the_skill(graph, ros_probe, plan):
+    running = graph
+    load_plan_scene(ros_probe, plan)
     client = Client(ros_probe)
     name = f"/skills/{SKILL}"
 
