@@ -241,8 +241,11 @@ class Arm:
             self._last_clamped = key
         return clamped
 
-    def command(self, cmd: ArmCmd) -> None:
-        validate_arm_cmd(cmd)
+    def command(self, cmd: ArmCmd, validated: bool = False) -> None:
+        """Take ``cmd`` (CommandError before any change if it is invalid); ``validated``: the
+        caller has just run `validate_arm_cmd` on it (the world, every tick)."""
+        if not validated:
+            validate_arm_cmd(cmd)
         if cmd.mode == "position":
             target = np.asarray(cmd.target, dtype=float).reshape(4)
             self._goal = self.clamp_to_workspace(target).tolist()

@@ -395,6 +395,8 @@ class SimWorld:
         ids = self.arm.joint_ids + self.hand.actuation_ids
         self._encoder_slots = self._slots_in(ids, self.hand.encoder_joint_ids())
         self._flexure_slots = self._slots_in(ids, self.hand.flexure_joint_ids())
+        self._encoder_passthrough = (type(self.hand).encoder_angles_from
+                                     is SimHand.encoder_angles_from)
         self._object_link_forces = np.zeros(len(links))
         self._object_force = np.zeros(3)
 
@@ -418,7 +420,7 @@ class SimWorld:
         """Validate arm + hand commands completely, then hand them to arm and hand."""
         self.validate_command(cmd)
         self.hand.set_command(cmd.hand)  # validates fully before changing the hand
-        self.arm.command(cmd.arm)
+        self.arm.command(cmd.arm, validated=True)
 
     def step_control_tick(self, cmd: ControlCmd | None = None) -> SensorBatch:
         """Apply ``cmd`` (None = keep the previous one) and run one control tick."""
@@ -474,6 +476,12 @@ class SimWorld:
         enc_slots = self._encoder_slots if encoder_div else None
         flex_slots = self._flexure_slots if flex_div else None
         enc_due = flex_due = 0  # the step whose joint-sensor sample waits for the next read
+        # the steps on which anything but the F/T samples (or the tick ends): the other steps
+        # skip every sensor's divider test with one set lookup
+        sampled = {last}
+        for d in (piezo_div, encoder_div, taxel_div, servo_div, flex_div):
+            if d:
+                sampled.update(range(t0_step + d - t0_step % d, last + 1, d))
         for s in range(t0_step + 1, last + 1):
             states = read_joints(body, joint_ids, physicsClientId=client)
             if enc_due:
@@ -491,15 +499,18 @@ class SimWorld:
             apply_torques(body, joint_ids, torque_mode, forces=forces, physicsClientId=client)
             step(physicsClientId=client)
             self.step_count = s
+            sampling = s in sampled
             # the one contact query of a step, made only where a sensor samples it (piezo,
             # taxels) or the tick ends (ground truth of the last step): a pure query
-            if (s == last or (piezo_div and s % piezo_div == 0)
-                    or (taxel_div and s % taxel_div == 0)):
+            if sampling and (s == last or (piezo_div and s % piezo_div == 0)
+                             or (taxel_div and s % taxel_div == 0)):
                 points = contacts(bodyA=body, physicsClientId=client)
             if update is not None:
                 update()  # releases the peg once the object is lifted past it
                 if ft_div and s % ft_div == 0:
                     reactions.append(reaction())  # noise: once per tick, below
+            if not sampling:
+                continue
             if piezo_div and s % piezo_div == 0:
                 pf_buf[n_piezo] = hand.link_normal_forces(points)[self._pad_slots]
                 n_piezo += 1
@@ -507,8 +518,9 @@ class SimWorld:
                 if enc_slots is not None:
                     enc_due = s
                 else:
-                    encoders.append(JointSample(encoder_joints, s * dt,
-                                                self._quantise_encoders(hand.encoder_angles())))
+                    encoders.append(JointSample(
+                        encoder_joints, s * dt,
+                        self._quantise_encoders(hand.encoder_angles().tolist())))
             if taxel_div and s % taxel_div == 0:
                 taxel_rows.append(self._baro.sample(hand.link_contact_profile(points)))
                 taxel_t.append(s * dt)
@@ -566,14 +578,17 @@ class SimWorld:
         batch.servos = servos
         return batch
 
-    def _quantise_encoders(self, angles: np.ndarray) -> np.ndarray:
+    def _quantise_encoders(self, angles: list[float]) -> np.ndarray:
         """The proximal encoders' resolution (``encoder_bits``)."""
-        return (angles / self._encoder_step).round() * self._encoder_step
+        step = self._encoder_step
+        return (np.array(angles, dtype=float) / step).round() * step
 
     def _encoder_sample(self, names: tuple[str, ...], t: float, states, slots: list[int]
                         ) -> JointSample:
         """The encoders at time ``t`` from a joint-state read taken at that time."""
-        q = self.hand.encoder_angles_from([states[k][0] for k in slots])
+        q = [states[k][0] for k in slots]
+        if not self._encoder_passthrough:  # the hand's encoder does something to the angle
+            q = self.hand.encoder_angles_from(q).tolist()
         return JointSample(names, t, self._quantise_encoders(q))
 
     def _record_object_contacts(self, points, obj_id: int) -> None:

@@ -182,6 +182,8 @@ class SimHand(ABC):
         self.actuation_ids: list[int] = []
         self._link_axes: list[tuple[float, float, float]] = []
         self._link_slot: dict[int, int] = {}
+        self._sensor_link_list: list[int] = []
+        self._link_names: tuple[str, ...] = ()
 
     # ----------------------------------------------------------------- description
     @property
@@ -251,6 +253,8 @@ class SimHand(ABC):
         sensor_links = [lk.name for lk in self.info().links]
         self._sensor_link_ids = np.array([link_index[n] for n in sensor_links], dtype=int)
         self._link_slot = {int(li): k for k, li in enumerate(self._sensor_link_ids)}
+        self._sensor_link_list = [int(li) for li in self._sensor_link_ids]
+        self._link_names = tuple(sensor_links)
         self._link_axes = [tuple(float(v) for v in self.link_axis(n)) for n in sensor_links]
         self.reset()
 
@@ -341,22 +345,31 @@ class SimHand(ABC):
 
     def link_contact_profile(self, points: list | tuple) -> dict[str, list[tuple[float, float]]]:
         """{link name: [(position along link from its joint (m), normal force (N)), ...]}."""
-        links = self.info().links
+        names = self._link_names
         by_slot: dict[int, list] = {}
-        for k, pos, force in self._sensed_contacts(points):
-            if force > 0.0:
-                by_slot.setdefault(k, []).append((pos, force))
-        profile: dict[str, list[tuple[float, float]]] = {lk.name: [] for lk in links}
+        slot, body = self._link_slot, self.body
+        for cp in points:  # = _sensed_contacts with force > 0, inlined (100 Hz, issue #17)
+            force = cp[_CP_NORMAL_FORCE]
+            if not force > 0.0:
+                continue
+            k = slot.get(cp[_CP_LINK_A])
+            if k is not None:
+                by_slot.setdefault(k, []).append((cp[_CP_POS_A], force))
+            if cp[_CP_BODY_B] == body:
+                k = slot.get(cp[_CP_LINK_B])
+                if k is not None:
+                    by_slot.setdefault(k, []).append((cp[_CP_POS_B], force))
+        profile: dict[str, list[tuple[float, float]]] = {name: [] for name in names}
         if not by_slot:
             return profile
         slots = sorted(by_slot)
-        ids = [int(self._sensor_link_ids[k]) for k in slots]
-        states = p.getLinkStates(self.body, ids, physicsClientId=self.client)
+        ids = [self._sensor_link_list[k] for k in slots]
+        states = p.getLinkStates(body, ids, physicsClientId=self.client)
         for k, st in zip(slots, states, strict=True):
             o0, o1, o2 = st[4]
             m = p.getMatrixFromQuaternion(st[5])  # row-major link rotation R
             a0, a1, a2 = self._link_axes[k]
-            entries = profile[links[k].name]
+            entries = profile[names[k]]
             for pos, force in by_slot[k]:
                 # ((R.T @ (pos - origin)) @ axis) in scalar floats, summed in the order numpy
                 # sums these 3-vectors (checked bit-equal): 3-vector numpy calls cost more

@@ -87,7 +87,11 @@ class BarometerTaxelModel:
         matrix-vector product of its block (a view: the same BLAS product on the same numbers
         as a separate per-link array, so bit-equal to it); the per-link array calls cost more
         than the arithmetic at 100 Hz (issue #17)."""
-        out = np.zeros(self.n_taxels)
+        out = self._contact_forces(link_contacts)
+        return np.zeros(self.n_taxels) if out is None else out
+
+    def _contact_forces(self, link_contacts) -> np.ndarray | None:
+        """`true_forces`, None where no contact reaches a taxel (all zero)."""
         pos: list[float] = []
         force: list[float] = []
         spans: list[tuple[slice | np.ndarray, int, int]] = []
@@ -106,12 +110,13 @@ class BarometerTaxelModel:
                 force.extend(c[:, 1].tolist())
             spans.append((self._link_rows[link], start, len(pos)))
         if not spans:
-            return out
+            return None
         f_all = np.maximum(np.array(force, dtype=float), 0.0)
         d = self._taxel_col - np.array(pos, dtype=float)[None, :]
         kernel = np.exp(-0.5 * (d / self.spread_m) ** 2)
-        for rows, a, b in spans:
-            out[rows] += kernel[rows, a:b] @ f_all[a:b]
+        out = np.zeros(self.n_taxels)
+        for rows, a, b in spans:  # links own disjoint taxels: = out[rows] += (0 + x = x)
+            out[rows] = kernel[rows, a:b] @ f_all[a:b]
         return out
 
     def sample(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
@@ -119,8 +124,10 @@ class BarometerTaxelModel:
         step = self._drift_step
         self._drift += self.rng.normal(0.0, step, self.n_taxels)
         self._common += float(self.rng.normal(0.0, step))
-        signal = self.true_forces(link_contacts) / self.newton_per_pa
-        p = self.offset_pa + self._drift + self._common + signal
+        forces = self._contact_forces(link_contacts)
+        p = self.offset_pa + self._drift + self._common
+        if forces is not None:  # (no contact: + 0.0 changes no reading, skipped)
+            p = p + forces / self.newton_per_pa
         p = p + self.rng.normal(0.0, self.noise_pa, self.n_taxels)
         if self.quantization_pa > 0:
             p = (p / self.quantization_pa).round() * self.quantization_pa

@@ -56,6 +56,7 @@ class ForceTorqueSensorModel:
             sigma = np.array([self.noise_sigma_n] * 3 + [self.noise_sigma_nm] * 3)
             res = np.array([self.resolution_n] * 3 + [self.resolution_nm] * 3)
             self._cached = (sigma, res, np.where(res > 0, res, 1.0), res > 0)
+            self._all_quantised = bool((res > 0).all())
             self._cached_key = key
         return self._cached
 
@@ -74,6 +75,8 @@ class ForceTorqueSensorModel:
             raise SensorError(f"F/T model needs finite (n, 6) wrenches, got shape {w.shape}")
         sigma, res, div, quantised = self._arrays()
         noisy = w + sigma * self.rng.standard_normal(w.shape)
+        if self._all_quantised:  # (the where below selects the quantised value everywhere)
+            return (noisy / div).round() * res
         return np.where(quantised, (noisy / div).round() * res, noisy)
 
 
