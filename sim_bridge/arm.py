@@ -120,11 +120,15 @@ def validate_arm_cmd(cmd: ArmCmd) -> None:
     if cmd.mode == "position":
         if cmd.target is None:
             raise CommandError("arm position command without a target")
-        target = np.asarray(cmd.target, dtype=float).reshape(-1)
-        if target.size != 4:
-            raise CommandError(f"arm target must be [x, y, z, yaw], got {cmd.target!r}")
-        if not np.isfinite(target).all():
-            raise CommandError(f"arm target must be finite, got {target.tolist()}")
+        target = cmd.target
+        if not (isinstance(target, np.ndarray) and target.shape == (4,)
+                and target.dtype == np.float64):  # (the usual one: no conversion needed)
+            target = np.asarray(target, dtype=float).reshape(-1)
+            if target.size != 4:
+                raise CommandError(f"arm target must be [x, y, z, yaw], got {cmd.target!r}")
+        values = target.tolist()
+        if not all(math.isfinite(v) for v in values):
+            raise CommandError(f"arm target must be finite, got {values}")
 
 
 _AT_REST = [0.0, 0.0, 0.0, 0.0]  # a reference velocity at rest (`Arm.pid`)
@@ -152,6 +156,7 @@ class Arm:
         self._q = [0.0] * 4
         self._qd = [0.0] * 4
         self._last_clamped: tuple | None = None
+        self._workspace: tuple = (None, None, [], [])  # (lo, hi) arrays and as lists
         self._gains: list[tuple[float, ...]] = []
 
     @property
@@ -241,14 +246,30 @@ class Arm:
             self._last_clamped = key
         return clamped
 
+    def _clamped_goal(self, target) -> list[float]:
+        """`clamp_to_workspace(target).tolist()`: the clip in scalar floats (np.maximum and
+        np.minimum return their second operand on a tie: so do these conditionals), the
+        numpy form (and its warning) only when it clips. A command per tick (issue #17)."""
+        t = np.asarray(target, dtype=float).reshape(4).tolist()
+        lo, hi = self.p.workspace_lo, self.p.workspace_hi
+        if self._workspace[0] is not lo or self._workspace[1] is not hi:
+            self._workspace = (lo, hi, lo.tolist(), hi.tolist())
+        low, high = self._workspace[2], self._workspace[3]
+        goal = []
+        for x, a, b in zip(t, low, high, strict=True):
+            x = x if x > a else a  # = np.maximum(x, a)
+            goal.append(x if x < b else b)  # = np.minimum(x, b)
+        if goal != t:
+            return self.clamp_to_workspace(np.array(t)).tolist()
+        return goal
+
     def command(self, cmd: ArmCmd, validated: bool = False) -> None:
         """Take ``cmd`` (CommandError before any change if it is invalid); ``validated``: the
         caller has just run `validate_arm_cmd` on it (the world, every tick)."""
         if not validated:
             validate_arm_cmd(cmd)
         if cmd.mode == "position":
-            target = np.asarray(cmd.target, dtype=float).reshape(4)
-            self._goal = self.clamp_to_workspace(target).tolist()
+            self._goal = self._clamped_goal(cmd.target)
             speed = cmd.max_speed if cmd.max_speed > 0 else self.p.default_speed
             if speed > self.p.max_speed:
                 log.warning("arm speed %.3f m/s above limit, clamped to %.3f", speed,
