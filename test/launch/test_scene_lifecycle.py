@@ -141,6 +141,17 @@ class GraphClient:
         finally:
             self.probe.node.destroy_subscription(sub)
 
+    def wait_ticks_resumed(self) -> None:
+        """Until the simulator steps again after a SIGCONT: a /sim/tick past every tick so far.
+        The command the executor sent while the simulator was stopped can be lost; its re-sent
+        copies (the answer to the re-announced tick) are delivered in order behind it (reliable
+        QoS), so the simulator steps only once the DDS writer's heartbeat (Fast DDS: every 3 s)
+        has repaired it: measured 0.02-0.06 s after SIGCONT mostly, 1.0 s and more in 3 of 22
+        runs (load ~10), which a run started at once turned into a 1 s watchdog "stall"."""
+        last = max(((t.epoch, t.tick) for t in self.ticks), default=(-1, -1))
+        assert self.probe.spin_until(
+            lambda: any((t.epoch, t.tick) > last for t in self.ticks), 30.0), "no new tick"
+
     def wait_idle_state(self) -> None:
         """An idle /skills/state after everything so far (the executor's 1 Hz idle report)."""
         n = len(self.states)
@@ -254,6 +265,7 @@ def test_stalled_simulator_ends_the_skill_stalled_and_cancel_ends_busy(start_gra
         graph.wait_idle_state()
         assert not graph.cancel().success  # nothing runs any more
         os.kill(sim, signal.SIGCONT)
+        graph.wait_ticks_resumed()
 
         # cancel while the ticks are gone: it answers once the watchdog has ended the skill
         second = graph.run_async("feed_forward_grasp", _target_request(plan.target))
@@ -264,6 +276,7 @@ def test_stalled_simulator_ends_the_skill_stalled_and_cancel_ends_busy(start_gra
         assert "stalled" in cancelled.message  # the run had ended when cancel answered
         _assert_accepted(graph.wait(second, 60.0), "stalled")
         os.kill(sim, signal.SIGCONT)
+        graph.wait_ticks_resumed()
 
         # cancel with ticks running ends busy after the safe stop, then the graph serves
         third = graph.run_async("feed_forward_grasp", _target_request(plan.target))
