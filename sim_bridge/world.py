@@ -166,11 +166,11 @@ class GroundTruth:
 
     def hand_object_forces(self) -> np.ndarray:
         """True normal force (N) of each hand link (info().links order) on the object."""
-        return self._w._object_link_forces.copy()
+        return np.array(self._w._object_link_forces, dtype=float)
 
     def hand_object_wrench_force(self) -> np.ndarray:
         """World-frame force (N) the hand applies to the object (normal + friction), last step."""
-        return self._w._object_force.copy()
+        return np.array(self._w._object_force, dtype=float)
 
     def hand_object_contact_points(self) -> list[tuple[str, np.ndarray, float]]:
         """(link name, world position of the point on the object, normal force N) of every
@@ -222,8 +222,9 @@ class SimWorld:
         self.step_count = 0
         self.last_batch: SensorBatch | None = None
         self.ground_truth = GroundTruth(self)
-        self._object_link_forces = np.zeros(0)
-        self._object_force = np.zeros(3)
+        # ground truth of the last step, as plain floats (arrays are made on request)
+        self._object_link_forces: list[float] = []
+        self._object_force = [0.0, 0.0, 0.0]
         self._object_rest_z = 0.0
 
     # ------------------------------------------------------------------ lifecycle
@@ -397,8 +398,8 @@ class SimWorld:
         self._flexure_slots = self._slots_in(ids, self.hand.flexure_joint_ids())
         self._encoder_passthrough = (type(self.hand).encoder_angles_from
                                      is SimHand.encoder_angles_from)
-        self._object_link_forces = np.zeros(len(links))
-        self._object_force = np.zeros(3)
+        self._object_link_forces = [0.0] * len(links)
+        self._object_force = [0.0, 0.0, 0.0]
 
     @staticmethod
     def _slots_in(ids: list[int], wanted: list[int] | None) -> list[int] | None:
@@ -570,10 +571,10 @@ class SimWorld:
                                            mount.wrenches_from_reactions(reactions)))
         if taxel_rows:
             batch.taxels = SampleBatch(self._baro.taxel_names, taxel_t[0], div["taxel"] * dt,
-                                       np.vstack(taxel_rows))
+                                       np.array(taxel_rows))  # = np.vstack of equal 1-D rows
         if flex_rows:
             batch.flexure = SampleBatch(tuple(hand.flexure_channels()), flex_t[0],
-                                        div["flexure"] * dt, np.vstack(flex_rows))
+                                        div["flexure"] * dt, np.array(flex_rows))
         batch.encoders = encoders
         batch.servos = servos
         return batch
@@ -613,8 +614,8 @@ class SimWorld:
             t0 -= f1 * d1[0] + f2 * d2[0]
             t1 -= f1 * d1[1] + f2 * d2[1]
             t2 -= f1 * d1[2] + f2 * d2[2]
-        self._object_link_forces = np.array(forces, dtype=float)
-        self._object_force = np.array([t0, t1, t2])
+        self._object_link_forces = forces
+        self._object_force = [t0, t1, t2]
 
     def joint_names(self) -> tuple[str, ...]:
         return ARM_JOINTS
