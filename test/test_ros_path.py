@@ -49,33 +49,8 @@ def _trace(record: dict) -> list[tuple[float, str]]:
     return [(round(float(t), 3), s) for t, s in record["state_trace"]]
 
 
-# every grasping skill on its template object from the nominal pose (issue 6);
-# exploration_stroke runs on the test finger (test/mapping)
-@pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
-                                   "pinch_grasp", "contact_relative_close", "open_loop_close",
-                                   "tactile_force_close", "fingerwalk"])
-def test_in_process_and_ros_trials_agree(session, skill):
-    obj = get_skill_class(skill).template_object
-    # the in-process record, simulated once per session (trial_cache: test_ihy_trials.py and
-    # test_back_to_back_trials.py assert on the same trials)
-    local = cached_trial(skill, obj, seed=0)
-    ros = session.run(plan_trial(skill, obj, seed=0), timeout_s=300.0)
-    print(f"{skill} on {obj}: in-process {local['outcome']} in {local['duration_s']:.3f} s, "
-          f"rise {local['object_rise_m'] * 1000:.1f} mm, force {local['max_planar_force_n']}; "
-          f"ros {ros['outcome']} in {ros['duration_s']:.3f} s, "
-          f"rise {ros['object_rise_m'] * 1000:.1f} mm, force {ros['max_planar_force_n']}")
-    print(f"  trace {_trace(local)}")
-    assert ros["path"] == "ros"
-    assert ros["skill_outcome"] == local["skill_outcome"]
-    assert ros["outcome"] == local["outcome"]
-    assert ros["success"] == local["success"]
-    assert ros["shaken"] == local["shaken"]
-    assert _trace(ros) == _trace(local)
-    assert math.isclose(ros["duration_s"], local["duration_s"], abs_tol=1e-6)
-    # both protocols grasp the object (§2.4 lifted out of the mount; §5.4.3 held when shaken)
-    assert local["success"], (local["outcome"], local["reason"])
-
-
+# The demo first: it runs the default graph on a domain of its own, before the module's trial
+# graph is started (an idle graph still costs CPU: its timers and executors keep running).
 @pytest.fixture
 def own_domain(monkeypatch):
     """A domain of its own: the demo launches the default graph beside the shared one."""
@@ -111,3 +86,30 @@ def test_demo_succeeds_and_its_bag_decodes(own_domain, tmp_path):
     skill_ticks = round(result["duration_s"] / CONTROL_PERIOD_S)
     assert counts["/control/command"] >= skill_ticks
     assert counts["/contacts"] >= skill_ticks
+
+
+# every grasping skill on its template object from the nominal pose (issue 6);
+# exploration_stroke runs on the test finger (test/mapping)
+@pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
+                                   "pinch_grasp", "contact_relative_close", "open_loop_close",
+                                   "tactile_force_close", "fingerwalk"])
+def test_in_process_and_ros_trials_agree(session, skill):
+    obj = get_skill_class(skill).template_object
+    # the in-process record, simulated once per session (trial_cache: test_ihy_trials.py and
+    # test_back_to_back_trials.py assert on the same trials)
+    local = cached_trial(skill, obj, seed=0)
+    ros = session.run(plan_trial(skill, obj, seed=0), timeout_s=300.0)
+    print(f"{skill} on {obj}: in-process {local['outcome']} in {local['duration_s']:.3f} s, "
+          f"rise {local['object_rise_m'] * 1000:.1f} mm, force {local['max_planar_force_n']}; "
+          f"ros {ros['outcome']} in {ros['duration_s']:.3f} s, "
+          f"rise {ros['object_rise_m'] * 1000:.1f} mm, force {ros['max_planar_force_n']}")
+    print(f"  trace {_trace(local)}")
+    assert ros["path"] == "ros"
+    assert ros["skill_outcome"] == local["skill_outcome"]
+    assert ros["outcome"] == local["outcome"]
+    assert ros["success"] == local["success"]
+    assert ros["shaken"] == local["shaken"]
+    assert _trace(ros) == _trace(local)
+    assert math.isclose(ros["duration_s"], local["duration_s"], abs_tol=1e-6)
+    # both protocols grasp the object (§2.4 lifted out of the mount; §5.4.3 held when shaken)
+    assert local["success"], (local["outcome"], local["reason"])

@@ -92,6 +92,7 @@ def test_twenty_trials_back_to_back_on_one_graph(start_graph, ros_domain):
             results.append(record)
     assert running.returncode is None
     assert len(results) == len(TRIALS)  # every trial answered
+    running.stop()  # the comparisons below need no graph (and the fresh one needs the domain)
     # the full trials do what the §2.4 protocol says: the tube is lifted out of the mount
     assert results[0]["success"] and results[1]["success"], results[0]["reason"]
     for i, row in enumerate(TRIALS):
@@ -102,7 +103,6 @@ def test_twenty_trials_back_to_back_on_one_graph(start_graph, ros_domain):
             skill, obj, hand, mount, offset, seed, params = row[:7]
             # in-process, once per session (trial_cache: the first row is test_ros_path's)
             _same(results[i], cached_trial(skill, obj, hand, offset, seed, params, None, mount))
-    running.stop()  # the fresh graph gets the domain to itself
     skill, obj, hand, mount, offset, seed, params = TRIALS[FRESH_GRAPH_TRIAL][:7]
     fresh = run_trial_ros(skill, obj, hand, offset, seed, params, None, None, 300.0, mount)
     _same(results[FRESH_GRAPH_TRIAL], fresh)

@@ -14,7 +14,9 @@ import yaml
 
 from grasp_nodes.experiments.trial import run_trial
 
-pytestmark = pytest.mark.integration
+# 35 trials, ~150 s here (151 CPU-s measured, session 10): among the longest modules, so it is
+# handed out early (test/conftest.py), not after the other integration modules
+pytestmark = [pytest.mark.integration, pytest.mark.long(150)]
 
 CLASS_OBJECTS = {
     # §6.3.1: lying on the surface, wider than a finger, a few mm up to a finger length tall
