@@ -28,9 +28,11 @@ joint's sensor is named after the link it carries, "<link>_..."), else the joint
 rest angle. Why the flexure sensors: §4.3.2 localises the finger "using joint sensors and a
 kinematic model", and ch. 3's sensors are those joint sensors (§3.4 "serve to enable the
 methods described in Chapter 4"; §3.3.4, Fig. 3.13: in the i-HY's distal flexures, "used in
-both control and display"). SDM: both joints from the phototransistor units (§3.2); i-HY:
-proximal from the 14-bit encoder (§6.3), distal from the fibre unit (§3.3). The planar model
-stays an approximation for the overhead i-HY (documented in the node).
+both control and display"). SDM: both joints from the phototransistor units (§3.2), with the
+URDF's joint-axis signs and rest angles per palm side (`finger_sides`; before session 10 the
+rest angles were taken counter-clockwise on both sides, which drew f0's distal link bent
+outwards); i-HY: proximal from the 14-bit encoder (§6.3), distal from the fibre unit (§3.3).
+The planar model stays an approximation for the overhead i-HY (documented in the node).
 """
 
 from __future__ import annotations
@@ -60,12 +62,19 @@ class FingerKinematics:
     base_heading: float = math.pi / 2  # palm frame, rad from palm +x (palm +y = normal)
     link_radius_m: float = DEFAULT_LINK_RADIUS_M
     link_width_m: float = 2 * DEFAULT_LINK_RADIUS_M
+    # per link: +1 if a positive sensor reading turns the link counter-clockwise in the palm
+    # frame, -1 if clockwise (None: all +1); the sign of the joint axis in the hand's URDF
+    joint_signs: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.link_names)
         if not (n and len(self.link_lengths) == n == len(self.joint_sources)
                 == len(self.rest_angles)):
             raise MapError("finger kinematics: one name, length, joint and rest angle per link")
+        if self.joint_signs is not None and (len(self.joint_signs) != n or any(
+                v not in (-1.0, 1.0) for v in self.joint_signs)):
+            raise MapError(f"finger kinematics: joint_signs must be {n} of +1/-1, "
+                           f"got {self.joint_signs!r}")
         vals = np.asarray([*self.link_lengths, self.link_radius_m, self.link_width_m], float)
         if not np.all(np.isfinite(vals)) or np.any(vals <= 0):
             raise MapError("finger link lengths, radius and width must be finite and > 0")
@@ -88,7 +97,8 @@ class FingerKinematics:
                 if joint in sample.names:
                     v = float(np.asarray(sample.position, float)[sample.names.index(joint)])
                     if math.isfinite(v):
-                        q[i] = self.rest_angles[i] + v
+                        sign = 1.0 if self.joint_signs is None else self.joint_signs[i]
+                        q[i] = self.rest_angles[i] + sign * v
                         break
         return q
 
@@ -158,7 +168,14 @@ def kinematics_for(hand: HandInfo, link_radius_m: float | None = None,
     rest = (float(prm.get("proximal_rest_rad", prm.get("prox_rest_rad", 0.0))),
             float(prm.get("distal_rest_rad", prm.get("dist_rest_rad", 0.0))))
     sources = (enc or _flexure_joint(hand, names[0]), _flexure_joint(hand, names[1]))
-    return FingerKinematics(names, lengths, sources, rest,
+    signs = None
+    side = prm.get("finger_sides", {}).get(finger)
+    if side in (-1, 1):  # SDM (grasp_nodes.core.urdf._sdm_elements): joint axis z * side
+        # (closing turns the tip towards x = 0), the proximal splayed out by its rest angle
+        # (rpy -side * rest), the distal bent in (rpy side * rest): palm-frame angles
+        signs = (float(side), float(side))
+        rest = (-side * rest[0], side * rest[1])
+    return FingerKinematics(names, lengths, sources, rest, joint_signs=signs,
                             base_xy=(-0.5 * float(prm.get("palm_width_m", 0.0)), 0.0),
                             link_radius_m=radius, link_width_m=height)
 
