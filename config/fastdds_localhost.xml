@@ -49,6 +49,23 @@
       was lost (clean-clone CI, session 9). One second covers discovery under load; the wait
       only happens for a client that exists and is not yet matched, never for one that left.
     -->
+    <!--
+      Reliable writers repair a lost sample only after a HEARTBEAT, and a reliable reader
+      delivers in order: every later sample waits behind the lost one. Fast DDS' default
+      heartbeat period is 3 s; the lockstep graph re-sends a command for a re-announced tick
+      within 0.5 s, but the copy waits behind the lost original (sim resumed 1.0 s late in 3 of
+      22 runs of the stalled-simulator test, session 10). Heartbeats go out only while a writer
+      has unacknowledged samples, so a short period costs nothing on an idle topic.
+    -->
+    <publisher profile_name="grasp_nodes_writers" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </publisher>
+
     <publisher profile_name="service">
       <qos>
         <reliability>
@@ -58,6 +75,12 @@
           </max_blocking_time>
         </reliability>
       </qos>
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
     </publisher>
   </profiles>
 </dds>
