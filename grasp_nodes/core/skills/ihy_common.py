@@ -866,10 +866,10 @@ class OverheadIhySkill(Skill):
             self.extra["lift_slide"] = self.lift_slide.record()
             empty = self.holds_nothing(contacts)
             slid = self.lift_slide.verdict() if self.CHECK_LIFT_SLIDE else ""
-            if empty:
-                self.finish("missed", empty, t)
-            elif slid:
+            if slid:  # the more specific cause: fingers that slid off also let go
                 self.finish("slipped", slid, t)
+            elif empty:
+                self.finish("missed", empty, t)
             else:
                 self.finish("success", self.LIFTED, t)
         return arm, self.tr.cmd()
