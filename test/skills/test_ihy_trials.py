@@ -9,6 +9,7 @@ from multiprocessing import get_context
 
 import numpy as np
 import pytest
+from trial_cache import cached_trial
 
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
@@ -22,7 +23,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.long(85)]
                                    "open_loop_close", "tactile_force_close"])
 def test_ihy_skill_succeeds_on_its_template_from_the_nominal_pose(skill):
     obj = get_skill_class(skill).template_object
-    r = run_trial(skill, obj)
+    r = cached_trial(skill, obj)  # once per session: test_ros_path.py compares the same trial
     print(skill, obj, r["outcome"], r["reason"], f"rise {r['object_rise_m'] * 1000:.0f} mm")
     assert r["shaken"] and r["success"], r
     assert r["object_rise_m"] > 0.02  # still up in the hand after the 3 s shake
@@ -82,7 +83,8 @@ def test_fingerwalk_walks_the_object_into_the_palm():
 
 
 def test_fingerwalk_trial_holds_the_walked_object_through_the_shake():
-    r = run_trial("fingerwalk", get_skill_class("fingerwalk").template_object)
+    # once per session: test_ros_path.py compares the same trial (trial_cache)
+    r = cached_trial("fingerwalk", get_skill_class("fingerwalk").template_object)
     print(r["outcome"], r["reason"], f"rise {r['object_rise_m'] * 1000:.0f} mm")
     assert r["shaken"] and r["success"], r
     assert r["object_rise_m"] > 0.02
@@ -102,7 +104,8 @@ def test_contact_relative_close_stops_a_finger_already_against_the_rolls_side():
     y = +40 mm f1's palmar face already touches the roll's outer rim when the close starts.
     That contact stops it (it used to be treated as an approach contact: f1 kept closing to
     its travel limit, pushed with ~13 N and threw the roll out)."""
-    r = run_trial("contact_relative_close", "tape_roll", offset=(0.0, 0.04), seed=1)
+    # the tape test's (0, +40 mm) cell, simulated once (trial_cache)
+    r = cached_trial("contact_relative_close", "tape_roll", offset=(0.0, 0.04), seed=1)
     print(r["outcome"], r["reason"])
     assert r["shaken"] and r["success"], r
 
@@ -140,7 +143,7 @@ TAPE_CONTROLLERS = ("open_loop_close", "contact_relative_close")
 
 def _tape_trial(job):
     skill, (dx, dy) = job
-    r = run_trial(skill, "tape_roll", hand="ihy", offset=(dx, dy), seed=1)
+    r = cached_trial(skill, "tape_roll", hand="ihy", offset=(dx, dy), seed=1)
     return job, bool(r["success"]), r["outcome"]
 
 
