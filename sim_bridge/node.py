@@ -98,6 +98,8 @@ SENSOR_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 
 CAMERA_PX = (16, 1920)
 TF_ARM_POSES = ("measured", "true")
+RESEND_CHECKS = 5  # lockstep watchdog wakes per lockstep_resend_s
+LOCKSTEP_TIMER_MAX_S = 0.1
 
 # The node's parameters (config/sim_bridge.yaml documents them; test/test_param_schema.py holds
 # the file to this table). Read-only: the scene it starts with (load_scene changes scenes),
@@ -229,6 +231,7 @@ class SimBridgeNode(Node):
         # a timer on its own ROS clock would wait for a /clock only it publishes
         self._timer = wall_timer(self, self._timer_period(), self._on_timer,
                                  callback_group=ticks)
+        self.add_post_set_parameters_callback(self._retime)
         self.get_logger().info(
             f"sim_bridge up: hand={p('hand').value} object={p('object').value!r} "
             f"mount={p('mount').value} pacing={p('pacing').value} "
@@ -255,7 +258,17 @@ class SimBridgeNode(Node):
     def _timer_period(self) -> float:
         if self.get_parameter("pacing").value == "realtime":
             return self.world.config.control_period / self.get_parameter("real_time_factor").value
-        return 0.02  # lockstep: only the resend watchdog runs on the timer
+        # lockstep: only the resend watchdog runs on the timer, so it needs to wake a few times
+        # per resend period, not at 50 Hz (each wake costs the idle node ~1 ms of CPU: idle
+        # sim_bridge 1.71 -> 0.71 CPU-s per 20 s at 10 Hz, session 10); a resend comes at most
+        # a fifth of its period late
+        return min(LOCKSTEP_TIMER_MAX_S,
+                   self.get_parameter("lockstep_resend_s").value / RESEND_CHECKS)
+
+    def _retime(self, params) -> None:
+        """A new lockstep_resend_s retimes the watchdog (post-set: the value is accepted)."""
+        if any(q.name == "lockstep_resend_s" for q in params):
+            self._timer.timer_period_ns = int(self._timer_period() * 1e9)
 
     def _build_scene(self, hand: str, spec: str, mount: str, pose: list, seed: int,
                      arm: str | None, arm_start: tuple | None) -> None:

@@ -123,3 +123,23 @@ def test_a_bad_start_value_stops_the_node_before_it_runs(ros_probe):
             declare_schema(node, schema)
     finally:
         node.destroy_node()
+
+
+def test_the_lockstep_watchdog_wakes_five_times_per_resend_period_and_follows_a_new_one(
+        ros_probe):
+    """The lockstep timer only re-announces an unanswered tick: it wakes lockstep_resend_s / 5
+    (at most 0.1 s), not at 50 Hz, and a new lockstep_resend_s retimes it."""
+    from rclpy.parameter import Parameter
+
+    from sim_bridge.node import SimBridgeNode
+
+    node = SimBridgeNode(context=ros_probe.context)
+    try:
+        assert node.get_parameter("pacing").value == "lockstep"
+        assert node._timer.timer_period_ns == pytest.approx(0.1e9)  # default 0.5 s / 5
+        assert node.set_parameters([Parameter("lockstep_resend_s", value=0.2)])[0].successful
+        assert node._timer.timer_period_ns == pytest.approx(0.04e9)
+        assert not node.set_parameters([Parameter("lockstep_resend_s", value=-1.0)])[0].successful
+        assert node._timer.timer_period_ns == pytest.approx(0.04e9)  # refused: kept
+    finally:
+        node.destroy_node()
