@@ -1,8 +1,13 @@
 """i-HY distal-flexure deflection from servo travel, proximal encoder and servo load (§6.3).
 
-i-HY distal deflection (§6.3): spool travel from the servo position (linear through the last
-two 20 Hz samples, at most one servo period ahead, as the encoders run at 200 Hz) and the
-tendon tension from the proximal spring balance, exact off the stops at the encoder rate. On a
+i-HY distal deflection (§6.3): spool travel from the latest 20 Hz servo sample with the
+proximal encoder's angle interpolated to that same instant (the 200 Hz encoder history), and the
+tendon tension from the proximal spring balance; so position and angle are of one moment, up to
+one servo period old. Extrapolating the servo to the encoder time instead (linear through its
+last two samples: still the fallback before the encoder history reaches back to the servo
+sample) read a false -0.052 rad at the start of a close from rest, where the two samples have no
+slope yet while the encoder already moves: 8 of 60 pinch closes stopped on it (session 10,
+helper H2; docs/generality/surface_pinch_defl_on_seed3_session10/comparison.md). On a
 stop that balance only bounds the tension, and the servo load (JointSample.effort, N*m) gives
 it: the deflection is then taken at the latest servo sample with the encoder angle of that
 instant (position, load and angle of one moment; the encoder brings nothing new while the link
@@ -96,7 +101,22 @@ class IhyDeflectionEstimator:
             on_stop = self._on_stop_with_load(finger, model, t)
             if on_stop is not None:
                 return on_stop
+        at_servo = self._at_last_servo_sample(finger)
+        if at_servo is not None:
+            return at_servo
         return float(model.spool_travel(servo)), theta_p, None
+
+    def _at_last_servo_sample(self, finger: str) -> tuple[float, float, None] | None:
+        """(spool travel, proximal angle, None) at the latest servo sample, the encoder angle
+        interpolated to that instant (module doc); None before the encoders cover it."""
+        hist = self._servo_hist.get(finger, [])
+        if not hist:
+            return None
+        t_s, pos, _ = hist[-1]
+        theta_s = _interp_hist(self._enc_hist.get(finger, []), t_s)
+        if theta_s is None:
+            return None
+        return float(self._models[finger][0].spool_travel(pos)), theta_s, None
 
     def _on_stop_with_load(self, finger, model, t):
         """Latest servo sample at or before t that has a load, with the encoder angle at that

@@ -45,3 +45,44 @@ def test_a_nan_encoder_value_gives_nan_for_that_finger_only():
     bad = [i for i, f in enumerate(names) if hand.encoder_joints[0].startswith(f)]
     assert bad and np.isnan(d[0, bad]).all()
     assert np.isfinite(np.delete(d[0], bad)).all()
+
+
+def test_a_free_close_starting_from_rest_reads_no_deflection_between_servo_samples():
+    """Servo (20 Hz) and encoder (200 Hz) are taken at one instant: at the start of a close the
+    last two servo samples have no slope yet while the encoder already moves, and a servo
+    position extrapolated to the encoder time read -0.05 rad (session 10: 8 of 60 pinch closes
+    stopped on it)."""
+    from grasp_nodes.core.deflection_contact import IhyFingerModel
+
+    hand = hand_info("ihy")
+    prox = {lk.finger: lk for lk in hand.links if lk.index == 0}
+    models = {f: IhyFingerModel.from_params(hand.params, prox[f].length_m) for f in hand.fingers}
+
+    def free_servo(m: IhyFingerModel, theta: float) -> float:
+        """Servo position of a free finger (off its stops) at proximal angle theta."""
+        tension = m.k_prox_nm_per_rad * (theta - m.prox_rest_rad) / m.r_prox_m
+        spool = (m.r_prox_m * (theta - m.tendon_zero_prox_rad) + tension / m.k_tendon_n_per_m
+                 + m.r_dist_m ** 2 * tension / m.k_dist_nm_per_rad)
+        if m.servo_position_unit == "m":
+            return spool
+        return spool / m.r_spool_m + m.servo_zero_rad
+
+    theta0, rate, t_go = 0.3, 1.8, 0.05  # rad, rad/s (0.036 rad per 20 ms), close starts (s)
+
+    def theta(t: float) -> float:
+        return theta0 + rate * max(0.0, t - t_go)
+
+    est = IhyDeflectionEstimator(hand)
+    worst = 0.0
+    for k in range(1, 31):  # 5 ms encoder ticks up to 0.15 s; servo samples every 50 ms
+        t = 0.005 * k
+        enc = _sample(hand.encoder_joints, t, [theta(t)] * len(hand.encoder_joints))
+        servos = []
+        if k % 10 == 0 or k == 1:
+            ts = 0.0 if k == 1 else t
+            servos = [_sample(hand.actuators, ts,
+                              [free_servo(models[f], theta(ts)) for f in hand.fingers])]
+        _, _, d = est.deflections(SensorBatch(tick=k, t=t, encoders=[enc], servos=servos))
+        if t > 0.05 + 1e-9:
+            worst = max(worst, float(np.nanmax(np.abs(d))))
+    assert worst < 0.011  # the free-close bound of ihy_common's module doc (threshold 0.05)

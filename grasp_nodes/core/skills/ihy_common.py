@@ -8,8 +8,11 @@ always, the distal-deflection channel (§6.3) only with `use_deflection` = 1.
 
 Deflection: the detector's i-HY model (grasp_nodes.core.deflection_contact.IhyFingerModel) now
 puts the tendon zero at the open stop and removes tendon stretch, so a free close reads no
-deflection over the whole travel (sim: max |δ| 0.011 rad at 10 mm/s, threshold 0.05). The
-default stays 0 until the i-HY trials have been re-run with it on (not yet done).
+deflection over the whole travel (sim: max |δ| 0.011 rad at 10 mm/s, threshold 0.05); the
+preshape motion reads 0.05-0.14 rad with nothing touching, but no skill acts on contacts then
+(session 10, docs/generality/surface_pinch_defl_on_seed3_session10/comparison.md). Default 0
+here (the §5.4 closes and the fingerwalk name tactile sensing); surface_grasp and pinch_grasp set
+1 (Algs. 2-3: "tactile sensing and joint deflection").
 """
 
 from __future__ import annotations
