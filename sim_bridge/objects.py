@@ -358,6 +358,7 @@ class FixedMount:
         self._rest_pos = np.array(pos)
         self._rest_quat = quat
         self._dislodged = False
+        self._watch_dislodge = not self.peg  # seated and not yet dislodged (update's test)
         if table_id is not None:  # the mount stands in a hole in the table
             p.setCollisionFilterPair(object_id, table_id, -1, -1, 0, **kw)
             for link in (-1, 0):
@@ -407,7 +408,9 @@ class FixedMount:
     def reaction(self) -> tuple[float, ...]:
         """pybullet's raw reaction (6 numbers) on the plate's joint, this step: the cheap read
         a 1 kHz loop stores, turned into wrenches later by `wrenches_from_reactions`."""
-        return p.getJointState(self.body_id, 0, physicsClientId=self.client)[2]
+        # the client id positionally: pybullet's keyword parsing is ~0.4 µs of this ~2 µs
+        # call, made on every physics step (#17)
+        return p.getJointState(self.body_id, 0, self.client)[2]
 
     def wrenches_from_reactions(self, reactions) -> np.ndarray:
         """True wrenches (n, 6) of n `reaction` reads, each as `true_wrench` at its step."""
@@ -420,22 +423,33 @@ class FixedMount:
         pushed off its rest pose is dislodged (call after each physics step)."""
         if self._lifted:
             return
-        kw = {"physicsClientId": self.client}
-        pos, quat = p.getBasePositionAndOrientation(self.object_id, **kw)
+        # Runs on every physics step (1 kHz) until the object is out: no keyword dict, the
+        # client id passed positionally (pybullet's keyword parsing is ~0.4-0.9 µs of a ~2 µs
+        # pose read), the release and dislodge work out of line (#17). The pose is still read
+        # on every step: the release changes the physics, so it must happen on the same step.
+        pos, quat = p.getBasePositionAndOrientation(self.object_id, self.client)
         if pos[2] + self._bottom_local - self._rest_bottom_z > self.peg_depth_m:
-            if self._peg is not None:
-                p.removeConstraint(self._peg, **kw)
-                self._peg = None
+            self._release()
+        elif self._watch_dislodge:
+            self._check_dislodged(pos, quat)
+
+    def _release(self) -> None:
+        """The object's bottom rose past the peg: the peg is out, the object is free."""
+        if self._peg is not None:
+            p.removeConstraint(self._peg, physicsClientId=self.client)
+            self._peg = None
+        self._table_collision_on()
+        self._lifted = True
+
+    def _check_dislodged(self, pos, quat) -> None:
+        """Seated mount: moved or tilted past the thresholds -> dislodged, onto the table."""
+        moved = math.hypot(pos[0] - self._rest_pos[0], pos[1] - self._rest_pos[1])
+        tilt = p.getDifferenceQuaternion(self._rest_quat, quat, self.client)
+        angle = 2.0 * math.acos(min(1.0, abs(tilt[3])))
+        if moved > DISLODGED_M or angle > DISLODGED_RAD:
+            self._dislodged = True
+            self._watch_dislodge = False
             self._table_collision_on()
-            self._lifted = True
-            return
-        if not self.peg and not self._dislodged:
-            moved = math.hypot(pos[0] - self._rest_pos[0], pos[1] - self._rest_pos[1])
-            tilt = p.getDifferenceQuaternion(self._rest_quat, quat, **kw)
-            angle = 2.0 * math.acos(min(1.0, abs(tilt[3])))
-            if moved > DISLODGED_M or angle > DISLODGED_RAD:
-                self._dislodged = True
-                self._table_collision_on()
 
     def _table_collision_on(self) -> None:
         if self.table_id is not None:
