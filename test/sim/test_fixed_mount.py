@@ -226,3 +226,30 @@ def test_a_seated_object_is_dislodged_by_the_force_friction_and_footprint_allow(
     assert 0.9 * expected < let_go < 1.4 * expected
     assert f_ft == pytest.approx(let_go, abs=0.15)  # the sensor saw the push it held
     assert obj.mount.dislodged()
+
+
+@pytest.mark.integration
+def test_the_mount_reads_its_own_physics_client():
+    """FixedMount passes the client id positionally to its per-step reads (issue #17): with
+    another client connected first (id 0, its own object at another height), a mount on the
+    second client tares, releases and reads from that client only."""
+    import pybullet as pb
+
+    decoy = pb.connect(pb.DIRECT)
+    cid = pb.connect(pb.DIRECT)
+    try:
+        assert cid != decoy
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.05] * 3, physicsClientId=decoy)
+        pb.createMultiBody(1.0, col, -1, [0, 0, 5.0], physicsClientId=decoy)
+        pb.setGravity(0, 0, -G, physicsClientId=cid)
+        pb.setTimeStep(1e-3, physicsClientId=cid)
+        obj = _spawn(cid, "tape_roll")
+        weight = obj.spec.mass * G
+        rest = _run(cid, obj, 100)
+        assert np.abs(rest[-50:, :3]).max() <= 0.1 + 1e-9
+        assert not obj.mount.lifted_out()
+        _run(cid, obj, 300, force=(0, 0, 2.0 * weight))
+        assert obj.mount.lifted_out()
+    finally:
+        pb.disconnect(cid)
+        pb.disconnect(decoy)
