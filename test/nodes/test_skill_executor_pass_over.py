@@ -20,6 +20,7 @@ from grasp_interfaces.msg import ArmCommand, ContactState
 
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.skills import SkillRequest, make_skill
+from nodes.offline_executor import offline_executor
 
 ros_domain = launch_fixtures.ros_domain
 
@@ -28,32 +29,10 @@ pytestmark = pytest.mark.integration
 TARGET = np.array([0.05, 0.0, 0.2, 0.0])
 
 
-class _Capture:
-    def __init__(self) -> None:
-        self.msgs = []
-
-    def publish(self, msg) -> None:
-        self.msgs.append(msg)
-
-
 @pytest.fixture
 def node(ros_domain):
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    n = SkillExecutorNode(context=context)
-    try:
-        n._cmd_pub = _Capture()
-        n._asm.epoch = 0
+    with offline_executor(ros_domain) as n:
         yield n
-    finally:
-        n.destroy_node()
-        context.shutdown()
 
 
 def _running(node, last_contacts_age_s: float = 0.0):

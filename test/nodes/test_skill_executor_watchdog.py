@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 
 from grasp_nodes.core.hand_port import SensorBatch
 from grasp_nodes.core.skills import SkillRequest, make_skill
+from nodes.offline_executor import offline_executor
 
 ros_domain = launch_fixtures.ros_domain
 
@@ -28,34 +29,10 @@ pytestmark = pytest.mark.integration
 WATCHDOG_S = 0.1  # tick_timeout_s here (its lower bound)
 
 
-class _Capture:
-    def __init__(self) -> None:
-        self.msgs = []
-
-    def publish(self, msg) -> None:
-        self.msgs.append(msg)
-
-
 @pytest.fixture
 def node(ros_domain):
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    n = SkillExecutorNode(context=context)
-    try:
-        n._cmd_pub = _Capture()
-        n._asm.epoch = 0
-        assert all(r.successful for r in n.set_parameters(
-            [Parameter("tick_timeout_s", value=WATCHDOG_S)]))
+    with offline_executor(ros_domain, [Parameter("tick_timeout_s", value=WATCHDOG_S)]) as n:
         yield n
-    finally:
-        n.destroy_node()
-        context.shutdown()
 
 
 def _launched(node):
