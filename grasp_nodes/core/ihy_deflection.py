@@ -93,30 +93,20 @@ class IhyDeflectionEstimator:
     def _reading(self, finger: str, model: IhyFingerModel, theta_p: float | None,
                  t: float) -> tuple[float, float, float | None] | None:
         """(spool travel, proximal angle, servo load or None) to evaluate at encoder time t."""
-        servo = self._servo_at(finger, t)
-        if theta_p is None or servo is None:
+        hist = self._servo_hist.get(finger)
+        if theta_p is None or not hist:
             return None
         lo, hi = model.tension_bounds(theta_p)
         if lo != hi:  # on a stop: the spring does not give the tension; the load does
             on_stop = self._on_stop_with_load(finger, model, t)
             if on_stop is not None:
                 return on_stop
-        at_servo = self._at_last_servo_sample(finger)
-        if at_servo is not None:
-            return at_servo
-        return float(model.spool_travel(servo)), theta_p, None
-
-    def _at_last_servo_sample(self, finger: str) -> tuple[float, float, None] | None:
-        """(spool travel, proximal angle, None) at the latest servo sample, the encoder angle
-        interpolated to that instant (module doc); None before the encoders cover it."""
-        hist = self._servo_hist.get(finger, [])
-        if not hist:
-            return None
-        t_s, pos, _ = hist[-1]
+        t_s, pos, _ = hist[-1]  # one instant: the latest servo sample, the encoder angle then
         theta_s = _interp_hist(self._enc_hist.get(finger, []), t_s)
-        if theta_s is None:
-            return None
-        return float(self._models[finger][0].spool_travel(pos)), theta_s, None
+        if theta_s is not None:
+            return float(model.spool_travel(pos)), theta_s, None
+        # the encoder history does not reach that sample yet: the servo extrapolated to t
+        return float(model.spool_travel(self._servo_at(finger, t))), theta_p, None
 
     def _on_stop_with_load(self, finger, model, t):
         """Latest servo sample at or before t that has a load, with the encoder angle at that
