@@ -97,6 +97,9 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             self.broke: dict[str, float] = {}
             self.sprang: dict[str, float] = {}
             self.held_open: dict[str, float] = {}  # largest gap per kept finger (rad)
+            # the smallest gap judged: the free model's error as an angle over the finger
+            self.min_gap = FREE_MODEL_ERROR_M / float(self.hand.params.get("finger_length_m",
+                                                                           0.1))
             self.extra["stopped"] = dict(self.crc.stopped)
             if self.crc.met:
                 self.extra["met_each_other_at_m"] = dict(self.crc.met)
@@ -115,10 +118,9 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             self.broke[f] = round(t, 3)
             self.kept.discard(f)
             self.extra["contact_broke_at_s"] = dict(self.broke)  # only when one breaks
-        min_gap = FREE_MODEL_ERROR_M / float(self.hand.params.get("finger_length_m", 0.1))
         for f, gap in sorted(self._gaps(batch).items()):
             top = self.held_open[f] = max(self.held_open.get(f, gap), gap)
-            if top > min_gap and gap < SPRANG_FRACTION * top:
+            if top > self.min_gap and gap < SPRANG_FRACTION * top:
                 self.sprang[f] = round(t, 3)
                 self.kept.discard(f)
                 self.extra["sprang_closed_at_s"] = dict(self.sprang)
