@@ -358,7 +358,6 @@ class FixedMount:
         self._rest_pos = np.array(pos)
         self._rest_quat = quat
         self._dislodged = False
-        self._watch_dislodge = not self.peg  # seated and not yet dislodged (update's test)
         if table_id is not None:  # the mount stands in a hole in the table
             p.setCollisionFilterPair(object_id, table_id, -1, -1, 0, **kw)
             for link in (-1, 0):
@@ -430,7 +429,7 @@ class FixedMount:
         pos, quat = p.getBasePositionAndOrientation(self.object_id, self.client)
         if pos[2] + self._bottom_local - self._rest_bottom_z > self.peg_depth_m:
             self._release()
-        elif self._watch_dislodge:
+        elif not self.peg and not self._dislodged:
             self._check_dislodged(pos, quat)
 
     def _release(self) -> None:
@@ -448,7 +447,6 @@ class FixedMount:
         angle = 2.0 * math.acos(min(1.0, abs(tilt[3])))
         if moved > DISLODGED_M or angle > DISLODGED_RAD:
             self._dislodged = True
-            self._watch_dislodge = False
             self._table_collision_on()
 
     def _table_collision_on(self) -> None:
