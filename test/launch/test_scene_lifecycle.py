@@ -145,9 +145,10 @@ class GraphClient:
         """Until the simulator steps again after a SIGCONT: a /sim/tick past every tick so far.
         The command the executor sent while the simulator was stopped can be lost; its re-sent
         copies (the answer to the re-announced tick) are delivered in order behind it (reliable
-        QoS), so the simulator steps only once the DDS writer's heartbeat (Fast DDS: every 3 s)
-        has repaired it: measured 0.02-0.06 s after SIGCONT mostly, 1.0 s and more in 3 of 22
-        runs (load ~10), which a run started at once turned into a 1 s watchdog "stall"."""
+        QoS), so the simulator steps only once the DDS writer's heartbeat has repaired it:
+        with Fast DDS' 3 s default, 0.02-0.06 s after SIGCONT mostly, 1.0 s and more in 3 of
+        22 runs (load ~10), which a run started at once turned into a 1 s watchdog "stall";
+        the shipped profile's 0.1 s heartbeat bounds it (config/fastdds_localhost.xml)."""
         last = max(((t.epoch, t.tick) for t in self.ticks), default=(-1, -1))
         assert self.probe.spin_until(
             lambda: any((t.epoch, t.tick) > last for t in self.ticks), 30.0), "no new tick"

@@ -7,6 +7,7 @@ import launch_fixtures
 import pytest
 
 from grasp_nodes.nodes.runtime import service_remaps
+from nodes.offline_executor import executor_node
 
 ros_domain = launch_fixtures.ros_domain
 
@@ -23,18 +24,9 @@ def test_only_name_remaps_for_the_owner_or_everyone_are_kept():
 
 @pytest.mark.integration
 def test_a_remapped_skill_service_is_served_under_its_new_name(ros_domain):
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = SkillExecutorNode(context=context, use_global_arguments=False, cli_args=[
-        "--ros-args", "-r", "/skills/surface_grasp:=/robot/surface_grasp",
-        "-r", "__node:=my_executor"])
-    try:
+    with executor_node(ros_domain, use_global_arguments=False, cli_args=[
+            "--ros-args", "-r", "/skills/surface_grasp:=/robot/surface_grasp",
+            "-r", "__node:=my_executor"]) as node:
         host = node._service_host.node
         assert node.get_name() == "my_executor" and host.get_name() == "my_executor_services"
         names: set[str] = set()
@@ -45,6 +37,3 @@ def test_a_remapped_skill_service_is_served_under_its_new_name(ros_domain):
             time.sleep(0.1)
         assert "/robot/surface_grasp" in names
         assert "/skills/surface_grasp" not in names and "/skills/cancel" in names
-    finally:
-        node.destroy_node()
-        context.shutdown()

@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState
 
 from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import trial_graph
+from nodes.offline_executor import executor_node
 from sim_bridge.hands.base import create_hand
 
 ros_domain = launch_fixtures.ros_domain
@@ -110,7 +111,6 @@ def graph(start_module_graph):
     return running
 
 
-
 def _skill_goal(target) -> RunSkill.Goal:
     goal = RunSkill.Goal(has_target=True)
     x, y, z, yaw = target
@@ -130,18 +130,10 @@ def _gripper_goal(position: float, max_effort: float) -> GripperCommand.Goal:
 # and stopped after the last).
 @pytest.mark.integration
 def test_the_gripper_action_name_is_remappable(ros_domain):
-    import rclpy
     from rclpy.action import get_action_server_names_and_types_by_node
-    from rclpy.signals import SignalHandlerOptions
 
-    from grasp_nodes.nodes.skill_executor_node import SkillExecutorNode
-
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = SkillExecutorNode(context=context, use_global_arguments=False, cli_args=[
-        "--ros-args", "-r", "/gripper_controller/gripper_cmd:=/left_hand/gripper_cmd"])
-    try:
+    with executor_node(ros_domain, use_global_arguments=False, cli_args=[
+            "--ros-args", "-r", "/gripper_controller/gripper_cmd:=/left_hand/gripper_cmd"]) as node:
         host = node._service_host.node
         names: set[str] = set()
         deadline = time.monotonic() + 30.0  # discovery under load (10 s ran out at load 11)
@@ -152,9 +144,6 @@ def test_the_gripper_action_name_is_remappable(ros_domain):
         assert "/left_hand/gripper_cmd" in names, names
         assert "/gripper_controller/gripper_cmd" not in names
         assert "/skills/surface_grasp/run" in names
-    finally:
-        node.destroy_node()
-        context.shutdown()
 
 
 @pytest.mark.unit
