@@ -39,6 +39,7 @@ import pybullet as p
 from grasp_nodes.core.errors import CommandError, ConfigError
 from grasp_nodes.core.hand_port import ArmCmd
 from grasp_nodes.core.urdf import ARM_JOINTS, FLANGE, ArmGeometry  # noqa: F401 - FLANGE re-exported
+from grasp_nodes.core.warn_once import WarnOnce
 
 log = logging.getLogger(__name__)
 
@@ -155,7 +156,7 @@ class Arm:
         self._integral = [0.0] * 4
         self._q = [0.0] * 4
         self._qd = [0.0] * 4
-        self._last_clamped: tuple | None = None
+        self._warn = WarnOnce(log)  # the arm lives one scene: once per scene per cause
         self._workspace: tuple = (None, None, [], [])  # (lo, hi) arrays and as lists
         self._gains: list[tuple[float, ...]] = []
 
@@ -238,12 +239,9 @@ class Arm:
         # = np.clip (finite targets: validated), without its wrapper's cost at every tick
         clamped = np.minimum(np.maximum(target, self.p.workspace_lo), self.p.workspace_hi)
         if (clamped != target).any():
-            # a controller re-sends its goal every tick: warn once per distinct target
-            key = tuple(np.round(target, 4).tolist())
-            if key != self._last_clamped:
-                log.warning("arm target %s beyond workspace, clamped to %s",
-                            list(key), np.round(clamped, 4).tolist())
-            self._last_clamped = key
+            # a guarded move re-sends a moving goal every tick: one line per scene, not per tick
+            self._warn.warning("arm target %s beyond workspace, clamped to %s",
+                               np.round(target, 4).tolist(), np.round(clamped, 4).tolist())
         return clamped
 
     def _clamped_goal(self, target) -> list[float]:
@@ -272,8 +270,8 @@ class Arm:
             self._goal = self._clamped_goal(cmd.target)
             speed = cmd.max_speed if cmd.max_speed > 0 else self.p.default_speed
             if speed > self.p.max_speed:
-                log.warning("arm speed %.3f m/s above limit, clamped to %.3f", speed,
-                            self.p.max_speed)
+                self._warn.warning("arm speed %.3f m/s above limit, clamped to %.3f", speed,
+                                   self.p.max_speed)
             self.speed = min(speed, self.p.max_speed)
             self.mode = "position"
         elif cmd.mode == "stop":

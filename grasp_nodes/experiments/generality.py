@@ -27,6 +27,7 @@ import math
 import os
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -279,7 +280,20 @@ def skill_summary(trials: list[dict]) -> dict:
         kinds.setdefault(t["object_info"]["kind"].split(":")[0], []).append(t)
     out["by_shape"] = {k: rate(v) for k, v in sorted(kinds.items())}
     out["worst_objects"] = worst_objects(trials)
+    out["warnings"] = warning_summary(trials)
     return out
+
+
+def warning_summary(trials: list[dict]) -> dict:
+    """How many trials logged a warning, and which causes any trial printed more than once
+    (issue 18: at most once per skill run per cause); trials without a count are not judged."""
+    counted = [t["warnings"] for t in trials if t.get("warnings") is not None]
+    causes: Counter[str] = Counter()
+    for w in counted:
+        causes.update(r["message"] for r in w["repeated"])
+    return {"counted": len(counted), "warned": sum(w["total"] > 0 for w in counted),
+            "repeated": sum(bool(w["repeated"]) for w in counted),
+            "repeated_causes": dict(causes.most_common())}
 
 
 def compare(a: str, b: str, why: str, by_skill: dict[str, list[dict]],
@@ -396,6 +410,20 @@ def summary_lines(results: dict) -> list[str]:
     return lines
 
 
+def warning_lines(results: dict) -> list[str]:
+    """One line per skill: trials that logged warnings, and repeats of one cause in a trial."""
+    lines = []
+    for skill, s in results["summary"]["skills"].items():
+        w = s.get("warnings") or {}
+        if not w.get("counted"):
+            continue
+        causes = "; ".join(f"{m!r} in {n}" for m, n in w["repeated_causes"].items())
+        lines.append(f"- {skill}: warnings in {w['warned']} of {w['counted']} trials; a cause "
+                     f"printed twice in one trial: {w['repeated']}"
+                     + (f" ({causes})" if causes else ""))
+    return lines
+
+
 def summary_markdown(results: dict) -> str:
     spec = results["generality"]
     lines = [f"# grasp generality (n = {spec['n']} objects per skill, seed {spec['seed']})", "",
@@ -406,7 +434,7 @@ def summary_markdown(results: dict) -> str:
         lines.append(f"| {skill} | {s['class']} | {_pct(s['nominal'])} | {_pct(s['offset'])} "
                      f"| {fails} |")
     lines += ["", *[f"- {line}" for line in summary_lines(results)[len(
-        results["summary"]["skills"]):]], "", "## Worst objects", ""]
+        results["summary"]["skills"]):]], *warning_lines(results), "", "## Worst objects", ""]
     for skill, s in results["summary"]["skills"].items():
         for w in s["worst_objects"]:
             lines.append(f"- {skill} #{w['object_index']} {w['object']}: failed {w['failed']}"

@@ -44,6 +44,7 @@ from grasp_nodes.core.mounts import check_mount
 from grasp_nodes.core.skills.base import SkillRequest, get_skill_class, json_safe
 from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
+from grasp_nodes.core.warn_once import WarningTally, tally_warnings
 from grasp_nodes.experiments.phase_force import PhaseForcePort, PhasePlanarForce
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
@@ -239,7 +240,7 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
     # A long-lived sweep worker hands out its connected world (sim_bridge.world_pool); the
     # load_scene below rebuilds the scene from scratch, so the trial is the same as in a fresh
     # process. Elsewhere this is a new world, closed at the end.
-    with trial_world(SimConfig.from_yaml(arm=plan.arm)) as world:
+    with tally_warnings() as warned, trial_world(SimConfig.from_yaml(arm=plan.arm)) as world:
         world.load_scene(plan.hand, object_spec, plan.mount, seed=seed, arm_start=plan.start)
         port = SimHandPort(world)
         detector = HandContactDetector(port.hand)
@@ -253,13 +254,15 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         if shaken:
             judge_mod.shake(port, judge)
         verdict = judge.judge(result.outcome)
-        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken, phases)
+        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken, phases, warned)
 
 
 def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
-                 phases: PhasePlanarForce | None = None) -> dict:
+                 phases: PhasePlanarForce | None = None,
+                 warned: WarningTally | None = None) -> dict:
     """The `grasp trial --json` object from a skill result and the judge's verdict;
-    `phases`: the planar force per skill state (None: not measured on this path)."""
+    `phases`: the planar force per skill state, `warned`: the warnings the trial logged
+    (None: not measured on this path)."""
     claimed = bool(result["success"])
     success = claimed and bool(verdict["success"])
     return {
@@ -277,6 +280,8 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
         "holding_links": verdict.get("holding_links", []),
         "hold_offset_m": verdict.get("hold_offset_m"), "encloses": verdict.get("encloses"),
         "skill_extra": json_safe(result.get("extra", {})),
+        "warnings": None if warned is None else {"total": warned.total(),
+                                                 "repeated": warned.repeated()},
     }
 
 

@@ -41,6 +41,7 @@ import pybullet as p
 
 from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_port import HandCmd, JointSample
+from grasp_nodes.core.warn_once import WarnOnce
 from sim_bridge.hands.base import SimHand
 from sim_bridge.sensors.flexure_units import FlexureSensorBank
 
@@ -54,6 +55,7 @@ class SdmHand(SimHand):
 
     def __init__(self, params=None, stiff=False, rng=None, hand=None) -> None:
         super().__init__(params, stiff, rng, hand)
+        self._warn = WarnOnce(log)  # a hand lives one scene: once per scene per cause
         self.k = merged = self.description.mechanics  # the numbers (+ derived palm_width_m)
         self.servo_rate_hz = merged["servo_rate_hz"]
         fingers = self.fingers
@@ -121,8 +123,8 @@ class SdmHand(SimHand):
             return
         value = float(cmd.setpoints[ACTUATOR])
         if cmd.mode == "tension" and value > self.k["max_tension_n"]:
-            log.warning("sdm tension %.1f N above motor limit, clamped to %.1f", value,
-                        self.k["max_tension_n"])
+            self._warn.warning("sdm tension %.1f N above motor limit, clamped to %.1f", value,
+                               self.k["max_tension_n"])
             value = self.k["max_tension_n"]
         if cmd.mode == "position" and self.mode != "position":
             self.spool = self._excursion + self.tension / self.k["series_k_n_per_m"]

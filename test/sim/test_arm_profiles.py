@@ -98,6 +98,27 @@ def test_target_beyond_workspace_is_clamped_with_warning(caplog):
         w.close()
 
 
+@pytest.mark.integration
+def test_a_clamp_repeated_every_tick_is_warned_once_per_scene(caplog):
+    """Issue 18: a guarded move re-sends a moving goal beyond the workspace every tick (and a
+    too-fast speed with it): one line per cause per scene, again after a reset."""
+    w = SimWorld(SimConfig.from_yaml())
+    try:
+        w.load_scene("sdm", "none", "fixed", seed=0)
+        fast = 10 * w.arm.p.max_speed
+        with caplog.at_level(logging.WARNING, logger="sim_bridge.arm"):
+            for tick in range(5):
+                target = np.array([5.0 + 0.01 * tick, 0, 0.1, 0])
+                w.step_control_tick(ControlCmd(tick, ArmCmd("position", target, max_speed=fast)))
+            assert caplog.text.count("beyond workspace") == 1
+            assert caplog.text.count("above limit") == 1
+            w.reset()
+            w.step_control_tick(ControlCmd(0, ArmCmd("position", np.array([5.0, 0, 0.1, 0]))))
+            assert caplog.text.count("beyond workspace") == 2
+    finally:
+        w.close()
+
+
 @pytest.mark.unit
 def test_stop_deceleration_is_validated():
     """stop_decel_m_s2: 0 = ideal freeze, > 0 = braking stop; negative or non-finite refused."""
