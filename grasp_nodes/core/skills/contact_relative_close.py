@@ -38,8 +38,17 @@ what held it open, whatever its taxels read: it counts as having let go
 (`extra["sprang_closed_at_s"]`). Session 10, ch5-tape x -20 / y -40 mm: the tighten squeezed the
 roll out during the lift; f0 and f2 broke contact but f1 went on reading, now pressed on f2,
 while the encoders showed every finger spring in (gaps 21.5 / 21.6 / 27.0 deg to -0.2 / 4.0 /
-8.5 deg; f0 at 21.6 deg, the free model's 21.5 for its 4.2 mm). Fingers that press on each
-other without ever holding the object (their gap never fell) are not caught by this.
+8.5 deg; f0 at 21.6 deg, the free model's 21.5 for its 4.2 mm).
+
+Fingers that press on each other without ever holding the object (their gap never fell) are
+told by where the hand's own readings place them: if after the lift every link that reads
+contact lies within the contact margin of another finger's touching link (ihy_pads: the links
+placed by the preshape angle, the proximal encoders and the flexure angle the spool travel and
+servo load imply; margin 5 mm from the model's error), the contacts are the fingers on each
+other and the skill ends `missed` (`extra["pressing_each_other_m"]`). Session 10, ch5-tape
+x -80 / y -80 mm: f1 and f2 closed onto each other beside the roll, f0 free, and the taxels read
+contact through the lift; placed 0.0 mm apart. Only the held verdict uses this; the close's
+stops are unchanged.
 
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
@@ -61,7 +70,9 @@ from grasp_nodes.core.skills.ihy_common import (
     preshape_param,
     proximal_angles,
     tighten_param,
+    touching_links,
 )
+from grasp_nodes.core.skills.ihy_pads import MeasuredFingers, has_geometry, pressing_pairs
 
 # A finger whose held-open gap (module doc) fell below this fraction of its largest value since
 # the tighten started sprang closed: the midpoint between held (the gap stays) and free (it
@@ -87,11 +98,19 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
     }
 
     def on_arrived(self, t: float) -> None:
+        # the readings that place the links (ihy_pads), from the close on: the servo reports
+        # at 20 Hz, so its last sample is kept between ticks
+        self.measured = MeasuredFingers(self.hand) if has_geometry(self.hand) else None
         self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"],
                                       geometry=CloseGeometry.of(self.hand, self.tr.preshape))
         self.goto("close", t)
 
+    def _observe(self, batch) -> None:
+        if self.measured is not None:
+            self.measured.observe(batch)
+
     def _on_close(self, batch, contacts, t):
+        self._observe(batch)
         if self.crc.step(self.hand, contacts):
             self.kept = self._touching(contacts)  # the object's contacts as the tighten starts
             self.broke: dict[str, float] = {}
@@ -158,13 +177,37 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             return (f"every finger holding the object when the tighten started let go ({at}): "
                     f"the object left the grasp; what {sorted(touching) or 'no finger'} read "
                     f"after the lift is not the object")
-        return ""
+        return self._only_each_other(contacts)
+
+    def _only_each_other(self, contacts) -> str:
+        """Why every contact read after the lift is one finger pressing on another ("" if a
+        touching link is not explained so; module doc): the links placed by the measured
+        angles (ihy_pads.pressing_pairs) lie within the contact margin of another finger's
+        touching link."""
+        if self.measured is None:
+            return ""
+        links = {lk.name for f in self.hand.fingers
+                 for lk, _ in touching_links(self.hand, contacts, f, self.src)}
+        if not links:
+            return ""
+        pairs = pressing_pairs(self.hand, self.tr.preshape, self.measured.q_prox,
+                               self.measured.q_dist(), links)
+        explained = {n for pair in pairs for n in pair}
+        if links - explained:
+            return ""
+        self.extra["pressing_each_other_m"] = {f"{a}|{b}": round(d, 4)
+                                               for (a, b), d in sorted(pairs.items())}
+        each = ", ".join(f"{a} on {b} {d * 1000:.1f} mm" for (a, b), d in sorted(pairs.items()))
+        return (f"after the lift every contact read is one finger pressing on another (link "
+                f"distance from the encoders and flexure statics: {each}): nothing held")
 
     def _on_settle(self, batch, contacts, t):
+        self._observe(batch)
         self._track_kept(batch, contacts, t)
         self.lift_after(self.p["settle_s"], batch, t)
         return self.hold_move(batch, contacts)
 
     def _on_lift(self, batch, contacts, t):
+        self._observe(batch)
         self._track_kept(batch, contacts, t)
         return super()._on_lift(batch, contacts, t)
