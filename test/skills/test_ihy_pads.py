@@ -117,9 +117,9 @@ class _ReadingPort(_TravelPort):
         return batch
 
 
-def _run(deg):
+def _run(deg, also: dict[str, float] | None = None):
     """Every finger stops on a contact 3 mm into the close; f0's ends before the lift, so
-    only f1 and f2 read contact after it."""
+    only f1 and f2 read contact after it (and the links of `also` from the tighten on)."""
     port = _ReadingPort(deg)
 
     def contacts(s):
@@ -127,6 +127,7 @@ def _run(deg):
                  if s[f] >= 0.003}
         if min(s.values()) >= 0.0069:  # tightened: f0's contact gone
             where.pop("f0_distal", None)
+            where.update(also or {})
         return where
 
     return run_skill(make_skill("contact_relative_close"), port, _TravelDetector(port, contacts),
@@ -144,3 +145,10 @@ def test_the_skill_does_not_claim_a_lift_when_its_contacts_are_fingers_on_each_o
     res = _run(HELD)
     assert res.outcome == "success", res.reason
     assert "pressing_each_other_m" not in res.extra
+
+
+def test_a_palm_contact_is_the_object_whatever_the_fingers_press_on():
+    """Fingers that wrap under an object held against the palm may touch each other; the palm
+    touches only the object, so its contact keeps the claim."""
+    res = _run(PRESSING, also={"palm": _taxels("palm")[2]})
+    assert res.outcome == "success", res.reason

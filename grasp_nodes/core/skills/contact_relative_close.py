@@ -41,14 +41,14 @@ while the encoders showed every finger spring in (gaps 21.5 / 21.6 / 27.0 deg to
 8.5 deg; f0 at 21.6 deg, the free model's 21.5 for its 4.2 mm).
 
 Fingers that press on each other without ever holding the object (their gap never fell) are
-told by where the hand's own readings place them: if after the lift every link that reads
-contact lies within the contact margin of another finger's touching link (ihy_pads: the links
-placed by the preshape angle, the proximal encoders and the flexure angle the spool travel and
-servo load imply; margin 5 mm from the model's error), the contacts are the fingers on each
-other and the skill ends `missed` (`extra["pressing_each_other_m"]`). Session 10, ch5-tape
-x -80 / y -80 mm: f1 and f2 closed onto each other beside the roll, f0 free, and the taxels read
-contact through the lift; placed 0.0 mm apart. Only the held verdict uses this; the close's
-stops are unchanged.
+told by where the hand's own readings place them: if after the lift the palm reads nothing and
+every finger link that reads contact lies within the contact margin of another finger's
+touching link (ihy_pads: the links placed by the preshape angle, the proximal encoders and the
+flexure angle the spool travel and servo load imply; margin 5 mm from the model's error), the
+contacts are the fingers on each other and the skill ends `missed`
+(`extra["pressing_each_other_m"]`). Session 10, ch5-tape x -80 / y -80 mm: f1 and f2 closed
+onto each other beside the roll, f0 free, and the taxels read contact through the lift; placed
+0.0 mm apart. Only the held verdict uses this; the close's stops are unchanged.
 
 Contact sources: the skill's own (`use_deflection`, ihy_common). §5.4.1 detects contact with
 the TakkTile taxels (~40 mN), so the default stays taxels only; `use_deflection` = 1 adds the
@@ -67,6 +67,7 @@ from grasp_nodes.core.skills.ihy_common import (
     OverheadIhySkill,
     fingers_in_contact,
     free_finger_angles,
+    palm_in_contact,
     preshape_param,
     proximal_angles,
     tighten_param,
@@ -181,11 +182,11 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
 
     def _only_each_other(self, contacts) -> str:
         """Why every contact read after the lift is one finger pressing on another ("" if a
-        touching link is not explained so; module doc): the links placed by the measured
-        angles (ihy_pads.pressing_pairs) lie within the contact margin of another finger's
-        touching link."""
-        if self.measured is None:
-            return ""
+        touching link is not explained so, or the palm reads contact; module doc): the links
+        placed by the measured angles (ihy_pads.pressing_pairs) lie within the contact margin
+        of another finger's touching link."""
+        if self.measured is None or palm_in_contact(contacts, self.src):
+            return ""  # the palm touches nothing but the object
         links = {lk.name for f in self.hand.fingers
                  for lk, _ in touching_links(self.hand, contacts, f, self.src)}
         if not links:
