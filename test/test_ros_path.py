@@ -17,15 +17,14 @@ import math
 
 import launch_fixtures
 import pytest
+from demo_cache import recorded_demo
 from rosbags.highlevel import AnyReader
 from trial_cache import cached_trial
 
 from grasp_nodes.core.skills.base import get_skill_class
-from grasp_nodes.experiments.demo import run_demo
 from grasp_nodes.experiments.skill_client import SkillClient
 from grasp_nodes.experiments.trial import plan_trial
 from grasp_nodes.experiments.trial_ros import TrialSession, trial_graph
-from grasp_nodes.launch import claim_domain_id
 
 ros_domain = launch_fixtures.ros_domain
 start_module_graph = launch_fixtures.start_module_graph
@@ -50,21 +49,10 @@ def _trace(record: dict) -> list[tuple[float, str]]:
 
 
 # The demo first: it runs the default graph on a domain of its own, before the module's trial
-# graph is started (an idle graph still costs CPU: its timers and executors keep running).
-@pytest.fixture
-def own_domain(monkeypatch):
-    """A domain of its own: the demo launches the default graph beside the shared one."""
-    claim = claim_domain_id()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.id))
-    try:
-        yield claim.id
-    finally:
-        claim.release()
-
-
-def test_demo_succeeds_and_its_bag_decodes(own_domain, tmp_path):
-    bag = tmp_path / "bag"
-    out = run_demo(record=bag, timeout_s=300.0)
+# graph is started (an idle graph still costs CPU: its timers and executors keep running). Run
+# once per session (test/demo_cache.py): test/viz/test_viz_bag.py reads the same bag.
+def test_demo_succeeds_and_its_bag_decodes(tmp_path):
+    out, bag = recorded_demo(tmp_path)
     result, judgement = out["result"], out["judgement"]
     assert out["bag"] == str(bag)
     assert result["outcome"] == "success", (result["outcome"], result["reason"])

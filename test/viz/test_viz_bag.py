@@ -1,8 +1,10 @@
 """Bags in Foxglove (issue #15 part 2).
 
-One bag of the default graph (config/graph.yaml, lockstep, idle) recorded the way `grasp
-launch --record` / `grasp trial --ros --record` record (launch.recording.GraphRecorder: every
-topic, the recorder started once the graph is up). Checked with third-party readers only
+One bag of the default graph (config/graph.yaml, lockstep), recorded the way `grasp demo
+--record`, `grasp launch --record` and `grasp trial --ros --record` record
+(launch.recording.GraphRecorder: every topic, the recorder started once the graph is up): the
+demo's, run once per test session (test/demo_cache.py; test_ros_path.py asserts what the demo
+did and recorded). Checked with third-party readers only
 (mcap + mcap-ros2-support, from the file's embedded schemas): the bag carries the robot model
 and both TF topics, so Foxglove opened on the .mcap alone has the hand; /tf_static (transient
 local) is in it once, at its start, although it was published before the recorder started.
@@ -15,39 +17,26 @@ from __future__ import annotations
 import threading
 import time
 
-import launch_fixtures
 import pytest
+from demo_cache import recorded_demo
 from foxglove.websocket import PlaybackCommand, PlaybackStatus
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from grasp_nodes.bag.player import PlayOptions
-from grasp_nodes.launch import load_graph
-from grasp_nodes.launch.recording import GraphRecorder
+from grasp_nodes.nodes.recorder_node import STATS_METADATA_NAME
 from grasp_nodes.viz.bag_view import BagView
 from grasp_nodes.viz.server import ServerOptions
 from viz.foxglove_ws import watch
 
-ros_domain = launch_fixtures.ros_domain
-start_module_graph = launch_fixtures.start_module_graph
-
-GRAPH = launch_fixtures.TEST_DIR.parent / "config" / "graph.yaml"
-RECORD_S = 6.0
 EARLY_TF_SHARE = 0.1  # the model is there by the first 10 % of the recorded /tf messages
 
 
 @pytest.fixture(scope="module")
-def graph_bag(start_module_graph, tmp_path_factory):
-    running = start_module_graph(load_graph(GRAPH))
-    running.wait_ready(240)
-    out = tmp_path_factory.mktemp("viz_bag") / "bag"
-    recorder = GraphRecorder(out, running.domain_id, log=lambda _line: None)
-    try:
-        recorder.wait_recording(timeout_s=60)
-        time.sleep(RECORD_S)
-    finally:
-        assert recorder.stop() == 0
-    return out
+def graph_bag(tmp_path_factory):
+    """The demo's bag (test/demo_cache.py): the demo's own checks are test_ros_path.py's."""
+    _out, bag = recorded_demo(tmp_path_factory.mktemp("viz_bag"))
+    return bag
 
 
 def read_decoded(bag):
@@ -59,9 +48,18 @@ def read_decoded(bag):
                 for _schema, ch, msg, dec in reader.iter_decoded_messages()]
 
 
+def metadata_names(bag) -> set[str]:
+    (mcap,) = sorted(bag.glob("*.mcap"))
+    with mcap.open("rb") as f:
+        return {m.name for m in make_reader(f).iter_metadata()}
+
+
 @pytest.mark.integration
 @pytest.mark.timeout(420)
 def test_recorded_bag_alone_has_the_hand_model_and_frames(graph_bag):
+    # the recorder closed the bag itself on the SIGINT (its stats record is written at close):
+    # it was not killed at the end of its stop grace
+    assert STATS_METADATA_NAME in metadata_names(graph_bag)
     decoded = read_decoded(graph_bag)
     by_topic: dict[str, list] = {}
     for topic, t, msg in decoded:

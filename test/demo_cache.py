@@ -1,0 +1,70 @@
+"""The recorded demo, run once per test session and shared by every xdist worker.
+
+Two modules need a bag of the default graph recorded by launch.recording.GraphRecorder (every
+topic, the recorder started once the graph is up): test_ros_path.py asserts what `grasp demo
+--record` did and recorded, test/viz/test_viz_bag.py opens such a bag in third-party readers and
+serves it to a Foxglove viewer. Both used to run the default graph for it; one run serves both.
+The default graph is never idle (its skill executor answers every lockstep tick, so the
+simulator steps as fast as it can: ~0.8 CPU-s per wall second measured, session 11), so each
+launch of it is a cost of its own.
+
+Like test/trial_cache.py: the first caller runs the demo under a file lock in the run's store
+and writes its result (JSON) beside the bag; a caller on another worker that asks meanwhile
+waits for it; later callers read it. Every caller asserts on the result and the bag itself, so
+no check is lost. Without the store (a module run outside this suite's conftest) the demo runs
+into the directory the caller gives.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import shutil
+from pathlib import Path
+
+from trial_cache import STORE_ENV
+
+__all__ = ["recorded_demo"]
+
+DEMO_TIMEOUT_S = 300.0
+
+
+def _run_demo_into(bag: Path) -> dict:
+    """run_demo(record=bag) on a ROS domain of its own (the caller's module may have a graph on
+    the session domain); its output dict, as JSON gives it."""
+    from grasp_nodes.experiments.demo import run_demo
+    from grasp_nodes.launch import claim_domain_id
+
+    claim = claim_domain_id()
+    previous = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(claim.id)  # the graph's domain: null in graph.yaml
+    try:
+        return json.loads(json.dumps(run_demo(record=bag, timeout_s=DEMO_TIMEOUT_S)))
+    finally:
+        claim.release()
+        if previous is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = previous
+
+
+def recorded_demo(fallback_dir: Path) -> tuple[dict, Path]:
+    """(run_demo's output, the bag it recorded), the demo run at most once per session. The bag
+    is shared: read it, never write into it."""
+    store = os.environ.get(STORE_ENV)
+    if not store or not os.path.isdir(store):
+        bag = Path(fallback_dir) / "demo_bag"
+        return _run_demo_into(bag), bag
+    root = Path(store) / "demo"
+    root.mkdir(exist_ok=True)
+    bag, result = root / "bag", root / "result.json"
+    with open(root / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent asker waits for the one run
+        if not result.exists():
+            shutil.rmtree(bag, ignore_errors=True)  # a failed earlier attempt's partial bag
+            out = _run_demo_into(bag)
+            tmp = result.with_suffix(".tmp")
+            tmp.write_text(json.dumps(out))
+            os.replace(tmp, result)  # never a half-written result
+    return json.loads(result.read_text()), bag
