@@ -388,7 +388,8 @@ class SimWorld:
                                          rng=np.random.default_rng(seeds[0]))
         if self._taxels:
             self._baro = BarometerTaxelModel(self._taxels, rate_hz=cfg.taxel_rate_hz,
-                                             rng=np.random.default_rng(seeds[1]))
+                                             rng=np.random.default_rng(seeds[1]),
+                                             draw_ahead=True)  # its own generator
         n_piezo = -(-n_steps // self._div["piezo"])
         self._piezo_force_buf = np.zeros((n_piezo, len(self._pad_names)))
         # the joint sensors read from the step's one joint-state read of arm + hand where it
@@ -483,8 +484,10 @@ class SimWorld:
         for d in (piezo_div, encoder_div, taxel_div, servo_div, flex_div):
             if d:
                 sampled.update(range(t0_step + d - t0_step % d, last + 1, d))
+        # pybullet's keyword parsing costs ~0.5-3 us a call: the per-step queries take their
+        # arguments positionally (getContactPoints: bodyB -1, links -2 are its defaults)
         for s in range(t0_step + 1, last + 1):
-            states = read_joints(body, joint_ids, physicsClientId=client)
+            states = read_joints(body, joint_ids, client)
             if enc_due:
                 encoders.append(self._encoder_sample(encoder_joints, enc_due * dt, states,
                                                      enc_slots))
@@ -505,7 +508,7 @@ class SimWorld:
             # taxels) or the tick ends (ground truth of the last step): a pure query
             if sampling and (s == last or (piezo_div and s % piezo_div == 0)
                              or (taxel_div and s % taxel_div == 0)):
-                points = contacts(bodyA=body, physicsClientId=client)
+                points = contacts(body, -1, -2, -2, client)
             if update is not None:
                 update()  # releases the peg once the object is lifted past it
                 if ft_div and s % ft_div == 0:
@@ -538,7 +541,7 @@ class SimWorld:
                         flex_rows.append(np.asarray(row, dtype=float))
                         flex_t.append(s * dt)
         if enc_due or flex_due:  # sampled on the last step: the joint state after it
-            states = read_joints(body, joint_ids, physicsClientId=client)
+            states = read_joints(body, joint_ids, client)
             if enc_due:
                 encoders.append(self._encoder_sample(encoder_joints, enc_due * dt, states,
                                                      enc_slots))
@@ -580,9 +583,20 @@ class SimWorld:
         return batch
 
     def _quantise_encoders(self, angles: list[float]) -> np.ndarray:
-        """The proximal encoders' resolution (``encoder_bits``)."""
-        step = self._encoder_step
-        return (np.array(angles, dtype=float) / step).round() * step
+        """The proximal encoders' resolution (``encoder_bits``): ``(a / step).round() * step``
+        of numpy, in scalar floats (a few angles, 200 Hz: one array call instead of four,
+        issue #17). ``round`` of a float is numpy's round-half-even and exact; numpy keeps the
+        sign of a zero result (-0.3 -> -0.0), so does the copysign; non-finite angles take the
+        numpy form."""
+        step, isfinite, copysign = self._encoder_step, math.isfinite, math.copysign
+        out = []
+        for a in angles:
+            x = a / step
+            if not isfinite(x):
+                return (np.array(angles, dtype=float) / step).round() * step
+            r = float(round(x))
+            out.append((r if r != 0.0 else copysign(0.0, x)) * step)
+        return np.array(out)
 
     def _encoder_sample(self, names: tuple[str, ...], t: float, states, slots: list[int]
                         ) -> JointSample:

@@ -17,6 +17,7 @@ walk (weather/ambient pressure), `drift_n_per_sqrt_s` N/√s each (assumption: n
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -27,6 +28,7 @@ ATMOSPHERE_PA = 101_325.0
 RANGE_PA = MPL115A2_RANGE_PA  # MPL115A2 (§5.3)
 RESOLUTION_PA = 150.0  # MPL115A2 resolution, 0.15 kPa (§5.3)
 SENSITIVITY_N = 0.01  # §5.3: "excellent sensitivity (<0.01 N)"
+_FIRST_BLOCK, _MAX_BLOCK = 8, 256  # samples of noise drawn ahead (`_draw_block`)
 
 
 class BarometerTaxelModel:
@@ -43,7 +45,11 @@ class BarometerTaxelModel:
         offset_sd_pa: float = 500.0,
         drift_n_per_sqrt_s: float = 0.001,
         rng: np.random.Generator | None = None,
+        draw_ahead: bool = False,
     ) -> None:
+        """``draw_ahead``: ``rng`` is this model's own (nothing else draws from it), so the
+        noise of coming samples may be drawn in blocks (`_draw_block`); otherwise each sample
+        draws its own, when it is taken."""
         if rate_hz <= 0 or spread_m <= 0 or newton_per_pa <= 0 or noise_n < 0:
             raise ValueError("barometer model: rate, spread, newton_per_pa must be > 0")
         if quantization_pa < 0 or drift_n_per_sqrt_s < 0 or offset_sd_pa < 0:
@@ -67,13 +73,19 @@ class BarometerTaxelModel:
             self._by_link.setdefault(link, np.zeros(0, dtype=int))
             self._by_link[link] = np.append(self._by_link[link], i)
         # per link: its taxels as a row slice when they are consecutive (a hand's strips are),
-        # else as an index array; the positions of all taxels as one column (gathered once)
+        # else as an index array, and their positions
         self._link_rows: dict[str, slice | np.ndarray] = {
             link: (slice(int(idx[0]), int(idx[-1]) + 1)
                    if np.array_equal(idx, np.arange(idx[0], idx[-1] + 1)) else idx)
             for link, idx in self._by_link.items()}
-        self._taxel_col = self.positions_m[:, None]
+        self._taxel_x = {link: self.positions_m[rows].tolist()
+                         for link, rows in self._link_rows.items()}  # per link, plain floats
         self._drift_step = float(np.sqrt(self.period) * self.drift_pa_per_sqrt_s)
+        # the random part of the coming samples, drawn ahead in blocks (`_draw_block`)
+        self._base = self._noise = self._quiet = np.zeros((0, len(self.taxel_names)))
+        self._next = 0
+        self._block = _FIRST_BLOCK if draw_ahead else 1
+        self._walk = (np.zeros(len(self.taxel_names)), 0.0)  # both walks after the last draw
 
     @property
     def n_taxels(self) -> int:
@@ -82,53 +94,93 @@ class BarometerTaxelModel:
     def true_forces(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
         """Noise-free normal force (N) each taxel transmits from the given contacts.
 
-        Taxel i on link L: sum over L's contacts j of exp(-d_ij^2 / (2 spread^2)) * max(F_j, 0).
-        The kernel of every (taxel, contact) pair in one array pass, then per link one
-        matrix-vector product of its block (a view: the same BLAS product on the same numbers
-        as a separate per-link array, so bit-equal to it); the per-link array calls cost more
-        than the arithmetic at 100 Hz (issue #17)."""
+        Taxel i on link L: sum over L's contacts j of exp(-d_ij^2 / (2 spread^2)) * max(F_j, 0)
+        (`_contact_forces`)."""
         out = self._contact_forces(link_contacts)
         return np.zeros(self.n_taxels) if out is None else out
 
     def _contact_forces(self, link_contacts) -> np.ndarray | None:
-        """`true_forces`, None where no contact reaches a taxel (all zero)."""
-        pos: list[float] = []
-        force: list[float] = []
-        spans: list[tuple[slice | np.ndarray, int, int]] = []
+        """`true_forces`, None where no contact reaches a taxel (all zero).
+
+        Per contacted link, the kernel of its own taxels and contacts in scalar floats (the
+        operations of the array form ``exp(-0.5 * ((x - p) / spread) ** 2)``: ``** 2`` is
+        numpy's square, ``math.exp`` gives numpy's exp on this machine), the force clamp as
+        ``np.maximum(f, 0.0)`` does it (-0.0 and NaN kept), then the link's matrix-vector
+        product through numpy (BLAS) as before; a single contact is the plain product, which
+        is what BLAS returns for it (checked bit-equal). A link's 3-5 taxels and 1-3 contacts
+        cost a fraction of the ~20 array calls of the whole-array kernel (100 Hz, issue #17)."""
+        out = None
+        spread, exp, cols = self.spread_m, math.exp, self._taxel_x
         for link, contacts in link_contacts.items():
             if len(contacts) == 0 or link not in self._link_rows:
                 continue
-            start = len(pos)
             try:
-                for x, f in contacts:
-                    pos.append(x)
-                    force.append(f)
+                pairs = [(x, f) for x, f in contacts]
             except (TypeError, ValueError):  # not pairs: read as numbers, two by two
-                del pos[start:], force[start:]
-                c = np.asarray(contacts, dtype=float).reshape(-1, 2)
-                pos.extend(c[:, 0].tolist())
-                force.extend(c[:, 1].tolist())
-            spans.append((self._link_rows[link], start, len(pos)))
-        if not spans:
-            return None
-        f_all = np.maximum(np.array(force, dtype=float), 0.0)
-        d = self._taxel_col - np.array(pos, dtype=float)[None, :]
-        kernel = np.exp(-0.5 * (d / self.spread_m) ** 2)
-        out = np.zeros(self.n_taxels)
-        for rows, a, b in spans:  # links own disjoint taxels: = out[rows] += (0 + x = x)
-            out[rows] = kernel[rows, a:b] @ f_all[a:b]
+                pairs = np.asarray(contacts, dtype=float).reshape(-1, 2).tolist()
+            rows = self._link_rows[link]
+            taxel_x = cols[link]
+            if out is None:
+                out = np.zeros(self.n_taxels)
+            if len(pairs) == 1:
+                x0, f0 = pairs[0]
+                f0 = float(f0)
+                f0 = f0 if f0 >= 0.0 or f0 != f0 else 0.0
+                x0 = float(x0)
+                vals = []
+                for x in taxel_x:
+                    q = (x - x0) / spread
+                    vals.append(exp(-0.5 * (q * q)) * f0)
+                out[rows] = vals
+                continue
+            forces = []
+            for _, f0 in pairs:
+                f0 = float(f0)
+                forces.append(f0 if f0 >= 0.0 or f0 != f0 else 0.0)
+            kernel = []
+            for x in taxel_x:
+                row = []
+                for x0, _ in pairs:
+                    q = (x - float(x0)) / spread
+                    row.append(exp(-0.5 * (q * q)))
+                kernel.append(row)
+            out[rows] = np.array(kernel) @ np.array(forces)
         return out
 
-    def sample(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
-        """One reading per taxel in Pa (raw: offset + drift + signal + noise, quantised)."""
-        step = self._drift_step
-        self._drift += self.rng.normal(0.0, step, self.n_taxels)
-        self._common += float(self.rng.normal(0.0, step))
-        forces = self._contact_forces(link_contacts)
-        p = self.offset_pa + self._drift + self._common
-        if forces is not None:  # (no contact: + 0.0 changes no reading, skipped)
-            p = p + forces / self.newton_per_pa
-        p = p + self.rng.normal(0.0, self.noise_pa, self.n_taxels)
+    def _draw_block(self) -> None:
+        """The random part of the next samples at once: per sample the same draws, in the
+        same order and with the same operations, as one sample at a time (drift walk of every
+        taxel, the common walk, then the white noise: ``normal(0, s, n)`` is
+        ``0.0 + s * standard_normal(n)`` of the same stream; the walks are running sums, which
+        ``cumsum`` adds in the same sequence), plus each sample's reading without contact.
+        A sample then costs a few array calls instead of ~15 (100 Hz, issue #17). With
+        ``draw_ahead`` blocks grow from `_FIRST_BLOCK` to `_MAX_BLOCK` samples (a short scene
+        draws little ahead); without it a block is the one sample being taken."""
+        n, k, step = self.n_taxels, self._block, self._drift_step
+        if k > 1:
+            self._block = min(2 * k, _MAX_BLOCK)
+        z = self.rng.standard_normal((k, 2 * n + 1))
+        drift = np.cumsum(np.vstack([self._walk[0][None, :], z[:, :n] * step + 0.0]), axis=0)[1:]
+        common = np.cumsum(np.concatenate([[self._walk[1]], z[:, n] * step + 0.0]))[1:]
+        self._walk = (drift[-1], float(common[-1]))
+        self._base = (self.offset_pa + drift) + common[:, None]
+        self._noise = z[:, n + 1:] * self.noise_pa + 0.0
+        self._quiet = self._finish(self._base + self._noise)
+        self._next = 0
+
+    def _finish(self, p: np.ndarray) -> np.ndarray:
+        """Quantisation and the sensor range of raw pressures (any shape)."""
         if self.quantization_pa > 0:
             p = (p / self.quantization_pa).round() * self.quantization_pa
         return np.minimum(np.maximum(p, RANGE_PA[0]), RANGE_PA[1])  # = np.clip, less overhead
+
+    def sample(self, link_contacts: Mapping[str, Sequence[tuple[float, float]]]) -> np.ndarray:
+        """One reading per taxel in Pa (raw: offset + drift + signal + noise, quantised)."""
+        if self._next == len(self._base):
+            self._draw_block()
+        k = self._next
+        self._next = k + 1
+        forces = self._contact_forces(link_contacts)
+        if forces is None:  # (no contact: + 0.0 changes no reading, skipped)
+            return self._quiet[k]  # a row of its own: no later sample reads it
+        return self._finish((self._base[k] + forces / self.newton_per_pa) + self._noise[k])

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 FLEXURE_CALIBRATION_PATH = CONFIG_DIR / "flexure_calibration.yaml"
 CALIBRATION_SAMPLES = 2000  # per run, as `grasp calibrate-flexure --simulate 2000`
+_FIRST_BLOCK, _MAX_BLOCK = 8, 256  # samples of noise drawn ahead (`_draw_noise`)
 
 
 def build_flexure_unit(sensor_type: str, unit_seed: int, rate_hz: float = 1000.0):
@@ -66,6 +67,9 @@ class FlexureSensorBank:
         self._fibre_scalars: list | None = None
         n = self.units[0].n_channels if self.units else 0
         self.channels = tuple(f"{j}/{k}" for j in self.joints for k in range(n))
+        self._noise = np.zeros((0, len(self.channels)))  # drawn ahead (`_draw_noise`)
+        self._next = 0
+        self._block = _FIRST_BLOCK
 
     def sample(self, theta_xyz: np.ndarray) -> np.ndarray:
         """Joint angles (n_joints, 3) [θx flexion, θy lateral, θz twist] rad -> volts row.
@@ -101,10 +105,25 @@ class FlexureSensorBank:
     def _measure(self, clean: np.ndarray) -> np.ndarray:
         """Each unit's noise from its own stream (in unit order), then the ADC, elementwise:
         = `_OpticalFlexureModel._measure` unit by unit."""
-        shape = (1, clean.shape[1])
-        noise = np.concatenate([u.rng.normal(0.0, u.params.noise_v, shape) for u in self.units])
+        if self._next == len(self._noise):
+            self._draw_noise(clean.shape[1])
+        k = self._next
+        self._next = k + 1
         first = self.units[0]
-        return quantise(clean + noise, first.params.adc_bits, first.adc_vref).reshape(-1)
+        return quantise(clean.reshape(-1) + self._noise[k], first.params.adc_bits,
+                        first.adc_vref)
+
+    def _draw_noise(self, n_channels: int) -> None:
+        """The noise of the next samples, drawn ahead: every unit's stream gives the same
+        numbers for ``(k, C)`` at once as for k draws of ``(1, C)`` (only this bank draws from
+        it once it is built), laid out as k rows of the units' noise in unit order, = the
+        per-sample concatenation. Three generator calls and a concatenate less per sample
+        (issue #17); blocks grow from `_FIRST_BLOCK` to `_MAX_BLOCK` samples."""
+        k = self._block
+        self._block = min(2 * k, _MAX_BLOCK)
+        self._noise = np.concatenate(
+            [u.rng.normal(0.0, u.params.noise_v, (k, n_channels)) for u in self.units], axis=1)
+        self._next = 0
 
     def _constants(self) -> dict:
         """`flexure_optics.fibre_constants` of the units' stacked geometry (computed once)."""
