@@ -89,6 +89,14 @@ def live_bag(env, tmp_path_factory) -> Path:
     return bag
 
 
+@pytest.fixture(scope="module")
+def reprocessed(env, live_bag, tmp_path_factory) -> tuple[dict, Path]:
+    """(summary, output bag) of one `grasp bag reprocess` of the live bag, for every test that
+    compares with it; the determinism test runs a second one of its own."""
+    out = tmp_path_factory.mktemp("reprocessed") / "offline"
+    return reprocess(env, live_bag, out), out
+
+
 def contacts(path: Path) -> dict[int, tuple]:
     """tick -> (error_state, stale_inputs, per-link fields) of every /contacts message."""
     out = {}
@@ -153,14 +161,15 @@ def test_bag_decodes_with_rosbags_and_mcap_ros2(env, live_bag):
     assert counts["/contacts"] > 10 and counts["/sim/tick"] > 10 and counts["/hand/piezo"] > 10
 
 
-def test_reprocess_matches_live_contacts_and_is_deterministic(env, live_bag, tmp_path):
+def test_reprocess_matches_live_contacts_and_is_deterministic(env, live_bag, reprocessed,
+                                                              tmp_path):
     assert_recorded_from_the_start(live_bag)
-    summary = reprocess(env, live_bag, tmp_path / "a")
+    summary, first = reprocessed
     ticks = sensor_ticks(live_bag)
     assert summary["hand"] == "sdm"  # from the grasp_run metadata
     assert summary["written"]["/contacts"] == len(ticks) == summary["detector"]["ticks"]
     assert summary["written"]["/map/snapshot"] == 1
-    live, off = contacts(live_bag), contacts(tmp_path / "a")
+    live, off = contacts(live_bag), contacts(first)
     assert set(off) == ticks <= set(live)
     for tick in sorted(off):
         assert discrete(off[tick]) == discrete(live[tick]), f"tick {tick}"
@@ -171,7 +180,7 @@ def test_reprocess_matches_live_contacts_and_is_deterministic(env, live_bag, tmp
     def payloads(p):
         return [(m.topic, m.log_time, bytes(m.data)) for m in BagReader(p).messages()]
 
-    assert payloads(tmp_path / "a") == payloads(tmp_path / "b")
+    assert payloads(first) == payloads(tmp_path / "b")
 
 
 def wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float,
@@ -211,9 +220,10 @@ def played_counts(stdout: str) -> dict[str, int]:
     return {}
 
 
-def test_replay_into_fresh_detector_reproduces_live_events(env, live_bag, tmp_path, procs):
+def test_replay_into_fresh_detector_reproduces_live_events(env, live_bag, reprocessed, tmp_path,
+                                                          procs):
     assert_recorded_from_the_start(live_bag)
-    offline = contacts(_reprocessed(env, live_bag, tmp_path))
+    offline = contacts(reprocessed[1])
     played = tmp_path / "replayed"
     detector = procs.start(PY, "-m", "grasp_nodes.nodes.contact_detector_node", "--ros-args",
                            "--params-file", str(ROOT / "config" / "contact_detector.yaml"),
@@ -239,12 +249,6 @@ def test_replay_into_fresh_detector_reproduces_live_events(env, live_bag, tmp_pa
         assert same(replayed[tick], offline[tick]), f"tick {tick}"
     # and the live contact events (onsets/removals per link and tick) are reproduced
     assert events(replayed) == [e for e in events(live) if e[0] in replayed]
-
-
-def _reprocessed(env, bag: Path, tmp_path: Path) -> Path:
-    out = tmp_path / "offline"
-    reprocess(env, bag, out)
-    return out
 
 
 # A node process whose interpreter cannot import pybullet (a finder refuses it, and so
@@ -327,7 +331,8 @@ def test_nodes_run_on_recorded_topics_without_pybullet(env, live_bag, tmp_path, 
     assert snapshots[-1].count_per_state[1] > 0  # the recorded finger swept cells EMPTY
 
 
-def test_reprocess_of_a_namespaced_bag_reads_and_writes_the_namespace(env, live_bag, tmp_path):
+def test_reprocess_of_a_namespaced_bag_reads_and_writes_the_namespace(env, live_bag, reprocessed,
+                                                                      tmp_path):
     """A graph started with namespace:=left records /left/hand/piezo ...; `grasp bag reprocess
     --namespace left` gives the same outputs as the bag without it, under /left/."""
     from grasp_nodes.bag.reader import BagReader
@@ -341,7 +346,7 @@ def test_reprocess_of_a_namespaced_bag_reads_and_writes_the_namespace(env, live_
                                            "/rosout") else "/left" + m.topic
             writer.add_topic(topic, m.msgtype)
             writer.write(topic, bytes(m.data), m.log_time, m.publish_time)
-    plain = reprocess(env, live_bag, tmp_path / "plain")
+    plain, plain_out = reprocessed
     r = subprocess.run([*GRASP, "bag", "reprocess", str(left), "--out", str(tmp_path / "ns"),
                         "--namespace", "left", "--json"],
                        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
@@ -354,4 +359,4 @@ def test_reprocess_of_a_namespaced_bag_reads_and_writes_the_namespace(env, live_
         return [(m.topic[len(strip):], m.log_time, bytes(m.data))
                 for m in BagReader(p).messages()]
 
-    assert payloads(tmp_path / "ns", "/left") == payloads(tmp_path / "plain")
+    assert payloads(tmp_path / "ns", "/left") == payloads(plain_out)
