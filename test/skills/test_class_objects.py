@@ -14,15 +14,21 @@ import yaml
 
 from grasp_nodes.experiments.trial import run_trial
 
-# 35 trials, ~150 s here (151 CPU-s measured, session 10): among the longest modules, so it is
-# handed out early (test/conftest.py), not after the other integration modules
-pytestmark = [pytest.mark.integration, pytest.mark.long(150)]
+# 32 trials, ~140 s here (151 CPU-s measured for 35, session 10): among the longest modules, so
+# it is handed out early (test/conftest.py), not after the other integration modules
+pytestmark = [pytest.mark.integration, pytest.mark.long(140)]
+
+# Four objects per skill, of different shapes (issue #18). Session 11 took three plain boxes out
+# of the two skills that had more (suite time, issue #12 part 6); each had passed here, the
+# kept ones cover their shapes and yaws, and the class's rate over sampled objects is `grasp
+# generality`'s. Each is one `grasp trial <skill> --object <spec>`.
+MORE_CLASS_OBJECTS = {"surface_grasp": ["box:x=0.08,y=0.05,z=0.015,mass=0.15",
+                                        "box:x=0.12,y=0.03,z=0.02,mass=0.2,yaw=0.5"],
+                      "pinch_grasp": ["box:x=0.06,y=0.015,z=0.015,mass=0.03,yaw=0.3"]}
 
 CLASS_OBJECTS = {
     # §6.3.1: lying on the surface, wider than a finger, a few mm up to a finger length tall
     "surface_grasp": ["box:x=0.10,y=0.02,z=0.012,mass=0.1",
-                      "box:x=0.08,y=0.05,z=0.015,mass=0.15",
-                      "box:x=0.12,y=0.03,z=0.02,mass=0.2,yaw=0.5",
                       "cylinder:r=0.025,h=0.015,mass=0.05",
                       # a few mm tall: the tips must meet its wall below its 8 mm top (Alg. 2
                       # step 8, wait for the fingers to stop; session 6)
@@ -33,7 +39,6 @@ CLASS_OBJECTS = {
     "pinch_grasp": ["box:x=0.015,y=0.05,z=0.02,mass=0.03",
                     "cylinder:r=0.005,h=0.04,mass=0.01",
                     "sphere:r=0.009,mass=0.02",
-                    "box:x=0.06,y=0.015,z=0.015,mass=0.03,yaw=0.3",
                     # 5 mm tall: the class's lowest (pinch backoff_m, session 6)
                     "box:x=0.074,y=0.015,z=0.005,mass=0.025,mu=0.3,yaw=0.84"],
     # §5.4: fits inside the open hand
