@@ -334,7 +334,9 @@ class FixedMount:
         self.object_id = object_id
         self.table_id = table_id
         self.peg_depth_m = positive("peg_depth_m", float(peg_depth_m), "FixedMount")
-        self.sensor = sensor if sensor is not None else ForceTorqueSensorModel(rng=rng)
+        # the sensor's generator is its own (spawn_object seeds one per mount): it may draw ahead
+        self.sensor = (sensor if sensor is not None
+                       else ForceTorqueSensorModel(rng=rng, draw_ahead=True))
         kw = {"physicsClientId": client}
         pos, quat = p.getBasePositionAndOrientation(object_id, **kw)
         if bottom_local_z is None:  # fall back to the (slightly padded) AABB

@@ -30,6 +30,7 @@ import logging
 import math
 import os
 from dataclasses import dataclass, field, replace
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -568,10 +569,12 @@ class SimWorld:
                                       div["piezo"] * dt, volts)
         if reactions:
             # the tick's true wrenches through the F/T model at once (the same noise draws,
-            # in the same order, as sample by sample)
+            # in the same order, as sample by sample); the raw reads as one flat array
+            # (numpy's nested-sequence conversion costs twice as much)
             batch.wrench = SampleBatch(WRENCH_NAMES, first_t(div["ft"]), div["ft"] * dt,
                                        mount.sensor.measure_batch(
-                                           mount.wrenches_from_reactions(reactions)))
+                                           mount.wrenches_from_reactions(
+                                               np.fromiter(chain(*reactions), float))))
         if taxel_rows:
             batch.taxels = SampleBatch(self._baro.taxel_names, taxel_t[0], div["taxel"] * dt,
                                        np.array(taxel_rows))  # = np.vstack of equal 1-D rows

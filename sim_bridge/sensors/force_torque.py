@@ -21,6 +21,7 @@ MEDIAN_WINDOW = 20  # §2.4: 20-sample (0.02 s) median filter
 TORQUE_RESOLUTION_NM = 0.005  # assumed (the thesis ignores torques)
 NOISE_SIGMA_N = 0.05  # assumed: half the stated resolution
 NOISE_SIGMA_NM = 0.0025  # assumed: half the torque resolution
+_FIRST_BLOCK, _MAX_BLOCK = 100, 2000  # samples of noise drawn ahead (`_noise`), 0.1-2 s
 
 
 def _check(name: str, value: float, allow_zero: bool) -> float:
@@ -36,13 +37,21 @@ class ForceTorqueSensorModel:
     def __init__(self, resolution_n: float = FORCE_RESOLUTION_N,
                  resolution_nm: float = TORQUE_RESOLUTION_NM,
                  noise_sigma_n: float = NOISE_SIGMA_N, noise_sigma_nm: float = NOISE_SIGMA_NM,
-                 rate_hz: float = SAMPLE_RATE_HZ, rng: np.random.Generator | None = None):
+                 rate_hz: float = SAMPLE_RATE_HZ, rng: np.random.Generator | None = None,
+                 draw_ahead: bool = False):
+        """``draw_ahead``: ``rng`` is this sensor's own (nothing else draws from it), so the
+        noise of coming samples may be drawn in blocks; otherwise each call draws its own."""
         self.resolution_n = _check("resolution_n", resolution_n, allow_zero=True)
         self.resolution_nm = _check("resolution_nm", resolution_nm, allow_zero=True)
         self.noise_sigma_n = _check("noise_sigma_n", noise_sigma_n, allow_zero=True)
         self.noise_sigma_nm = _check("noise_sigma_nm", noise_sigma_nm, allow_zero=True)
         self.rate_hz = _check("rate_hz", rate_hz, allow_zero=False)
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        self._draw_ahead = bool(draw_ahead)
+        self._z = np.zeros((0, 6))  # standard normals drawn ahead, rows from `_next` unused
+        self._next = 0
+        self._block = _FIRST_BLOCK
+        self._scaled: tuple[np.ndarray | None, np.ndarray] = (None, self._z)  # (sigma, sigma*z)
 
     @property
     def period_s(self) -> float:
@@ -74,10 +83,30 @@ class ForceTorqueSensorModel:
         if w.ndim != 2 or w.shape[1] != 6 or not np.isfinite(w).all():
             raise SensorError(f"F/T model needs finite (n, 6) wrenches, got shape {w.shape}")
         sigma, res, div, quantised = self._arrays()
-        noisy = w + sigma * self.rng.standard_normal(w.shape)
+        noisy = w + self._noise(sigma, w.shape[0])
         if self._all_quantised:  # (the where below selects the quantised value everywhere)
             return (noisy / div).round() * res
         return np.where(quantised, (noisy / div).round() * res, noisy)
+
+
+    def _noise(self, sigma: np.ndarray, n: int) -> np.ndarray:
+        """``sigma * standard_normal((n, 6))`` of the sensor's stream. With ``draw_ahead`` the
+        normals come from a block drawn ahead (the stream gives the same numbers in the same
+        order either way) and are scaled once per block: a generator call and a multiply less
+        per control tick (issue #17); blocks grow from `_FIRST_BLOCK` to `_MAX_BLOCK` rows."""
+        if not self._draw_ahead:
+            return sigma * self.rng.standard_normal((n, 6))
+        k = self._next
+        if k + n > len(self._z):
+            size = max(self._block, n)
+            self._block = min(2 * self._block, _MAX_BLOCK)
+            self._z = np.concatenate([self._z[k:], self.rng.standard_normal((size, 6))])
+            self._scaled = (None, self._z)
+            k = 0
+        if self._scaled[0] is not sigma:  # a new block or changed noise figures
+            self._scaled = (sigma, sigma * self._z)
+        self._next = k + n
+        return self._scaled[1][k:k + n]
 
 
 def median_filter(samples: np.ndarray, window: int = MEDIAN_WINDOW) -> np.ndarray:
