@@ -45,7 +45,7 @@ from grasp_nodes.core.urdf import RobotModel, robot_model
 from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge import objects
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_geometry, validate_arm_cmd
-from sim_bridge.hands.base import SimHand, create_hand
+from sim_bridge.hands.base import SimHand, create_hand, quantize_floats
 from sim_bridge.object_bounds import check_object_bounds
 from sim_bridge.sensors.barometer import BarometerTaxelModel
 from sim_bridge.sensors.camera import render_overhead
@@ -586,20 +586,14 @@ class SimWorld:
         return batch
 
     def _quantise_encoders(self, angles: list[float]) -> np.ndarray:
-        """The proximal encoders' resolution (``encoder_bits``): ``(a / step).round() * step``
-        of numpy, in scalar floats (a few angles, 200 Hz: one array call instead of four,
-        issue #17). ``round`` of a float is numpy's round-half-even and exact; numpy keeps the
-        sign of a zero result (-0.3 -> -0.0), so does the copysign; non-finite angles take the
-        numpy form."""
-        step, isfinite, copysign = self._encoder_step, math.isfinite, math.copysign
-        out = []
-        for a in angles:
-            x = a / step
-            if not isfinite(x):
-                return (np.array(angles, dtype=float) / step).round() * step
-            r = float(round(x))
-            out.append((r if r != 0.0 else copysign(0.0, x)) * step)
-        return np.array(out)
+        """The proximal encoders' resolution (``encoder_bits``): `quantize` of the angles, in
+        scalar floats where they are finite (`quantize_floats`, 200 Hz: one array call
+        instead of four, issue #17)."""
+        step = self._encoder_step
+        q = quantize_floats(angles, step)
+        if q is None:
+            return (np.array(angles, dtype=float) / step).round() * step
+        return np.array(q)
 
     def _encoder_sample(self, names: tuple[str, ...], t: float, states, slots: list[int]
                         ) -> JointSample:

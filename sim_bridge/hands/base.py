@@ -96,7 +96,7 @@ from grasp_nodes.core.hand_description import (
 from grasp_nodes.core.hand_port import HandCmd, HandInfo, JointSample
 from grasp_nodes.core.urdf import Element, hand_elements, link_axis
 
-__all__ = ["HAND_CLASSES", "STIFF_SUFFIX", "SimHand", "create_hand", "quantize",
+__all__ = ["HAND_CLASSES", "STIFF_SUFFIX", "SimHand", "create_hand", "quantize", "quantize_floats",
            "split_hand_name"]
 
 # hand model (the description's ``model``) -> the class that simulates it
@@ -139,6 +139,22 @@ def create_hand(
 def quantize(value: np.ndarray | float, step: float) -> np.ndarray:
     """Round to the nearest multiple of ``step`` (encoders, servo positions)."""
     return np.round(np.asarray(value, dtype=float) / step) * step
+
+
+def quantize_floats(values: list[float], step: float) -> list[float] | None:
+    """`quantize` of a few plain floats, in scalar floats, value for value the same numbers:
+    ``round`` of a float is numpy's round-half-even and exact, and numpy's sign of a zero
+    result (-0.3 -> -0.0) is kept by the copysign. None if a value is not finite (the caller
+    takes the numpy form). A sensor sample of 3-4 joints: no array call (issue #17)."""
+    isfinite, copysign = math.isfinite, math.copysign
+    out = []
+    for v in values:
+        x = v / step
+        if not isfinite(x):
+            return None
+        r = float(round(x))
+        out.append((r if r != 0.0 else copysign(0.0, x)) * step)
+    return out
 
 
 class SimHand(ABC):

@@ -38,7 +38,7 @@ from grasp_nodes.core.errors import CommandError
 from grasp_nodes.core.hand_description import load_hand_description
 from grasp_nodes.core.hand_port import HandCmd, JointSample
 from grasp_nodes.core.urdf import preshape_signs
-from sim_bridge.hands.base import SimHand, quantize
+from sim_bridge.hands.base import SimHand, quantize, quantize_floats
 from sim_bridge.sensors.flexure_units import FlexureSensorBank
 
 _DEFAULT = load_hand_description("ihy")  # the names of the default file (tests, tools)
@@ -312,15 +312,19 @@ class IhyHand(SimHand):
     def sample_servos(self, t: float) -> JointSample | None:
         """Servo encoders (0.3 deg, §6.3) as spool travel (m) and servo load (N*m) at 20 Hz."""
         sv = self.params["servo"]
-        res = math.radians(sv["resolution_deg"])
-        angles = np.array([self._servos[f].angle for f in self.fingers])
-        load = np.array([self._servos[f].load for f in self.fingers])
-        return JointSample(
-            names=self.actuator_names(),
-            t=float(t),
-            position=quantize(angles, res) * sv["r_spool"],
-            effort=quantize(load, sv["stall_torque"] / 1023.0),  # RX-28 load register: 10 bit
-        )
+        res, r_spool = math.radians(sv["resolution_deg"]), sv["r_spool"]
+        load_step = sv["stall_torque"] / 1023.0  # RX-28 load register: 10 bit
+        servos = self._servo_list
+        # `quantize` in scalar floats (3 servos at 20 Hz: the array calls cost more than the
+        # arithmetic, issue #17), the numpy form if a value is not finite
+        angles = quantize_floats([s.angle for s in servos], res)
+        load = quantize_floats([s.load for s in servos], load_step)
+        position = (np.array([a * r_spool for a in angles]) if angles is not None else
+                    quantize(np.array([s.angle for s in servos]), res) * r_spool)
+        effort = (np.array(load) if load is not None else
+                  quantize(np.array([s.load for s in servos]), load_step))
+        return JointSample(names=self.actuator_names(), t=float(t), position=position,
+                           effort=effort)
 
     def flexure_channels(self) -> tuple[str, ...]:
         return self._flex_bank.channels if self._flex_bank else ()

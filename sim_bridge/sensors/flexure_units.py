@@ -93,7 +93,8 @@ class FlexureSensorBank:
         (`flexure_optics.fibre_ir_uniform`), then the same noise and ADC."""
         if self.sensor_type != "fibre":
             raise ConfigError(f"sample_uniform is the fibre sensor's, not {self.sensor_type}'s")
-        if not all(math.isfinite(v) for v in (*flexion, *twist)):
+        finite = math.isfinite  # (map over a builtin: a fraction of a generator's cost)
+        if not (all(map(finite, flexion)) and all(map(finite, twist))):
             raise ConfigError("flexure joint angles contain NaN or inf")
         c = self._constants()
         if self._fibre_scalars is None:
