@@ -77,8 +77,11 @@ def test_demo_succeeds_and_its_bag_decodes(tmp_path):
 
 
 # every grasping skill on its template object from the nominal pose (issue 6);
-# exploration_stroke runs on the test finger (test/mapping)
-@pytest.mark.parametrize("skill", ["feed_forward_grasp", "reactive_align_grasp", "surface_grasp",
+# exploration_stroke runs on the test finger (test/mapping). feed_forward_grasp's (the SDM tube,
+# seed 0) is the first row of test/launch/test_back_to_back_trials.py, run to its end on a
+# shared trial graph like this one and compared with the same in-process record in every field
+# asserted here and more: not run a second time here (suite time, issue #12 part 6)
+@pytest.mark.parametrize("skill", ["reactive_align_grasp", "surface_grasp",
                                    "pinch_grasp", "contact_relative_close", "open_loop_close",
                                    "tactile_force_close", "fingerwalk"])
 def test_in_process_and_ros_trials_agree(session, skill):

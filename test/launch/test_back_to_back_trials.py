@@ -60,6 +60,10 @@ TRIALS = [
     ("feed_forward_grasp", "pvc_tube", "sdm", None, (0.0, 0.0), 5, SHORT, False, False),
 ]
 FRESH_GRAPH_TRIAL = 2  # this one also runs on a freshly launched graph (after a hand switch)
+# the first row is feed_forward_grasp's template trial run to its end: test_ros_path.py's
+# ROS-vs-in-process agreement for that skill is this row's comparison (not run twice)
+assert TRIALS[0][:8] == ("feed_forward_grasp", "pvc_tube", "sdm", None, (0.0, 0.0), 0, {}, False)
+assert TRIALS[0][8], "row 0 must be compared with the in-process trial (test_ros_path.py)"
 
 
 def _same(ros: dict, local: dict) -> None:
