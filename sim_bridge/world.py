@@ -469,8 +469,7 @@ class SimWorld:
         read_joints, apply_torques, torque_mode = (p.getJointStates, p.setJointMotorControlArray,
                                                    p.TORQUE_CONTROL)
         contacts = p.getContactPoints
-        update = mount.update if mount is not None else None
-        reaction = mount.reaction if ft_div else None
+        mount_hook = mount.step_hook() if mount is not None else None
         last = t0_step + self._n_steps
         points: tuple = ()
         # joint sensors sampled at step s read the joint state after step s: the state read
@@ -510,10 +509,11 @@ class SimWorld:
             if sampling and (s == last or (piezo_div and s % piezo_div == 0)
                              or (taxel_div and s % taxel_div == 0)):
                 points = contacts(body, -1, -2, -2, client)
-            if update is not None:
-                update()  # releases the peg once the object is lifted past it
-                if ft_div and s % ft_div == 0:
-                    reactions.append(reaction())  # noise: once per tick, below
+            if mount_hook is not None:  # = mount.update(), then mount.reaction() if due
+                if ft_div and s % ft_div == 0:  # (update releases the peg once lifted past it)
+                    reactions.append(mount_hook(True))  # noise: once per tick, below
+                else:
+                    mount_hook(False)
             if not sampling:
                 continue
             if piezo_div and s % piezo_div == 0:
