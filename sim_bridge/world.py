@@ -60,6 +60,13 @@ WRENCH_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
 NO_OBJECT = ("", "none")
 
 
+def _stack(rows: list[np.ndarray]) -> np.ndarray:
+    """Equal 1-D sample rows as an (n, k) array (= np.vstack). One row, the usual case at a
+    control tick (taxels and flexure at 100 Hz), as a (1, k) view of it instead of a copy:
+    each row is the sensor's own, read by nothing else (issue #17)."""
+    return rows[0][None, :] if len(rows) == 1 else np.array(rows)
+
+
 @dataclass
 class SimConfig:
     """Simulation parameters (defaults from config/sim.yaml, see the notes there)."""
@@ -577,10 +584,10 @@ class SimWorld:
                                                np.fromiter(chain(*reactions), float))))
         if taxel_rows:
             batch.taxels = SampleBatch(self._baro.taxel_names, taxel_t[0], div["taxel"] * dt,
-                                       np.array(taxel_rows))  # = np.vstack of equal 1-D rows
+                                       _stack(taxel_rows))
         if flex_rows:
             batch.flexure = SampleBatch(tuple(hand.flexure_channels()), flex_t[0],
-                                        div["flexure"] * dt, np.array(flex_rows))
+                                        div["flexure"] * dt, _stack(flex_rows))
         batch.encoders = encoders
         batch.servos = servos
         return batch
