@@ -13,6 +13,7 @@ import json
 import re
 import struct
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import websockets
@@ -33,7 +34,8 @@ class Watch:
     subprotocol: str | None = None
 
 
-async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float) -> Watch:
+async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float,
+                 until: Callable[[Watch], bool] | None) -> Watch:
     out = Watch()
     pattern = re.compile(subscribe) if subscribe is not None else None
     subscribed: dict[int, str] = {}  # subscription id -> topic
@@ -58,6 +60,8 @@ async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float)
                     out.log_times.setdefault(topic, []).append(log_time)
                     if slow_s:
                         await asyncio.sleep(slow_s)  # a slow viewer
+                    if until is not None and until(out):
+                        break
                 continue
             msg = json.loads(raw)
             if msg.get("op") == "serverInfo":
@@ -78,10 +82,11 @@ async def _watch(url: str, seconds: float, subscribe: str | None, slow_s: float)
 
 
 def watch(url: str, seconds: float, subscribe: str | None = ".*", *,
-          slow_s: float = 0.0) -> Watch:
+          slow_s: float = 0.0, until: Callable[[Watch], bool] | None = None) -> Watch:
     """Listen to a Foxglove server for `seconds`, subscribing to every advertised channel whose
-    topic matches `subscribe` (None: none); `slow_s` sleeps after each message received."""
-    return asyncio.run(_watch(url, seconds, subscribe, slow_s))
+    topic matches `subscribe` (None: none); `slow_s` sleeps after each message received;
+    `until(watch)`, asked after each message received, ends the watch early once true."""
+    return asyncio.run(_watch(url, seconds, subscribe, slow_s, until))
 
 
 CALL_SERVICE = 0x02  # client binary opcode: uint32 service id, uint32 call id, encoding, payload

@@ -34,7 +34,9 @@ ros_domain = launch_fixtures.ros_domain
 start_module_graph = launch_fixtures.start_module_graph
 
 GRAPH = launch_fixtures.TEST_DIR.parent / "config" / "graph.yaml"
-WATCH_S = 12.0
+WATCH_S = 12.0  # at most: the watch ends once it has what the checks need (SeenEnough)
+REQUIRED_TOPICS = ("/tf", "/tf_static", "/robot_description", "/contacts", "/hand/taxels")
+PLOT_BATCHES = 10  # /hand/taxels batches every plot topic has seen before the watch may end
 
 
 def free_port() -> int:
@@ -136,6 +138,28 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
         viz_node_spec(port=99999)
 
 
+class SeenEnough:
+    """`watch(until=)`: every required topic and the skill's service seen, and every taxel
+    plot topic has run for PLOT_BATCHES batches of samples (so that one message per sample is
+    told from any other ratio by the check below). The graph runs free meanwhile (its idle
+    executor answers every lockstep tick: ~0.8 CPU-s per wall s), so no longer than that."""
+
+    def __init__(self) -> None:
+        self.per_batch: int | None = None  # /hand/taxels samples per batch, decoded once
+
+    def __call__(self, got) -> bool:
+        if not all(got.counts.get(t, 0) for t in REQUIRED_TOPICS) or \
+                "/skills/surface_grasp" not in got.services:
+            return False
+        plots = [t for t in got.channels if t.startswith("/viz/hand/taxels/")]
+        if not plots:
+            return False
+        if self.per_batch is None:
+            self.per_batch = decode(got.channels["/hand/taxels"],
+                                    got.first["/hand/taxels"]).n_samples
+        return all(got.counts.get(t, 0) >= PLOT_BATCHES * self.per_batch for t in plots)
+
+
 # the two tests on the shared graph last: it is stopped with the module, right after them
 @pytest.mark.integration
 @pytest.mark.timeout(420)
@@ -143,9 +167,9 @@ def test_viewer_sees_the_graph_with_ros_schemas_and_per_sample_plots(viz_graph):
     running, port = viz_graph
     got = watch(f"ws://127.0.0.1:{port}", WATCH_S,
                 r"^/(tf|tf_static|robot_description|contacts|hand/taxels|"
-                r"viz/.*)$")
+                r"viz/.*)$", until=SeenEnough())
     assert got.subprotocol == "foxglove.sdk.v1"  # the protocol's current name
-    for topic in ("/tf", "/tf_static", "/robot_description", "/contacts", "/hand/taxels"):
+    for topic in REQUIRED_TOPICS:
         ch = got.channels[topic]
         assert (ch["encoding"], ch["schemaEncoding"]) == ("cdr", "ros2msg"), ch
         assert got.counts.get(topic, 0) > 0, (topic, got.counts)
