@@ -63,3 +63,18 @@ def test_saturates_at_sensor_range():
     m = model(noise_n=0.0)
     p = m.sample({"f0_distal": [(0.02, 1e4)]})
     assert p[6] == RANGE_PA[1]
+
+
+def test_drawing_noise_ahead_gives_the_same_readings():
+    """The world's model draws its noise in blocks (draw_ahead, issue #17): reading for reading
+    the same numbers as drawing each sample's when it is taken, with and without contacts."""
+    many = TAXELS + [(f"f1_distal_{i}", "f1_distal", 0.004 * i) for i in range(4)]
+    ahead = BarometerTaxelModel(many, rng=np.random.default_rng(7), draw_ahead=True)
+    each = BarometerTaxelModel(many, rng=np.random.default_rng(7))
+    rng = np.random.default_rng(1)
+    for k in range(700):
+        contacts = {} if k % 3 == 0 else {
+            "f0_proximal": [(float(rng.uniform(0.0, 0.05)), float(rng.uniform(-0.2, 3.0)))],
+            "f1_distal": [(float(rng.uniform(0.0, 0.02)), float(rng.uniform(0.0, 2.0)))
+                          for _ in range(int(rng.integers(0, 4)))]}
+        assert ahead.sample(contacts).tobytes() == each.sample(contacts).tobytes()

@@ -253,3 +253,19 @@ def test_the_mount_reads_its_own_physics_client():
     finally:
         pb.disconnect(cid)
         pb.disconnect(decoy)
+
+
+@pytest.mark.unit
+def test_sensor_noise_drawn_ahead_is_the_same_noise():
+    """FixedMount's sensor draws its noise ahead in blocks (issue #17): the same readings,
+    batch for batch, as drawing it per call, also after a noise figure changes."""
+    ahead = ForceTorqueSensorModel(rng=np.random.default_rng(4), draw_ahead=True)
+    each = ForceTorqueSensorModel(rng=np.random.default_rng(4))
+    rng = np.random.default_rng(2)
+    for k in range(400):
+        if k == 200:
+            ahead.noise_sigma_n = each.noise_sigma_n = 0.2
+        w = rng.normal(0.0, 3.0, (int(rng.integers(1, 30)), 6))
+        assert ahead.measure_batch(w).tobytes() == each.measure_batch(w).tobytes()
+    w = rng.normal(0.0, 3.0, 6)
+    assert ahead.measure(w).tobytes() == each.measure(w).tobytes()

@@ -9,7 +9,7 @@ import pytest
 
 from grasp_nodes.core.errors import CommandError, SpecError
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
-from sim_bridge.hands.base import create_hand, quantize, split_hand_name
+from sim_bridge.hands.base import create_hand, quantize, quantize_floats, split_hand_name
 from sim_bridge.urdf_builder import box_inertia, capsule_inertia, cylinder_inertia
 
 
@@ -37,6 +37,11 @@ def test_hand_names_and_registry():
     with pytest.raises(SpecError):
         create_hand("")
     np.testing.assert_allclose(quantize([0.26, -0.24], 0.1), [0.3, -0.2])
+    # the scalar form the sensor samples use (issue #17): the same numbers, bit for bit
+    values = np.concatenate([np.arange(-40, 41) * 0.05, [-0.04, 0.04, -0.0, 0.0, 1e-300]])
+    assert np.array(quantize_floats(values.tolist(), 0.1)).tobytes() == quantize(
+        values, 0.1).tobytes()
+    assert quantize_floats([0.1, float("nan")], 0.1) is None
 
 
 @pytest.mark.unit
