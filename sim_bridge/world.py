@@ -507,7 +507,12 @@ class SimWorld:
                 flex_due = 0
             forces = pid(dt, states[:n_arm])
             forces += actuate(dt, states[n_arm:])
-            apply_torques(body, joint_ids, torque_mode, forces=forces, physicsClientId=client)
+            # positionally as well: pybullet's argument order puts targetPositions,
+            # targetVelocities, forces, positionGains, velocityGains before the client id, and
+            # in TORQUE_CONTROL it reads only the forces (the other sequences are only
+            # length-checked), so the forces list fills every slot
+            apply_torques(body, joint_ids, torque_mode, forces, forces, forces, forces, forces,
+                          client)
             step(physicsClientId=client)
             self.step_count = s
             sampling = s in sampled
