@@ -6,6 +6,8 @@
     hand: ihy                      # must match sim_bridge's hand
     answer_when_idle: true         # hold commands while idle (false: trial scripts, lockstep)
     contacts_timeout_s: 2.0        # wall s to wait for /contacts of a tick before aborting
+    detector_start_timeout_s: 30.0 # the same wait before the first /contacts this node ever
+                                   # gets (a fresh detector still being discovered)
     tick_timeout_s: 5.0            # watchdog: no control tick for this long (wall s) -> the
                                    # running skill ends 'stalled', the executor is idle
     scene_change_timeout_s: 60.0   # wall s a /skills/scene_change BEGIN may go without END,

@@ -30,7 +30,12 @@ the contact detector's `/contacts` of the same (epoch, tick)) is answered with o
 ControlCommand on `/control/command` — a hold command when idle — so the simulator's lockstep
 never stalls on us. If `/contacts` does not arrive within `contacts_timeout_s` (wall) the tick
 is answered without it: a running skill is aborted ("contact_detector silent") and the arm
-stopped / hand opened, exactly as the in-process runner does on a stale sensor.
+stopped / hand opened, exactly as the in-process runner does on a stale sensor. Until the
+first `/contacts` of this node's life that wait is `detector_start_timeout_s` instead: on a
+freshly launched graph under load, DDS discovery between a new detector and a new executor
+took longer than 2 s once (CI emulation ci11, session 11: the first skill of a fresh trial graph
+aborted "no /contacts for tick 0 within 2.0 s", 0.16 s after the executor came up), and a
+detector that has not yet been heard from is not a dead one.
 
 Epochs (docs/design.md "Epochs and ticks"): a tick of a newer epoch means the scene was
 replaced; ticks, contact states and images of older epochs are dropped, the hand follows
@@ -125,6 +130,10 @@ PARAMS = ParamSchema("skill_executor", (
               "then sees exactly the ticks an in-process run sees)"),
     ParamSpec("contacts_timeout_s", 2.0, "wall s to wait for /contacts of a tick",
               lo=0.05, hi=60.0),
+    ParamSpec("detector_start_timeout_s", 30.0,
+              "wall s a running skill waits for the first /contacts this node ever gets "
+              "(a freshly launched detector still being discovered), instead of "
+              "contacts_timeout_s; after the first, contacts_timeout_s", lo=0.05, hi=600.0),
     ParamSpec("tick_timeout_s", 5.0,
               "watchdog: a running skill that gets no control tick for this many wall s ends "
               "'stalled' (its own time limit counts sim time, which stops with the ticks)",
@@ -243,6 +252,7 @@ class SkillExecutorNode(Node):
         self._asm = rc.TickAssembler()
         self._scene_epoch: int | None = None  # the epoch whose start is fully handled
         self._contacts: OrderedDict[tuple[int, int], ContactState] = OrderedDict()
+        self._heard_detector = False  # any /contacts yet (detector_start_timeout_s until then)
         self._waiting: OrderedDict[tuple[int, int], tuple[SensorBatch, float]] = OrderedDict()
         self._image: Image | None = None
         self._camera_info: CameraInfo | None = None
@@ -378,6 +388,7 @@ class SkillExecutorNode(Node):
 
     def _on_contacts(self, msg: ContactState) -> None:
         key = (int(msg.epoch), int(msg.tick))
+        self._heard_detector = True
         if self._asm.epoch is not None and key[0] < self._asm.epoch:
             return  # of a scene that is gone
         self._contacts[key] = msg
@@ -391,9 +402,14 @@ class SkillExecutorNode(Node):
     def _on_camera_info(self, msg: CameraInfo) -> None:
         self._camera_info = msg
 
+    def _contacts_limit(self) -> float:
+        """Wall s a running skill waits for a tick's /contacts (module doc)."""
+        name = "contacts_timeout_s" if self._heard_detector else "detector_start_timeout_s"
+        return float(self.get_parameter(name).value)
+
     def _answer_ready_ticks(self, timed_out: bool = False) -> None:
         """Answer the assembled ticks in order, each with its /contacts once they came."""
-        timeout = float(self.get_parameter("contacts_timeout_s").value)
+        timeout = self._contacts_limit()
         while len(self._waiting) > MAX_WAITING:  # a real-time simulator does not wait for us
             self._waiting.popitem(last=False)
         while self._waiting:
@@ -538,9 +554,10 @@ class SkillExecutorNode(Node):
             except GraspNodesError as exc:
                 skill.result = SkillResult(skill.name, False, "rejected", str(exc))
                 return self._end(run, batch)
-        wait = self.get_parameter("contacts_timeout_s").value
+        never = "" if self._heard_detector else " (none since this executor started)"
         cmd = run.steps.step(batch, contacts, missing_contacts=(
-            f"contact_detector silent: no /contacts for tick {batch.tick} within {wait} s"))
+            f"contact_detector silent: no /contacts for tick {batch.tick} within "
+            f"{self._contacts_limit():g} s{never}"))
         if run.steps.ticked:
             run.last_cmd, run.last_contacts_wall = cmd, run.last_tick_wall
             self._feedback(run, self._publish_state(skill, batch.t, busy=True))

@@ -7,7 +7,8 @@ came before the skill started. Seen on the graph (test_scene_lifecycle's stalled
 test, ~1 run in 6 at load 7-16): a skill started right after the graph was up, while the
 detector had not answered tick 0 yet, ended "stalled" after 1 s though the simulator
 re-announced tick 0 every 0.5 s; the detector answered it 0.5 s later. Such a wait is bounded by
-contacts_timeout_s, after which the tick is answered without contacts and the skill aborts.
+contacts_timeout_s, after which the tick is answered without contacts and the skill aborts;
+before the first /contacts the node ever got, by detector_start_timeout_s.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def test_no_tick_for_tick_timeout_s_ends_the_run_stalled(node):
 def test_the_contacts_wait_is_bounded_by_contacts_timeout_s(node):
     assert all(r.successful for r in node.set_parameters(
         [Parameter("contacts_timeout_s", value=0.05)]))
+    node._heard_detector = True  # the detector has answered before (as _on_contacts leaves it)
     _tick0_assembled(node, age_s=0.5)
     run = _launched(node)
     time.sleep(3 * WATCHDOG_S)
@@ -81,3 +83,24 @@ def test_the_contacts_wait_is_bounded_by_contacts_timeout_s(node):
     result = run.skill.result  # ended on that tick; its safe stop takes the next ticks
     assert run.skill.done and result.outcome == "aborted", result
     assert "contact_detector silent" in result.reason
+
+
+def test_before_the_first_contacts_the_wait_is_detector_start_timeout_s(node):
+    """A detector never heard from is still being discovered (ci11: > 2 s on a fresh graph
+    under load), not dead: contacts_timeout_s does not abort the skill; the longer
+    detector_start_timeout_s does, saying so."""
+    assert all(r.successful for r in node.set_parameters(
+        [Parameter("contacts_timeout_s", value=0.05)]))
+    assert not node._heard_detector
+    _tick0_assembled(node, age_s=0.5)
+    run = _launched(node)
+    time.sleep(3 * WATCHDOG_S)
+    node._on_watchdog()
+    assert node._run is run and not run.done.is_set() and not node._cmd_pub.msgs
+    assert all(r.successful for r in node.set_parameters(
+        [Parameter("detector_start_timeout_s", value=0.05)]))
+    node._on_watchdog()
+    result = run.skill.result
+    assert run.skill.done and result.outcome == "aborted", result
+    assert "contact_detector silent" in result.reason
+    assert "none since this executor started" in result.reason
