@@ -33,20 +33,12 @@ DEMO_TIMEOUT_S = 300.0
 def _run_demo_into(bag: Path) -> dict:
     """run_demo(record=bag) on a ROS domain of its own (the caller's module may have a graph on
     the session domain); its output dict, as JSON gives it."""
-    from grasp_nodes.experiments.demo import run_demo
-    from grasp_nodes.launch import claim_domain_id
+    from launch_fixtures import claimed_domain
 
-    claim = claim_domain_id()
-    previous = os.environ.get("ROS_DOMAIN_ID")
-    os.environ["ROS_DOMAIN_ID"] = str(claim.id)  # the graph's domain: null in graph.yaml
-    try:
+    from grasp_nodes.experiments.demo import run_demo
+
+    with claimed_domain():  # the graph's domain: null in graph.yaml
         return json.loads(json.dumps(run_demo(record=bag, timeout_s=DEMO_TIMEOUT_S)))
-    finally:
-        claim.release()
-        if previous is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = previous
 
 
 def recorded_demo(fallback_dir: Path) -> tuple[dict, Path]:

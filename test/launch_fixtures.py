@@ -25,6 +25,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -36,16 +38,17 @@ from grasp_nodes.launch.environment import apply_dds_env_here
 
 TEST_DIR = Path(__file__).resolve().parent
 
-__all__ = ["TEST_DIR", "RosProbe", "load_plan_scene", "ros_domain", "ros_probe", "start_graph",
-           "start_module_graph"]
+__all__ = ["TEST_DIR", "RosProbe", "claimed_domain", "load_plan_scene", "ros_domain",
+           "ros_probe", "start_graph", "start_module_graph"]
 
 
-@pytest.fixture(scope="session")
-def ros_domain():
+@contextmanager
+def claimed_domain() -> Iterator[int]:
+    """A claimed ROS_DOMAIN_ID, set in this process' environment for the block (graphs it
+    launches inherit it), released and the old value restored after, also on failure."""
     claim = claim_domain_id()
     previous = os.environ.get("ROS_DOMAIN_ID")
     os.environ["ROS_DOMAIN_ID"] = str(claim.id)
-    apply_dds_env_here()
     try:
         yield claim.id
     finally:
@@ -54,6 +57,13 @@ def ros_domain():
             os.environ.pop("ROS_DOMAIN_ID", None)
         else:
             os.environ["ROS_DOMAIN_ID"] = previous
+
+
+@pytest.fixture(scope="session")
+def ros_domain():
+    with claimed_domain() as domain_id:
+        apply_dds_env_here()
+        yield domain_id
 
 
 def with_test_env(graph: GraphSpec, domain_id: int) -> GraphSpec:

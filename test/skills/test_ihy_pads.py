@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import JointSample
 from grasp_nodes.core.skills import SkillRequest, make_skill
 from grasp_nodes.core.skills.ihy_common import free_finger_angles, free_fingertip
@@ -20,12 +19,16 @@ from grasp_nodes.core.skills.ihy_pads import (
     pressing_pairs,
 )
 from grasp_nodes.core.skills.runner import run_skill
-from skills.test_contact_relative_geometry import _taxels, _TravelDetector, _TravelPort
+from skills.test_contact_relative_geometry import (  # the i-HY and its spherical preshape
+    IHY,
+    SPHERICAL,
+    _taxels,
+    _TravelDetector,
+    _TravelPort,
+)
 
 pytestmark = pytest.mark.unit
 
-IHY = hand_info("ihy")
-SPHERICAL = IHY.params["preshapes"]["spherical"]
 LINKS = {lk.name for lk in IHY.links if lk.finger}
 
 # Measured in the sim (session 11, ch5-tape contact-relative, at the lift's end; deg of
