@@ -437,20 +437,13 @@ class FixedMount:
 
     def step_hook(self) -> Callable[[bool], tuple[float, ...] | None]:
         """The mount's work after a physics step in one call: ``hook(read)`` = `update` and,
-        when ``read``, `reaction` (returned). The same calls on the same numbers; the object,
-        plate and client ids and the release terms are bound once (the world makes a hook per
-        control tick and calls it on each of its 1 kHz steps, issue #17)."""
-        pose, joint_state = p.getBasePositionAndOrientation, p.getJointState
-        obj, plate, client = self.object_id, self.body_id, self.client
-        bottom, rest, depth = self._bottom_local, self._rest_bottom_z, self.peg_depth_m
+        when ``read``, `reaction` (returned), with the plate and client ids bound once (the
+        world makes a hook per control tick and calls it on each of its 1 kHz steps, #17)."""
+        update, joint_state = self.update, p.getJointState
+        plate, client = self.body_id, self.client
 
         def hook(read: bool) -> tuple[float, ...] | None:
-            if not self._lifted:  # = update()
-                pos, quat = pose(obj, client)
-                if pos[2] + bottom - rest > depth:
-                    self._release()
-                elif not self.peg and not self._dislodged:
-                    self._check_dislodged(pos, quat)
+            update()
             return joint_state(plate, 0, client)[2] if read else None  # = reaction()
 
         return hook

@@ -45,7 +45,7 @@ from grasp_nodes.core.urdf import RobotModel, robot_model
 from grasp_nodes.core.yaml_load import safe_load
 from sim_bridge import objects
 from sim_bridge.arm import ARM_JOINTS, FLANGE, Arm, ArmParams, arm_geometry, validate_arm_cmd
-from sim_bridge.hands.base import SimHand, create_hand, quantize_floats
+from sim_bridge.hands.base import SimHand, create_hand, quantize, quantize_floats
 from sim_bridge.object_bounds import check_object_bounds
 from sim_bridge.sensors.barometer import BarometerTaxelModel
 from sim_bridge.sensors.camera import render_overhead
@@ -603,9 +603,7 @@ class SimWorld:
         instead of four, issue #17)."""
         step = self._encoder_step
         q = quantize_floats(angles, step)
-        if q is None:
-            return (np.array(angles, dtype=float) / step).round() * step
-        return np.array(q)
+        return quantize(angles, step) if q is None else np.array(q)
 
     def _encoder_sample(self, names: tuple[str, ...], t: float, states, slots: list[int]
                         ) -> JointSample:

@@ -8,22 +8,21 @@ The default graph is never idle (its skill executor answers every lockstep tick,
 simulator steps as fast as it can: ~0.8 CPU-s per wall second measured, session 11), so each
 launch of it is a cost of its own.
 
-Like test/trial_cache.py: the first caller runs the demo under a file lock in the run's store
-and writes its result (JSON) beside the bag; a caller on another worker that asks meanwhile
-waits for it; later callers read it. Every caller asserts on the result and the bag itself, so
-no check is lost. Without the store (a module run outside this suite's conftest) the demo runs
-into the directory the caller gives.
+Through test/trial_cache.py's store (`stored_once`): the first caller runs the demo under a
+file lock and writes its result (JSON) beside the bag; a caller on another worker that asks
+meanwhile waits for it; later callers read it. Every caller asserts on the result and the bag
+itself, so no check is lost. Without the store (a module run outside this suite's conftest) the
+demo runs into the directory the caller gives.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import shutil
 from pathlib import Path
 
-from trial_cache import STORE_ENV
+from trial_cache import STORE_ENV, stored_once
 
 __all__ = ["recorded_demo"]
 
@@ -50,13 +49,10 @@ def recorded_demo(fallback_dir: Path) -> tuple[dict, Path]:
         return _run_demo_into(bag), bag
     root = Path(store) / "demo"
     root.mkdir(exist_ok=True)
-    bag, result = root / "bag", root / "result.json"
-    with open(root / "lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent asker waits for the one run
-        if not result.exists():
-            shutil.rmtree(bag, ignore_errors=True)  # a failed earlier attempt's partial bag
-            out = _run_demo_into(bag)
-            tmp = result.with_suffix(".tmp")
-            tmp.write_text(json.dumps(out))
-            os.replace(tmp, result)  # never a half-written result
-    return json.loads(result.read_text()), bag
+    bag = root / "bag"
+
+    def record() -> dict:
+        shutil.rmtree(bag, ignore_errors=True)  # a failed earlier attempt's partial bag
+        return _run_demo_into(bag)
+
+    return stored_once(root / "result.json", record), bag

@@ -24,9 +24,11 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-__all__ = ["cached_trial", "close_store", "open_store", "trial_key"]
+__all__ = ["cached_trial", "close_store", "open_store", "stored_once", "trial_key"]
 
 # the store's directory, made by the controlling pytest process (`open_store`, from
 # test/conftest.py) before xdist starts its workers, which inherit the variable
@@ -62,6 +64,19 @@ def trial_key(*args, **kwargs) -> str:
     return json.dumps(a, sort_keys=True)
 
 
+def stored_once(path: Path, compute: Callable[[], Any]) -> Any:
+    """compute()'s result kept as JSON at `path`, computed at most once per store: the first
+    caller computes it under a file lock beside `path` and writes it whole; a caller that asks
+    meanwhile waits for it, later callers read it."""
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent asker waits for the one computation
+        if not path.exists():
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(compute()))
+            os.replace(tmp, path)  # never a half-written result
+    return json.loads(path.read_text())
+
+
 def cached_trial(*args, **kwargs) -> dict:
     """`run_trial(*args, **kwargs)`, simulated at most once per session (module doc); a fresh
     dict on every call, as JSON gives it (tuples read back as lists, like a ROS record's).
@@ -73,13 +88,6 @@ def cached_trial(*args, **kwargs) -> dict:
         return json.loads(json.dumps(run_trial(*args, **kwargs)))
     key = trial_key(*args, **kwargs)
     path = Path(store) / (hashlib.sha256(key.encode()).hexdigest()[:32] + ".json")
-    with open(path.with_suffix(".lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # a concurrent asker waits for the one simulation
-        if not path.exists():
-            record = run_trial(*args, **kwargs)
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"key": key, "record": record}))
-            os.replace(tmp, path)  # never a half-written record
-    stored = json.loads(path.read_text())
+    stored = stored_once(path, lambda: {"key": key, "record": run_trial(*args, **kwargs)})
     assert stored["key"] == key, (stored["key"], key)  # a hash collision would show here
     return stored["record"]

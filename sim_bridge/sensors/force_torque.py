@@ -88,7 +88,6 @@ class ForceTorqueSensorModel:
             return (noisy / div).round() * res
         return np.where(quantised, (noisy / div).round() * res, noisy)
 
-
     def _noise(self, sigma: np.ndarray, n: int) -> np.ndarray:
         """``sigma * standard_normal((n, 6))`` of the sensor's stream. With ``draw_ahead`` the
         normals come from a block drawn ahead (the stream gives the same numbers in the same

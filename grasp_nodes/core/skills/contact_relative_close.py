@@ -73,7 +73,12 @@ from grasp_nodes.core.skills.ihy_common import (
     tighten_param,
     touching_links,
 )
-from grasp_nodes.core.skills.ihy_pads import MeasuredFingers, has_geometry, pressing_pairs
+from grasp_nodes.core.skills.ihy_pads import (
+    MeasuredFingers,
+    has_geometry,
+    links_explained,
+    pressing_pairs,
+)
 
 # A finger whose held-open gap (module doc) fell below this fraction of its largest value since
 # the tighten started sprang closed: the midpoint between held (the gap stays) and free (it
@@ -193,8 +198,7 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
             return ""
         pairs = pressing_pairs(self.hand, self.tr.preshape, self.measured.q_prox,
                                self.measured.q_dist(), links)
-        explained = {n for pair in pairs for n in pair}
-        if links - explained:
+        if links - links_explained(pairs):
             return ""
         self.extra["pressing_each_other_m"] = {f"{a}|{b}": round(d, 4)
                                                for (a, b), d in sorted(pairs.items())}

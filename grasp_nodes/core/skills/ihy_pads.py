@@ -34,7 +34,7 @@ import numpy as np
 
 from grasp_nodes.core.deflection_contact import IHY_REQUIRED_KEYS, IhyFingerModel
 from grasp_nodes.core.hand_port import HandInfo, LinkInfo
-from grasp_nodes.core.skills.ihy_common import FREE_MODEL_ERROR_M
+from grasp_nodes.core.skills.ihy_common import FREE_MODEL_ERROR_M, proximal_angles
 
 GEOMETRY_KEYS = ("finger_base_x_m", "finger_z_m", "finger_width_m", "finger_thickness_m",
                  "open_splay_rad", "prox_length_m", "preshape_fingers")
@@ -178,12 +178,10 @@ class MeasuredFingers:
                     load = None if s.effort is None else float(np.asarray(s.effort)[k])
                     self._servo[f] = (float(np.asarray(s.position)[k]),
                                       load if load is not None and math.isfinite(load) else None)
-        if batch.encoders:
-            last = batch.encoders[-1]
-            names = list(last.names)
-            for f, joint in self.encoder.items():
-                if joint in names:
-                    self.q_prox[f] = float(np.asarray(last.position)[names.index(joint)])
+        angles = proximal_angles(batch)
+        for f, joint in self.encoder.items():
+            if joint in angles:
+                self.q_prox[f] = angles[joint]
 
     def q_dist(self) -> dict[str, float]:
         """Distal flexion per finger with both readings (rad)."""
