@@ -47,25 +47,40 @@ class GraphRecorder:
 
     def wait_recording(self, topics: Iterable[str] = ("/sim/tick", "/control/command",
                                                       "/contacts"),
-                       timeout_s: float = 30.0, namespace: str = "") -> None:
+                       timeout_s: float = 30.0, namespace: str = "",
+                       delivered: Iterable[str] = ("/contacts",),
+                       tick_topic: str | None = "/sim/tick") -> None:
         """Block until the recorder has subscribed `topics` (the graph's names, joined to its
-        `namespace`; its "recording <topic>" lines).
+        `namespace`; its "recording <topic>" lines), has been delivered a message on each of
+        `delivered`, and is in step with `tick_topic`: a tick arrived and so did every topic
+        it lists ("in step with" line).
 
-        A lockstep simulator re-sends its waiting tick, so nothing is lost before this returns.
+        A subscribed reader only says the recorder matched the publisher; a delivered message
+        says the publisher matched the recorder too (stop 27: a trial's tick 0 was lost in the
+        gap). A lockstep simulator re-sends its held tick with its sensors, and the detector
+        its answer, so this returns before the held tick is answered. Not covered: a topic
+        nobody publishes while the graph waits (/control/command of an executor that does
+        not answer when idle) cannot prove its match before the trial starts.
         """
-        wanted = {in_namespace(t, namespace) for t in topics}
+        def ns(topic: str) -> str:
+            return in_namespace(topic, namespace)
+
+        wanted = [f"recording {ns(t)} " for t in topics]
+        wanted += [f"receiving {ns(t)} " for t in delivered]
+        if tick_topic is not None:
+            wanted.append(f"in step with {ns(tick_topic)} ")
         deadline = time.monotonic() + timeout_s
         with self._new_line:
             while True:
-                seen = {t for t in wanted for line in self._lines if f"recording {t} " in line}
-                if seen == wanted:
+                missing = [w for w in wanted if not any(w in line for line in self._lines)]
+                if not missing:
                     return
                 if self.proc.poll() is not None:
                     raise GraspNodesError("the recorder exited: " + " | ".join(self._lines[-5:]))
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise GraspNodesError(f"the recorder did not subscribe {sorted(wanted - seen)}"
-                                          f" within {timeout_s:.0f} s")
+                    raise GraspNodesError(f"the recorder is not ready within {timeout_s:.0f} s:"
+                                          f" no {[m.strip() for m in missing]} line")
                 self._new_line.wait(min(left, 0.2))
 
     def stop(self) -> int:

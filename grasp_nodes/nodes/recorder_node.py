@@ -25,6 +25,7 @@ from functools import partial
 
 import rclpy
 import yaml
+from rclpy.serialization import deserialize_message
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -40,6 +41,7 @@ from grasp_nodes.bag.recorder import (
     run_metadata,
 )
 from grasp_nodes.core.errors import ConfigError
+from grasp_nodes.core.ros_names import in_namespace
 from grasp_nodes.dds import localhost_dds_env
 from grasp_nodes.nodes.bag_node_args import add_record_arguments, bag_node_main
 from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor, matching_qos
@@ -59,6 +61,8 @@ SUBSCRIPTION_DEPTH = 20_000
 DRAIN_IDLE_S = 0.2  # at stop: queued messages are written until none came for this long
 DRAIN_MAX_S = 3.0  # ... or for at most this long (a live graph never goes quiet)
 STATS_METADATA_NAME = "grasp_record_stats"
+SIM_TICK_TYPE = "grasp_interfaces/msg/SimTick"
+TICK_TOPIC = "/sim/tick"  # its stream key; in a namespace: /<ns>/sim/tick
 
 
 def _policy_name(value) -> str:
@@ -103,6 +107,8 @@ class RecorderNode(Node):
         self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
         self._subs: dict[str, object] = {}
         self._unmatched: dict[str, str] = {}  # subscribed, no publisher matched yet: its type
+        self._tick_classes: dict[str, type] = {}  # SimTick topics not yet in step with
+        self.in_step: dict[str, int] = {}  # SimTick topic -> the tick it got in step at
         self._discover()
         self._timer = self.create_timer(discovery_period_s, self._discover)
 
@@ -123,6 +129,8 @@ class RecorderNode(Node):
                 new.msg_class, topic, partial(self._on_message, topic), adapted_qos(new.offered),
                 event_callbacks=events, raw=True)
             self._unmatched[topic] = new.msgtype
+            if new.msgtype == SIM_TICK_TYPE:
+                self._tick_classes[topic] = new.msg_class
         self._announce_matched()
 
     def _announce_matched(self) -> None:
@@ -135,12 +143,30 @@ class RecorderNode(Node):
                 del self._unmatched[topic]
                 self.get_logger().info(f"recording {topic} [{msgtype}]")
 
+    def _check_in_step(self, topic: str, data: bytes) -> None:
+        """Say "in step with <tick topic>" once a tick arrives and every topic it lists has
+        delivered a message: only a delivered message proves the *publisher's* side matched
+        this reader (a matched reader alone does not: stop 27's CI lost a trial's tick 0 so),
+        and a lockstep simulator re-sends its held tick, sensors first, until it is answered."""
+        tick = deserialize_message(data, self._tick_classes[topic])
+        namespace = topic.removesuffix(TICK_TOPIC) if topic.endswith(TICK_TOPIC) else ""
+        listed = [in_namespace(t, namespace) for t in tick.topics]
+        if all(self.received.get(t, 0) > 0 for t in listed):
+            del self._tick_classes[topic]
+            self.in_step[topic] = int(tick.tick)
+            self.get_logger().info(f"in step with {topic} at tick {int(tick.tick)}: every "
+                                   f"topic it lists received ({len(listed)})")
+
     def _skip(self, topic: str, why: str) -> None:
         self.skipped[topic] = why
         self.get_logger().warning(f"not recording {topic}: {why}")
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
+        if self.received[topic] == 1:
+            self.get_logger().info(f"receiving {topic} (first message)")
+        if topic in self._tick_classes:
+            self._check_in_step(topic, data)
         try:
             self.writer.write(topic, data, time.time_ns())
         except Exception as exc:  # a failed write is counted, never fatal

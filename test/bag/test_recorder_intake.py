@@ -142,3 +142,52 @@ def test_a_stopped_recorder_process_gets_the_simulators_stream_repaired_whole(ro
     row = next(line.split() for line in out.splitlines() if line.startswith(TOPIC))
     assert row[1:] == [str(n), str(n), "0"], out[-1500:]  # received, written, lost
     assert "LOSS" not in out
+
+
+@pytest.mark.integration
+def test_in_step_only_once_every_topic_a_tick_lists_was_delivered(ros_domain, tmp_path):
+    """GraphRecorder.wait_recording waits for "in step with": a matched reader alone let a
+    trial start before the simulator's writers had matched the recorder (stop 27's CI: the bag
+    began at tick 1). A tick whose listed sensor topic has delivered nothing is not enough."""
+    import rclpy
+    from grasp_interfaces.msg import SimTick
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+
+    from grasp_nodes.nodes.recorder_node import RecorderNode
+
+    tick_topic, sensor = "/step_ns/sim/tick", "/step_ns/hand/joint_states"
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=ros_domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    source = rclpy.create_node("step_source", context=context)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    ticks = source.create_publisher(SimTick, tick_topic, qos)
+    sensors = source.create_publisher(JointState, sensor, qos)
+    writer = BagWriter(tmp_path / "bag")
+    recorder = RecorderNode(writer, TopicSelection((tick_topic, sensor)), context=context)
+    executor = EventsExecutor(context=context)
+    executor.add_node(recorder)
+    tick = SimTick(tick=0, topics=["/hand/joint_states"], message_counts=[1])
+    try:
+        assert _spin_until(executor, lambda: ticks.get_subscription_count() == 1
+                           and sensors.get_subscription_count() == 1, 20.0), "no match"
+        time.sleep(0.5)
+        for _ in range(3):  # the held tick, re-sent, with its sensor topic still silent
+            ticks.publish(tick)
+            _spin_until(executor, lambda: False, 0.3)
+        assert recorder.received[tick_topic] >= 1
+        assert recorder.in_step == {}
+        sensors.publish(JointState(name=["j"], position=[0.0]))
+        ticks.publish(tick)
+        assert _spin_until(executor, lambda: tick_topic in recorder.in_step, 10.0)
+        assert recorder.in_step == {tick_topic: 0}
+    finally:
+        executor.remove_node(recorder)
+        recorder.destroy_node()
+        source.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+        writer.close()
+        context.shutdown()
