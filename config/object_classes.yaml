@@ -255,12 +255,24 @@ basins:
       free_fingertip at pinch_grasp.preshape_travel_m) land on both sides of the object,
       |u| <= min(r_pinch - a/2, a/2 - reach) - e (r_pinch 20.6 mm; reach: the far tip's free path below the object's top); the pads (24 mm) stay on the object or over its centre,
       |v| <= max(b, 24 mm)/2 - e; e = 9 mm
+  fingerwalk_pinch:
+    rule: fingerwalk_pinch
+    frame: grasp
+    source: >-
+      computed per object (basin_rules, session 12; replaces open_hand_enclose, the spherical
+      closes' rule, after session 11's results: docs/parameters.md): u geometric, the skill's
+      own closing sweep (palm at pregrasp_height "power") brings the near tip down beside the
+      bar only if it is still outside it where it first reaches the bar's top,
+      |u| <= min(r_top - a/2, a/2 - reach) - e; v torque, the pinch of the thumb (palm z 0) and
+      either walker (+-25 mm) carries the bar's weight m g by friction mu N per contact and the
+      pads' pitch moments (mu N l/2) with the palm v from the bar's centre of mass, N <= the
+      servo-stall tip force (16.9 N), both walkers' strips on the bar; less e = 9 mm
 skills:
   surface_grasp: {class: surface, basin: surface_straddle}
   pinch_grasp: {class: pinch, basin: pinch_bracket}
   contact_relative_close: {class: open_hand, basin: open_hand_enclose}
   open_loop_close: {class: open_hand, basin: open_hand_enclose}
   tactile_force_close: {class: open_hand, basin: open_hand_enclose}
-  fingerwalk: {class: fingerwalk, basin: open_hand_enclose}
+  fingerwalk: {class: fingerwalk, basin: fingerwalk_pinch}
   reactive_align_grasp: {class: sdm_grasper, basin: ch2_reactive}
   feed_forward_grasp: {class: sdm_grasper, basin: ch2_reactive}

@@ -46,8 +46,9 @@ BASIN_FRAMES = (*FRAMES, "grasp")  # grasp: along / across the closing fingers (
 BASIN_SHAPES = ("box", "cross")
 # Basins computed per object from the mechanism (grasp_nodes.experiments.basin_rules); a
 # "measured" basin is a fixed grid from `grasp reproduce`, offsets drawn from its outer band.
-BASIN_RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "measured")
-COMPUTED_RULES = BASIN_RULES[:3]
+BASIN_RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "fingerwalk_pinch",
+               "measured")
+COMPUTED_RULES = tuple(r for r in BASIN_RULES if r != "measured")
 DEFAULT_MESH_SIDES = (3, 8)
 
 

@@ -2,11 +2,11 @@
 
 §6.2: the basin of attraction is "the range of local variation that the system can tolerate for
 a given template and still achieve a good grasp": a property of the mechanism AND the object.
-Each i-HY rule below is the geometric condition its mechanism needs before it can work at all,
-evaluated for one object and the simulated hand, less the arm's own positioning error (the
-offsets are perception errors added on top of it). They are necessary conditions (outer
-bounds), not a prediction that every offset inside succeeds: the benchmark's offset trials test
-exactly that.
+Each i-HY rule below is the geometric (fingerwalk: also static) condition its mechanism needs
+before it can work at all, evaluated for one object and the simulated hand, less the arm's own
+positioning error (the offsets are perception errors added on top of it). They are necessary
+conditions (outer bounds), not a prediction that every offset inside succeeds: the benchmark's
+offset trials test exactly that.
 
 In every rule the far finger must also reach the object's near face: |u| <= a/2 - reach - e,
 where reach (`far_reach`, negative past the palm centre) is the innermost point the free
@@ -35,6 +35,44 @@ it (along the palm). a, b = the object's footprint extents along u, v (its conve
   that base offset at pinch_grasp.preshape_travel_m; along the pads
   the pinch must stay on the object or keep its centre under the pads: |v| <= max(b, w)/2 - e
   (w = the pad width).
+* fingerwalk_pinch (§6.3.3, Alg. 4): the walk of a bar lying along v (the class: round bars
+  lying on the table, taken across their diameter a). Power preshape: the walking fingers
+  f0 / f1 at palm z = +-z_f (strip centres, 25 mm) on one side, the thumb f2 at palm z 0 on the
+  other. Two conditions, one per axis:
+  u (geometric, "a three-fingered grasp on the object", §6.3.3): the skill's own closing sweep
+  (pregrasp_height "power": the palm kept so the tips' whole sweep stays TABLE_MARGIN_M above
+  the table, at least CLEARANCE_M over the top) starts with the open tips ABOVE a bar lower
+  than the open hand's reach (a 22 mm bar: tips ~34 mm up), so the near tip comes down beside
+  the bar only if it is still outside the bar's near face where it first reaches the bar's top:
+  r_top = free_fingertip's inner edge at the first travel where its depth reaches palm - h
+  (`edge_at_depth`; the open_hand_enclose rule took the open tips' 90.5 mm, their position
+  before they have come down). The far tip must reach the near face below the top (far_reach,
+  as every rule): |u| <= min(r_top - a/2, a/2 - reach) - e. As every rule, the bar counts as
+  its bounding box (a, h): the corners of a round bar's box are empty, so this is a box's bound.
+  v (torque, "when one finger is released, the resulting finger-thumb pinch must be stable
+  enough that the object does not ... eject", §6.3.3; §6.3.2: "the gravitational torque that
+  can be tolerated is proportional to the coefficient of friction"): every cycle releases
+  each walker in turn, so with the palm v along the bar from its centre of mass (a uniform
+  rod: its middle) the pinch of the thumb and EITHER walker must carry the bar's weight m g
+  (the roll lifts the bar towards the palm, off the table: no secondary support assumed) and
+  its moment about the contacts. The contact normals are horizontal (across the bar), so the
+  weight is carried by vertical friction at the two contacts (|F| <= mu N each) and a pitch
+  moment at each pad's line contact (its overlap l with the bar: |M| <= mu N l / 2, all the
+  pressure at the line's ends: an upper estimate); the feasible set must meet
+  F_t + F_w = m g, F_t c_t + F_w c_w + M_t + M_w = 0 (moments about the centre of mass; c =
+  the centre of each pad's overlap with the bar). N = the tightened tip's normal force, an upper
+  estimate from the servo's stall (the tighten stalls it, session 4): tension tau_max / r_spool
+  acting at r_prox on the proximal pin, the contact at least the proximal length l_p from the
+  pin: N = tau_max r_prox / (r_spool l_p) (the return springs, neglected, only lower it;
+  i-HY: 1.2 N m / 10 mm x 10 mm / 71 mm = 16.9 N); mu = the object's (the pads' mu is 1.0 and
+  pybullet multiplies the two, config/hands/ihy.yaml finger_mu). Both
+  walkers' strips must also meet the bar (the walker rolls it only where it touches it). v is
+  scanned outwards from 0 in REACH_STEP_M steps to the first failing offset; less e. A bar
+  whose pinch cannot hold it even centred has an empty basin. Not a bound on v: the yaw couple
+  of the pinch (thumb and walker z_f apart along the bar, N each: N z_f) is more than the
+  pinch's own friction across the bar holds (mu N a) for every bar with mu a < z_f, nearly the
+  whole class, at ANY v: the walk leans for it on the table (§6.3.3's "secondary support") or
+  the loosened, not opened, walker, and neither gets weaker off the bar's centre.
 * measured (SDM, §2.4): the reactive grid as measured by `grasp reproduce ch2-*`. The §2.4
   protocol starts the hand centred 100 mm in front of the object and moves it in a straight
   line to the offset target, so the hand sweeps across the object on the way: its width does
@@ -64,7 +102,10 @@ import numpy as np
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.hand_port import HandInfo
 
-RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "measured")
+GRAVITY_M_S2 = 9.81
+
+RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "fingerwalk_pinch",
+         "measured")
 EDGE_BAND = (0.5, 1.0)  # fraction of a half-axis' bound the offset magnitude is drawn from
 MIN_EDGE_M = 0.001  # a half-axis with less margin than this carries no offset (arm noise)
 ELONGATED_RATIO = 1.2  # as experiments.trial: the palm turns across the minor axis above it
@@ -247,8 +288,103 @@ def _pinch(geo: HandGeometry, p: dict, a: float, b: float, h: float) -> tuple:
                   f"e {_mm(geo.arm_error_m)} mm")
 
 
+def edge_at_depth(info: HandInfo, depth_lo: float) -> float | None:
+    """Inner edge of the free fingertip where, closing from the open stop, it first comes
+    `depth_lo` below the palm (down to an object's top); None if it never does before the
+    proximal closing stop."""
+    # skill modules: ~1.2 s of import
+    from grasp_nodes.core.skills.ihy_common import free_finger_angles, free_fingertip
+
+    s, q_max = 0.0, float(info.params.get("proximal_max", math.inf))
+    while s <= float(info.params.get("travel_max", 0.045)):
+        if free_finger_angles(info, s)[0] > q_max:
+            return None
+        inner, depth = free_fingertip(info, s)
+        if depth >= depth_lo:
+            return inner
+        s += REACH_STEP_M
+    return None
+
+
+def tip_force_bound(info: HandInfo) -> float:
+    """Upper estimate of a tightened fingertip's normal force (N, module doc
+    fingerwalk_pinch): the servo's stall tension on the proximal pin, the contact at least the
+    proximal link's length from it."""
+    q = info.params
+    try:
+        tension = float(q["servo_torque_limit_nm"]) / float(q["r_spool_m"])
+        n = tension * float(q["r_prox_m"]) / float(q["prox_length_m"])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError) as exc:
+        raise ConfigError(f"hand {info.name!r}: no servo/tendon figures for a tip force "
+                          f"({exc})") from exc
+    if not (math.isfinite(n) and n > 0.0):
+        raise ConfigError(f"hand {info.name!r}: tip force bound {n} N is not positive")
+    return n
+
+
+def _overlap(lo: float, hi: float, half: float) -> tuple[float, float] | None:
+    """(centre, length) of [lo, hi] on a bar [-half, half]; None if they do not meet."""
+    lo, hi = max(lo, -half), min(hi, half)
+    return (0.5 * (lo + hi), hi - lo) if hi > lo else None
+
+
+def pinch_carries(v: float, b: float, weight: float, mu_n: float,
+                  strips: dict[str, tuple[float, float]], walkers: tuple[str, ...],
+                  thumb: str) -> bool:
+    """Whether the thumb and each walker in turn, with the palm centre v along a bar of length
+    b from its centre of mass, meet the bar and carry its weight (N) by friction (mu_n = mu N
+    per contact): the statics of the module doc (fingerwalk_pinch)."""
+    t = _overlap(strips[thumb][0] + v, strips[thumb][1] + v, b / 2)
+    pads = [_overlap(strips[f][0] + v, strips[f][1] + v, b / 2) for f in walkers]
+    if t is None or any(w is None for w in pads):
+        return False
+    if weight > 2.0 * mu_n:  # the two contacts' friction cannot carry it at all
+        return False
+    for c_w, l_w in pads:
+        m_max = mu_n * (t[1] + l_w) / 2.0
+        # F_t in [weight - mu N, mu N] (so F_w = weight - F_t is within its cone too); the
+        # moment F_t c_t + F_w c_w it leaves must be what the pads' pitch moments can cancel
+        ends = [f * (t[0] - c_w) + weight * c_w for f in (weight - mu_n, mu_n)]
+        if min(ends) > m_max or max(ends) < -m_max:
+            return False
+    return True
+
+
+def _walk(geo: HandGeometry, p: dict, a: float, b: float, h: float, skill: str,
+          mass_kg: float, mu: float) -> tuple:
+    from grasp_nodes.core.skills.base import get_skill_class  # skill registry: ~1.2 s of import
+    from grasp_nodes.core.skills.fingerwalk import THUMB, WALK_FINGERS
+    from grasp_nodes.core.skills.ihy_common import pregrasp_height
+
+    if not (math.isfinite(mass_kg) and mass_kg > 0.0 and math.isfinite(mu) and mu > 0.0):
+        raise ConfigError(f"fingerwalk_pinch: mass {mass_kg} kg and mu {mu} must be positive")
+    if not (math.isfinite(b) and b > 0.0):
+        raise ConfigError(f"fingerwalk_pinch: bar length {b} m must be positive")
+    missing = [f for f in (*WALK_FINGERS, THUMB) if f not in geo.strips]
+    if missing:
+        raise ConfigError(f"fingerwalk_pinch: hand {geo.name!r} has no finger {missing}")
+    cls = get_skill_class(skill)
+    palm_z = pregrasp_height(geo.info, cls.height_mode(p), h, cls.approach_reach(geo.info, p))
+    top = edge_at_depth(geo.info, palm_z - h)
+    reach = far_reach(geo.info, 0.0, palm_z - h)
+    u = None if top is None else _sym(_closing_margin(geo, top, reach, a))
+    n = tip_force_bound(geo.info)
+    weight, mu_n = mass_kg * GRAVITY_M_S2, mu * n
+    v_max, v = None, 0.0
+    while v <= b / 2 and pinch_carries(v, b, weight, mu_n, geo.strips, WALK_FINGERS, THUMB):
+        v_max, v = v, v + REACH_STEP_M  # the strips are symmetric: +v and -v alike
+    v_out = None if v_max is None else _sym(v_max - geo.arm_error_m)
+    lo, hi = geo.strips[WALK_FINGERS[0]]
+    return u, v_out, (
+        f"tips reach the top at {_mm(top) if top is not None else 'never'} mm, reach "
+        f"{_mm(reach)} mm below it (palm {_mm(palm_z)} mm up); pinch of the thumb and either "
+        f"walker (z_f {_mm(abs(lo + hi) / 2)} mm) carries m g {weight:.2f} N with mu N "
+        f"{mu_n:.2f} N (N <= {n:.1f} N) to v {_mm(v_max) if v_max is not None else 'none'} "
+        f"mm; a {_mm(a)}, b {_mm(b)}, e {_mm(geo.arm_error_m)} mm")
+
+
 GRASP_RULES = {"surface_straddle": _surface, "open_hand_enclose": _open_hand,
-               "pinch_bracket": _pinch}
+               "pinch_bracket": _pinch, "fingerwalk_pinch": _walk}
 
 
 def object_basin(basin, skill: str, hand: str, obj) -> ObjectBasin:
@@ -263,7 +399,11 @@ def object_basin(basin, skill: str, hand: str, obj) -> ObjectBasin:
     axis = closing_axis_yaw(obj.length_m, obj.width_m, obj.yaw_rad)
     a, b = extents_along(obj.footprint_m, obj.yaw_rad, axis)
     rule, geo, p = GRASP_RULES[basin.rule], hand_geometry(hand), cls_defaults(skill)
-    extra = (skill,) if basin.rule == "open_hand_enclose" else ()
+    extra: tuple = ()
+    if basin.rule == "open_hand_enclose":
+        extra = (skill,)
+    elif basin.rule == "fingerwalk_pinch":  # the pinch's torque needs the mass and friction
+        extra = (skill, obj.mass_kg, obj.mu)
     u, v, why = rule(geo, p, a, b, obj.height_m, *extra)
     inside = u is not None and v is not None
     return ObjectBasin(basin.rule, "grasp", u or (0.0, 0.0), v or (0.0, 0.0), axis, a, b, why,
