@@ -79,3 +79,6 @@ nodes:
     required: true
     wait_for:
       topics: [skills/state, control/command]
+      # the tick moves: the executor answers while idle (skill_executor.yaml answer_when_idle)
+      # and every leg of the lockstep loop has delivered, not only appeared in the graph
+      advancing: [sim/tick]

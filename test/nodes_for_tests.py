@@ -5,13 +5,15 @@
   `set_threshold` (accepts finite values, rejects NaN/inf), logging what it stored.
 - Listener subscribes to `feedback`, logs what it hears and, after the first message, calls
   `set_threshold` once with (`threshold_name`, `threshold_value`) and logs the response.
+- Ticker publishes grasp_interfaces/msg/SimTick on `sim/tick` at 20 Hz; its tick advances by
+  `step` each time (0: a lockstep simulator holding tick 0 that nobody answers).
 """
 
 from __future__ import annotations
 
 import math
 
-from grasp_interfaces.msg import SkillFeedback
+from grasp_interfaces.msg import SimTick, SkillFeedback
 from grasp_interfaces.srv import SetThreshold
 from rclpy.node import Node
 
@@ -52,6 +54,19 @@ class Talker(Node):
             response.message = f"stored {request.name}={request.value:g}"
         self.get_logger().info(f"set_threshold: {response.message}")
         return response
+
+
+class Ticker(Node):
+    def __init__(self, **kwargs):
+        super().__init__("ticker", **kwargs)
+        self.declare_parameter("step", 1)
+        self.tick = 0
+        self.pub = self.create_publisher(SimTick, "sim/tick", 10)
+        self.timer = self.create_timer(0.05, self.on_timer)
+
+    def on_timer(self) -> None:
+        self.pub.publish(SimTick(tick=self.tick, epoch=0, lockstep=True))
+        self.tick += int(self.get_parameter("step").value)
 
 
 class Listener(Node):

@@ -19,6 +19,8 @@ A graph file (`config/graph.yaml`) has this shape; every key except `nodes` and 
         respawn: false                            # restart it when it exits (process mode)
         respawn_delay: 1.0                        # s
         wait_for: {topics: [/contacts], services: []}   # readiness: visible in the ROS graph
+          # advancing: [sim/tick]   # and a SimTick topic whose tick moves under the probe's
+          #                         # eyes: every leg of the lockstep loop has delivered
 
 Entry convention: `module:Class` names a composable node class (an rclpy `Node` subclass whose
 `__init__(**kwargs)` forwards the keyword arguments to `Node.__init__`); `module:function` names
@@ -59,7 +61,7 @@ _NODE_KEYS = {
     "name", "entry", "namespace", "parameters", "remaps", "required", "respawn",
     "respawn_delay", "wait_for",
 }
-_WAIT_KEYS = {"topics", "services"}
+_WAIT_KEYS = {"topics", "services", "advancing"}
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,9 @@ class NodeSpec:
     respawn_delay: float = 1.0
     wait_topics: tuple[str, ...] = ()
     wait_services: tuple[str, ...] = ()
+    # SimTick topics that must advance (two ticks of one epoch seen by the readiness probe):
+    # a visible topic proves nothing about delivery, a tick that moves proves the whole loop
+    wait_advancing: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         _check_node_name(self.name, "node name")
@@ -96,6 +101,8 @@ class NodeSpec:
             _check_ros_name(topic, f"node {self.name!r}: wait_for topic")
         for service in self.wait_services:
             _check_ros_name(service, f"node {self.name!r}: wait_for service")
+        for topic in self.wait_advancing:
+            _check_ros_name(topic, f"node {self.name!r}: wait_for advancing topic")
         _check_parameters(self.parameters, f"node {self.name!r}: parameters")
 
     @property
@@ -130,7 +137,8 @@ class NodeSpec:
             "required": self.required,
             "respawn": self.respawn,
             "respawn_delay": self.respawn_delay,
-            "wait_for": {"topics": list(self.wait_topics), "services": list(self.wait_services)},
+            "wait_for": {"topics": list(self.wait_topics), "services": list(self.wait_services),
+                         "advancing": list(self.wait_advancing)},
         }
 
 
@@ -251,7 +259,7 @@ def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
         isinstance(k, str) and isinstance(v, str) for k, v in remaps.items()
     ):
         raise ConfigError(f"{where}: remaps must be a mapping of name -> name")
-    topics, services = _parse_wait_for(item.get("wait_for"), where)
+    topics, services, advancing = _parse_wait_for(item.get("wait_for"), where)
     return NodeSpec(
         name=item["name"],
         entry=item["entry"],
@@ -264,6 +272,7 @@ def _node_from_dict(item: Any, index: int, base_dir: Path, check_files: bool,
         respawn_delay=item.get("respawn_delay", 1.0),
         wait_topics=topics,
         wait_services=services,
+        wait_advancing=advancing,
     )
 
 
@@ -292,19 +301,21 @@ def _parse_parameters(
     return inline, tuple(files)
 
 
-def _parse_wait_for(value: Any, where: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def _parse_wait_for(value: Any, where: str) -> tuple[tuple[str, ...], ...]:
+    """(topics, services, advancing) of a node's wait_for."""
     if value is None:
-        return (), ()
+        return (), (), ()
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{where}: wait_for must be a mapping with 'topics' and/or 'services'")
+        raise ConfigError(f"{where}: wait_for must be a mapping with 'topics', 'services' "
+                          "and/or 'advancing'")
     _reject_unknown(value, _WAIT_KEYS, f"{where}: wait_for")
     out = []
-    for key in ("topics", "services"):
+    for key in ("topics", "services", "advancing"):
         names = value.get(key) or []
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
             raise ConfigError(f"{where}: wait_for.{key} must be a list of names")
         out.append(tuple(names))
-    return out[0], out[1]
+    return tuple(out)
 
 
 def _check_parameters(params: Any, where: str) -> None:

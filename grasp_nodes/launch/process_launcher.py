@@ -38,6 +38,7 @@ from grasp_nodes.launch.graph import GraphSpec, NodeSpec, load_graph
 from grasp_nodes.launch.readiness import (
     GraphProbe,
     NodeDiedError,
+    advancing_topics,
     describe_exit,
     wait_until_ready,
 )
@@ -234,9 +235,10 @@ class Running:
         return self
 
     def wait_ready(self, timeout: float = 30.0) -> None:
-        """Block until every node, topic and service is visible (ReadinessTimeoutError if not)."""
+        """Block until every node, topic and service is visible and every `advancing` tick
+        topic moved (ReadinessTimeoutError if not)."""
         if self._probe is None:
-            self._probe = GraphProbe(self.domain_id)
+            self._probe = GraphProbe(self.domain_id, advancing_topics(self.graph.nodes))
         wait_until_ready(self.graph.nodes, self._probe.view, timeout, self._check_alive)
 
     def wait(self, timeout: float | None = None) -> int | None:

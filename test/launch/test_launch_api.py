@@ -185,6 +185,21 @@ def test_readiness_timeout_names_what_is_missing(start_graph):
     assert "/feedback" not in text.replace("/never/there", "")  # present items not listed
 
 
+def test_readiness_waits_for_an_advancing_tick_not_a_visible_topic(start_graph):
+    """`wait_for: advancing` (config/graph.yaml's executor): a tick topic that is visible and
+    delivers, but holds one tick (a lockstep loop that has not gone round), is not ready."""
+    held = GraphSpec(nodes=(NodeSpec("ticker", "nodes_for_tests:Ticker", parameters={"step": 0},
+                                     wait_topics=("sim/tick",), wait_advancing=("sim/tick",)),))
+    running = start_graph(held, stdout=Sink(), stderr=Sink())
+    with pytest.raises(ReadinessTimeoutError) as info:
+        running.wait_ready(timeout=4.0)
+    assert "advancing tick(s) on /sim/tick" in str(info.value)
+    running.stop()
+    moving = GraphSpec(nodes=(NodeSpec("ticker", "nodes_for_tests:Ticker",
+                                       wait_advancing=("sim/tick",)),))
+    start_graph(moving, stdout=Sink(), stderr=Sink()).wait_ready(timeout=20.0)
+
+
 def test_node_dying_at_start_is_reported_without_waiting_for_timeout(start_graph):
     graph = GraphSpec(nodes=(NodeSpec("crasher", "nodes_for_tests:crashing_main"),))
     running = start_graph(graph, stdout=Sink(), stderr=Sink())
@@ -375,6 +390,8 @@ def test_launching_script_exit_or_sigterm_stops_its_nodes(ros_domain, tmp_path, 
         ("domain_id: true\nnodes: [{name: a, entry: m:f}]\n", "domain_id"),
         ("nodes: [{name: a, entry: m:f, wait_for: {topic: [x]}}]\n", "unknown key(s) topic"),
         ("nodes: [{name: a, entry: m:f, wait_for: {topics: x}}]\n", "must be a list"),
+        ("nodes: [{name: a, entry: m:f, wait_for: {advancing: x}}]\n", "must be a list"),
+        ("nodes: [{name: a, entry: m:f, wait_for: {advancing: ['a b']}}]\n", "advancing"),
         ("nodes: [{name: a, entry: m:f, parameters: [missing.yaml]}]\n", "does not exist"),
         ("nodes: [{name: a, entry: m:f, parameters: {k: [1, a]}}]\n", "one scalar type"),
         ("nodes: [{name: a, entry: m:f, respawn_delay: -1}]\n", "respawn_delay"),
