@@ -25,10 +25,10 @@ from functools import partial
 
 import rclpy
 import yaml
-from rclpy.serialization import deserialize_message
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from grasp_nodes.bag.errors import BagError, TopicFilterError
