@@ -5,6 +5,7 @@ two-per-tick topic, and DDS reported none of it lost)."""
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 
 import launch_fixtures
 import pytest
@@ -30,27 +31,46 @@ def _spin_until(executor, done, timeout_s: float) -> bool:
     return True
 
 
-@pytest.mark.integration
-def test_a_burst_that_arrives_while_the_callbacks_wait_is_recorded_whole(ros_domain, tmp_path):
+@contextmanager
+def in_process_recorder(ros_domain: int, bag, topics: tuple[str, ...], source_name: str):
+    """(source node, RecorderNode of `topics` writing `bag`, its EventsExecutor) on a fresh
+    context of the test's domain; everything destroyed and the bag closed on the way out."""
     import rclpy
     from rclpy.experimental import EventsExecutor  # runtime.make_executor's, on our context
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
-    from sensor_msgs.msg import JointState
 
-    from grasp_nodes.nodes.recorder_node import RecorderNode, drain
+    from grasp_nodes.nodes.recorder_node import RecorderNode
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context, domain_id=ros_domain,
                signal_handler_options=SignalHandlerOptions.NO)
-    source = rclpy.create_node("burst_source", context=context)
-    pub = source.create_publisher(JointState, TOPIC, QoSProfile(
-        depth=WRITER_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
-    writer = BagWriter(tmp_path / "bag")
-    recorder = RecorderNode(writer, TopicSelection((TOPIC,)), context=context)
+    source = rclpy.create_node(source_name, context=context)
+    writer = BagWriter(bag)
+    recorder = RecorderNode(writer, TopicSelection(topics), context=context)
     executor = EventsExecutor(context=context)
     executor.add_node(recorder)
     try:
+        yield source, recorder, executor
+    finally:
+        executor.remove_node(recorder)
+        recorder.destroy_node()
+        source.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+        writer.close()
+        context.shutdown()
+
+
+@pytest.mark.integration
+def test_a_burst_that_arrives_while_the_callbacks_wait_is_recorded_whole(ros_domain, tmp_path):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from grasp_nodes.nodes.recorder_node import drain
+
+    with in_process_recorder(ros_domain, tmp_path / "bag", (TOPIC,), "burst_source") as (
+            source, recorder, executor):
+        pub = source.create_publisher(JointState, TOPIC, QoSProfile(
+            depth=WRITER_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         assert _spin_until(executor, lambda: TOPIC in recorder.received
                            and pub.get_subscription_count() == 1, 20.0), "no match"
         time.sleep(0.5)  # the reader's side of the match as well
@@ -65,13 +85,6 @@ def test_a_burst_that_arrives_while_the_callbacks_wait_is_recorded_whole(ros_dom
         drain(executor, recorder)
         stats = recorder.stats()[TOPIC]
         assert stats == {"received": BURST, "written": BURST, "lost": 0}
-    finally:
-        executor.remove_node(recorder)
-        recorder.destroy_node()
-        source.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-        writer.close()
-        context.shutdown()
     stamps = []
     for m in BagReader(tmp_path / "bag").messages():
         stamps.append(int.from_bytes(m.data[8:12], "little"))  # header.stamp.nanosec
@@ -149,29 +162,17 @@ def test_in_step_only_once_every_topic_a_tick_lists_was_delivered(ros_domain, tm
     """GraphRecorder.wait_recording waits for "in step with": a matched reader alone let a
     trial start before the simulator's writers had matched the recorder (stop 27's CI: the bag
     began at tick 1). A tick whose listed sensor topic has delivered nothing is not enough."""
-    import rclpy
     from grasp_interfaces.msg import SimTick
-    from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
 
-    from grasp_nodes.nodes.recorder_node import RecorderNode
-
     tick_topic, sensor = "/step_ns/sim/tick", "/step_ns/hand/joint_states"
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=ros_domain,
-               signal_handler_options=SignalHandlerOptions.NO)
-    source = rclpy.create_node("step_source", context=context)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    ticks = source.create_publisher(SimTick, tick_topic, qos)
-    sensors = source.create_publisher(JointState, sensor, qos)
-    writer = BagWriter(tmp_path / "bag")
-    recorder = RecorderNode(writer, TopicSelection((tick_topic, sensor)), context=context)
-    executor = EventsExecutor(context=context)
-    executor.add_node(recorder)
     tick = SimTick(tick=0, topics=["/hand/joint_states"], message_counts=[1])
-    try:
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    with in_process_recorder(ros_domain, tmp_path / "bag", (tick_topic, sensor),
+                             "step_source") as (source, recorder, executor):
+        ticks = source.create_publisher(SimTick, tick_topic, qos)
+        sensors = source.create_publisher(JointState, sensor, qos)
         assert _spin_until(executor, lambda: ticks.get_subscription_count() == 1
                            and sensors.get_subscription_count() == 1, 20.0), "no match"
         time.sleep(0.5)
@@ -184,10 +185,3 @@ def test_in_step_only_once_every_topic_a_tick_lists_was_delivered(ros_domain, tm
         ticks.publish(tick)
         assert _spin_until(executor, lambda: tick_topic in recorder.in_step, 10.0)
         assert recorder.in_step == {tick_topic: 0}
-    finally:
-        executor.remove_node(recorder)
-        recorder.destroy_node()
-        source.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-        writer.close()
-        context.shutdown()
