@@ -170,8 +170,13 @@ class IhyFingerModel:
 
     def distal_deflection(self, spool_m, theta_prox, load_nm=None) -> np.ndarray:
         """Measured minus free-space distal angle (rad); 0 in free space over the whole range."""
+        return self.distal_reading(spool_m, theta_prox, load_nm)[1]
+
+    def distal_reading(self, spool_m, theta_prox, load_nm=None) -> tuple[np.ndarray, np.ndarray]:
+        """(measured distal angle, distal deflection) from one solve (a per-sample caller
+        wants both)."""
         _, measured, free = self._solve(spool_m, theta_prox, load_nm)
-        return measured - free
+        return measured, measured - free
 
     def contact_force(self, deflection_rad: float, link_index: int, location_m: float,
                       theta_dist_rad: float = 0.0, load_known: bool = False) -> float:

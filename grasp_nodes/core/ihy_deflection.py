@@ -86,9 +86,10 @@ class IhyDeflectionEstimator:
         if reading is None:
             return np.nan
         spool, theta_p, load = reading
-        self._theta_d[finger] = float(model.measured_distal(spool, theta_p, load))
+        measured, deflection = model.distal_reading(spool, theta_p, load)
+        self._theta_d[finger] = float(measured)
         self._load_known[finger] = load is not None
-        return float(model.distal_deflection(spool, theta_p, load))
+        return float(deflection)
 
     def _reading(self, finger: str, model: IhyFingerModel, theta_p: float | None,
                  t: float) -> tuple[float, float, float | None] | None:
