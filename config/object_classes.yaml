@@ -190,6 +190,19 @@ classes:
     across_m:
       value: [0.02, 0.10]
       source: "§2.6: 'limited by the width of the grasper (100mm)' (config/hands.yaml grasper_width_m)"
+    shape_min_m:
+      sphere:
+        value: 0.0884
+        source: >-
+          derived (session 12, after the session-11 seed-11 results: docs/parameters.md):
+          both SDM skills close at the §2.4 zero position, where a round object first touches
+          the four proximal links at their 35 deg rest splay, so only the distal joints turn
+          in the close, by at most (80 N / 4) x 5 mm / 0.2 N m/rad = 0.5 rad
+          (config/hands/sdm.yaml); a sphere's section in the finger planes (+-25 mm, 20 mm
+          tall links) is smaller than its radius, and below 88.4 mm across the distals at
+          that limit end short of it (80 mm: 7.3 mm; grasp_nodes.experiments.sdm_reach):
+          four near-side contacts, no envelope, the sphere drops out in the lift
+          (docs/generality/sdm_round_objects/README.md)
     width_m:
       value: [0.02, 0.10]
       source: "assumed: from 20 mm (the thesis' objects: the 48 mm tube, the 38 mm block) to the grasper width"

@@ -14,6 +14,12 @@ not. The ellipse's axes are not the object's extents (1.155 x for a rectangle, 0
 triangle: `perception.ellipse_factor`), so only an estimate whose whole plausible extent
 interval lies outside the class (beyond `perception.tolerance`) is refused.
 
+`shape_min_m` (optional): a larger minimum width for one shape, where the mechanism bounds that
+shape alone (sdm_grasper: spheres, grasp_nodes.experiments.sdm_reach). It binds the true
+geometry (`contains(shape=...)`, the benchmark's sampler, `describe`); a perceived blob carries
+no shape (a sphere and a squat cylinder give the same ellipse and height), so `admits` cannot
+tell and does not refuse on it.
+
 ROS-free: numpy + yaml.
 """
 
@@ -117,9 +123,19 @@ class ObjectClass:
     mu: Range
     yaw: Range
     perception: PerceptionTolerance = field(repr=False)
+    shape_min: Mapping[str, Range] = field(default_factory=dict)  # kind -> width minimum
 
     def extent(self, name: str) -> Range:
         return getattr(self, name)
+
+    def extent_for(self, name: str, kind: str) -> Range:
+        """`extent(name)` for an object of `kind` (e.g. "sphere", "compound:L"): the width
+        raised to the kind's `shape_min_m` where the class gives one."""
+        r = self.extent(name)
+        low = self.shape_min.get(kind.removeprefix("compound:"))
+        if name != "width" or low is None or low.lo <= r.lo:
+            return r
+        return Range(low.lo, r.hi, f"{low.source}; max: {r.source}")
 
     def describe(self) -> str:
         """One line: summary, section, the ranges in mm / g."""
@@ -127,16 +143,23 @@ class ObjectClass:
             return f"{r.lo * 1e3:g}-{r.hi * 1e3:g} mm"
 
         across = f", across the palm <= {self.across.hi * 1e3:g} mm" if self.across else ""
+        mins = "".join(f"; {k} width >= {r.lo * 1e3:g} mm" for k, r in self.shape_min.items())
         return (f"{self.summary} ({self.section}): width {mm(self.width)}, length "
                 f"{mm(self.length)}, height {mm(self.height)}{across}; mass "
                 f"{self.mass.lo * 1e3:g} g-{self.mass.hi:g} kg; mu {self.mu.lo:g}-{self.mu.hi:g}; "
-                f"shapes {', '.join(self.shapes)}")
+                f"shapes {', '.join(self.shapes)}{mins}")
 
     # ------------------------------------------------------------------ true geometry
     def contains(self, width: float, length: float, height: float, mass: float, mu: float,
-                 across: float | None = None) -> Admission:
-        """Whether an object of these true extents / mass / friction is in the class."""
+                 across: float | None = None, shape: str | None = None) -> Admission:
+        """Whether an object of these true extents / mass / friction (and shape, when given:
+        `shape_min_m`) is in the class."""
         reasons = []
+        if shape is not None and shape.removeprefix("compound:") in self.shape_min:
+            low = self.shape_min[shape.removeprefix("compound:")]
+            if width < low.lo - 1e-9:
+                reasons.append(f"a {shape} {width * 1e3:.1f} mm wide is below "
+                               f"{low.lo * 1e3:g} mm: {low.source}")
         for what, v in (("width", width), ("length", length), ("height", height)):
             r = self.extent(what)
             if not r.contains(v):
@@ -316,9 +339,15 @@ def _payloads(hands: dict) -> dict[tuple[str, str], tuple[float, str]]:
 def _check_feasible(c: ObjectClass) -> None:
     """Every listed shape must be able to exist in the class (its tied extents overlap)."""
     kinds = [s for s in c.shapes if s != "compound"] + list(c.compounds)
+    for kind in c.shape_min:
+        if kind not in kinds:
+            raise ConfigError(f"class {c.name!r}: shape_min_m.{kind}: not a shape of the class "
+                              f"({kinds})")
+        if c.extent_for("width", kind).lo > c.width.hi:
+            raise ConfigError(f"class {c.name!r}: shape_min_m.{kind} above the width range")
     for kind in kinds:
         tied = EQUAL_EXTENTS.get(kind, ())
-        lo = max((c.extent(e).lo for e in tied), default=0.0)
+        lo = max((c.extent_for(e, kind).lo for e in tied), default=0.0)
         hi = min((c.extent(e).hi for e in tied), default=math.inf)
         if tied and lo > hi:
             raise ConfigError(f"class {c.name!r}: shape {kind!r} needs {' = '.join(tied)}, "
@@ -327,6 +356,17 @@ def _check_feasible(c: ObjectClass) -> None:
         raise ConfigError(f"class {c.name!r}: length range below the width range")
     if "compound" in c.shapes and not c.compounds:
         raise ConfigError(f"class {c.name!r}: shape 'compound' needs a 'compounds' list")
+
+
+def _shape_min(d: Any, where: str) -> dict[str, Range]:
+    """{kind: Range(min width, inf)} from `shape_min_m: {kind: {value, source}}`."""
+    out = {}
+    for kind, entry in _mapping(d, where).items():
+        value, src = _scalar(entry, f"{where}.{kind}")
+        if not value > 0:
+            raise ConfigError(f"{where}.{kind}: must be > 0")
+        out[str(kind)] = Range(value, math.inf, src)
+    return out
 
 
 def _class(name: str, d: dict, defaults: dict, payloads: dict,
@@ -366,7 +406,8 @@ def _class(name: str, d: dict, defaults: dict, payloads: dict,
         across=(_range(d["across_m"], f"{where}.across_m", positive=True)
                 if "across_m" in d else None),
         mass=Range(mass_min, payload, f"10 g: defaults.mass_min_kg; payload: {payload_src}"),
-        mu=mu, yaw=yaw, perception=perception)
+        mu=mu, yaw=yaw, perception=perception,
+        shape_min=_shape_min(d.get("shape_min_m", {}), f"{where}.shape_min_m"))
     _check_feasible(c)
     return c
 

@@ -94,21 +94,23 @@ def _uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(lo if hi <= lo else rng.uniform(lo, hi))
 
 
-def _tied_range(cls: ObjectClass, tied: tuple[str, ...]) -> tuple[float, float] | None:
-    lo = max(cls.extent(e).lo for e in tied)
+def _tied_range(cls: ObjectClass, tied: tuple[str, ...],
+                kind: str = "") -> tuple[float, float] | None:
+    lo = max(cls.extent_for(e, kind).lo for e in tied)
     hi = min(cls.extent(e).hi for e in tied)
     return (lo, hi) if lo <= hi else None
 
 
 def draw_extents(cls: ObjectClass, kind: str, rng: np.random.Generator) -> dict[str, float]:
-    """width, length, height in the class, with `kind`'s tied extents equal (length >= width)."""
+    """width, length, height in the class, with `kind`'s tied extents equal (length >= width);
+    the width from the kind's own minimum where the class gives one (shape_min_m)."""
     tied = EQUAL_EXTENTS.get(kind.removeprefix("compound:"), ())
     out: dict[str, float] = {}
     if tied:
-        lo, hi = _tied_range(cls, tied)
+        lo, hi = _tied_range(cls, tied, kind)
         out.update(dict.fromkeys(tied, _uniform(rng, lo, hi)))
     if "width" not in out:
-        w = cls.width
+        w = cls.extent_for("width", kind)
         out["width"] = _uniform(rng, w.lo, min(w.hi, cls.length.hi))
     if "length" not in out:
         out["length"] = _uniform(rng, max(cls.length.lo, out["width"]), cls.length.hi)

@@ -162,6 +162,37 @@ def test_sdm_class_checks_the_extent_across_the_palm_at_the_object_yaw():
     assert not wide and "across the palm" in wide.reason
 
 
+def test_sdm_class_takes_spheres_only_from_the_distal_reach(tmp_path):
+    """The SDM close envelops a sphere only if the distals reach it at the zero position
+    (shape_min_m.sphere, grasp_nodes.experiments.sdm_reach): below, the class refuses the
+    true geometry with the reason and the sampler never draws one; a cylinder of the same
+    size stays inside (its full section is reached); a perceived round blob carries no shape,
+    so perception is not refused on it."""
+    from grasp_nodes.experiments.object_sampler import sample_objects
+
+    sdm = oc.class_for_skill("feed_forward_grasp")
+    bound = sdm.shape_min["sphere"].lo
+    assert 0.085 < bound < 0.092 and "distal" in sdm.shape_min["sphere"].source
+    d = 0.084  # the session-11 seed-11 sphere that dropped out at 84 mm
+    small = sdm.contains(d, d, d, 0.39, 0.31, across=d, shape="sphere")
+    assert not small and "sphere" in small.reason and "distal" in small.reason
+    assert sdm.contains(d, d, 0.15, 0.39, 0.31, across=d, shape="cylinder")
+    assert sdm.contains(0.09, 0.09, 0.09, 0.2, 0.5, across=0.09, shape="sphere")
+    assert sdm.admits(estimate(d, d, d, factor=1.0))
+    assert "sphere width >= 88.4 mm" in sdm.describe()
+    cat = oc.load_object_classes()
+    spheres = [o for seed in (1, 2, 3) for o in sample_objects(
+        sdm, cat.density_kg_m3, 20, seed, tmp_path) if o.kind == "sphere"]
+    assert spheres and min(o.width_m for o in spheres) >= bound
+
+
+def test_a_shape_minimum_must_name_a_shape_of_the_class():
+    bad = doc()
+    bad["classes"]["surface"]["shape_min_m"] = {"sphere": {"value": 0.05, "source": "x"}}
+    with pytest.raises(ConfigError, match=r"shape_min_m\.sphere"):
+        oc.parse_object_classes(bad)
+
+
 # ----------------------------------------------------------------------------- the hook
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,7 @@ def test_every_sample_is_inside_its_class(catalog, drawn):
         cls = catalog.classes[name]
         for o in objs:
             inside = cls.contains(o.width_m, o.length_m, o.height_m, o.mass_kg, o.mu,
-                                  across=o.across_m)
+                                  across=o.across_m, shape=o.kind)
             assert inside, (name, o.description, inside.reasons)
             assert cls.yaw.contains(o.yaw_rad) and o.length_m >= o.width_m
             assert catalog.density_kg_m3.lo * 0.99 <= o.mass_kg / volume(o) \
