@@ -28,6 +28,11 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
   ``hold_offset_m`` and ``encloses`` (the COM inside the contacts' hull; False: an edge
   pinch, sim_bridge.judge). ``skill_extra``: what the skill itself recorded (its stops, the lift's
   slide, contact losses; JSON-safe). The ROS path's records carry [] / None there.
+* How far the hand moved the object before the lift (§5.4.3 "the fingers stopped against the
+  object rather than pushing it way"; ground truth, grasp_nodes.experiments.close_displacement):
+  ``close_displacement_m`` (planar, trial start to the lift's first tick, or to the skill's end
+  when it never lifted: ``close_displacement_at`` "lift" / "skill_end"),
+  ``close_displacement_max_m`` (the largest before then). The ROS path's records carry None.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ from grasp_nodes.core.skills.base import SkillRequest, get_skill_class, json_saf
 from grasp_nodes.core.skills.ihy_common import pregrasp_height, wrap_axis_yaw
 from grasp_nodes.core.skills.runner import run_skill
 from grasp_nodes.core.warn_once import WarningTally, tally_warnings
+from grasp_nodes.experiments.close_displacement import CloseDisplacement
 from grasp_nodes.experiments.phase_force import PhaseForcePort, PhasePlanarForce
 
 START_BACK_M = 0.10  # §2.4: fixed start 100 mm from the zero position in y
@@ -247,22 +253,30 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         judge = judge_mod.TrialJudge(world)
         instance = get_skill_class(skill)(plan.params)
         phases = PhasePlanarForce()
+        closing = CloseDisplacement(world.ground_truth.object_pose)
+
+        def on_tick(*_) -> None:
+            judge.observe()
+            closing.observe(instance)  # after the skill decided: lift_begun sees this tick's state
+
         result = run_skill(instance, PhaseForcePort(port, instance, phases), detector,
-                           SkillRequest(target=plan.target),
-                           on_tick=lambda *_: judge.observe())
+                           SkillRequest(target=plan.target), on_tick=on_tick)
+        closing.finish()  # before the shake moves anything
         shaken = plan.shake and result.success
         if shaken:
             judge_mod.shake(port, judge)
         verdict = judge.judge(result.outcome)
-        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken, phases, warned)
+        return trial_record(plan, result.as_dict(), verdict.as_dict(), shaken, phases, warned,
+                            closing)
 
 
 def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
                  phases: PhasePlanarForce | None = None,
-                 warned: WarningTally | None = None) -> dict:
+                 warned: WarningTally | None = None,
+                 closing: CloseDisplacement | None = None) -> dict:
     """The `grasp trial --json` object from a skill result and the judge's verdict;
-    `phases`: the planar force per skill state, `warned`: the warnings the trial logged
-    (None: not measured on this path)."""
+    `phases`: the planar force per skill state, `warned`: the warnings the trial logged,
+    `closing`: the object's displacement before the lift (None: not measured on this path)."""
     claimed = bool(result["success"])
     success = claimed and bool(verdict["success"])
     return {
@@ -282,6 +296,7 @@ def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
         "skill_extra": json_safe(result.get("extra", {})),
         "warnings": None if warned is None else {"total": warned.total(),
                                                  "repeated": warned.repeated()},
+        **(CloseDisplacement.unmeasured() if closing is None else closing.as_dict()),
     }
 
 
