@@ -35,6 +35,14 @@ def finite(v) -> float | None:
     return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
 
 
+def primary_success(trial: dict) -> bool | None:
+    """Success in the primary grasp (§5.4.3): held, and the judge's `encloses` is not False
+    (no edge pinch, sim_bridge.judge); None when the trial was recorded without `encloses`."""
+    if "encloses" not in trial:
+        return None
+    return bool(trial["success"]) and trial["encloses"] is not False
+
+
 def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[tuple, dict]:
     """Cells by offset key, in the order first seen: offset, seeds n, held k, success (majority,
     tie = success), tie, force (median over seeds of `force_key`), force_spread, forces;
@@ -47,7 +55,7 @@ def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[
     out = {}
     for key, ts in groups.items():
         k, n = sum(bool(t["success"]) for t in ts), len(ts)
-        k_primary = sum(bool(t["success"]) and t.get("encloses") is not False for t in ts)
+        primary = [primary_success(t) for t in ts]
         forces = [f for f in (finite(t.get(force_key)) for t in ts) if f is not None]
         out[key] = {
             "offset": [float(v) for v in ts[0]["offset"]], "n": n, "k": k,
@@ -55,8 +63,8 @@ def cells_of(trials: list[dict], force_key: str = "max_planar_force_n") -> dict[
             "force": float(np.median(forces)) if forces else None,
             "force_spread": max(forces) - min(forces) if len(forces) > 1 else None,
             "forces": forces,
-            "primary_success": (k_primary >= SUCCESS_CELL_FRACTION * n
-                                if all("encloses" in t for t in ts) else None),
+            "primary_success": (None if None in primary
+                                else sum(primary) >= SUCCESS_CELL_FRACTION * n),
         }
     return out
 

@@ -8,11 +8,14 @@ assumed). Skills that share a class and a basin get the same objects, offsets an
 so reactive vs feed-forward and contact-relative vs open-loop are compared pair by pair.
 
 Per skill and condition: success rate with a 95 % Wilson interval, the failures by outcome,
-the worst objects; per comparison: both rates, the discordant pairs and an exact McNemar
-p-value. Files in DIR: trials.jsonl (appended as trials finish; a re-run of the same seed and
-class file resumes, also with more skills or a larger N: object i does not depend on N),
-objects/ (the generated mesh and compound files), results.json, results.csv, generality.png,
-summary.md (written once every trial is done). Trials run on the sweep executors
+the worst objects. Per pair of skills run on the same class and basin (the thesis' pairs of
+COMPARISONS in their order, any other such pair too, without a thesis claim), per condition,
+the paired measures of grasp_nodes.experiments.paired: final success and primary-grasp success
+(exact McNemar on the discordant pairs) and the object's displacement before the lift
+(Wilcoxon signed-rank). Files in DIR: trials.jsonl (appended as trials finish; a re-run of
+the same seed and class file resumes, also with more skills or a larger N: object i does not
+depend on N), objects/ (the generated mesh and compound files), results.json, results.csv,
+generality.png, summary.md (written once every trial is done). Trials run on the sweep executors
 (`sweep.make_executor`: local spawn pool or Dask); every trial's seed comes from (seed, class,
 object index, condition) only, so the same command gives the same numbers.
 """
@@ -36,13 +39,15 @@ import numpy as np
 from grasp_nodes.core.errors import ConfigError, SkillError
 from grasp_nodes.core.object_classes import Basin, ClassCatalog, load_object_classes
 from grasp_nodes.core.stats import wilson_interval
-from grasp_nodes.experiments import basin_rules, sweep
+from grasp_nodes.experiments import basin_rules, paired, sweep
+from grasp_nodes.experiments.cells import primary_success
 from grasp_nodes.experiments.object_sampler import (
     SampledObject,
     object_rng,
     sample_objects,
     stable_key,
 )
+from grasp_nodes.experiments.paired import mcnemar_p  # noqa: F401 (generality.mcnemar_p)
 
 CONDITIONS = ("nominal", "offset")
 N_WORST = 5
@@ -59,7 +64,8 @@ COMPARISONS = (
      "open loop cases'"),
 )
 CSV_COLUMNS = ("key", "skill", "object_index", "condition", "kind", "dx_m", "dy_m", "dyaw_rad",
-               "seed", "success", "outcome", "reason", "object")
+               "seed", "success", "outcome", "reason", "object", "primary_success",
+               "close_displacement_m")
 
 
 class GeneralityError(sweep.SweepError):
@@ -210,14 +216,6 @@ def execute_task(trial_fn: str | None, task: dict) -> dict:
 # ----------------------------------------------------------------------------- statistics
 
 
-def mcnemar_p(only_a: int, only_b: int) -> float:
-    """Exact two-sided McNemar test on the discordant pairs (binomial, p = 1/2)."""
-    from scipy.stats import binomtest  # scipy.stats: ~0.3 s of import, only for the statistics
-
-    n = only_a + only_b
-    return 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
-
-
 def rate(trials: list[dict]) -> dict:
     n = len(trials)
     k = sum(bool(t["success"]) for t in trials)
@@ -296,39 +294,56 @@ def warning_summary(trials: list[dict]) -> dict:
             "repeated_causes": dict(causes.most_common())}
 
 
-def compare(a: str, b: str, why: str, by_skill: dict[str, list[dict]],
+def shares_trials(a: str, b: str, catalog: ClassCatalog) -> bool:
+    """Same class and basin: make_tasks gives both the same objects, offsets and seeds."""
+    sa, sb = catalog.skills[a], catalog.skills[b]
+    return sa.object_class == sb.object_class and sa.basin == sb.basin
+
+
+def comparison_pairs(skills: tuple[str, ...], catalog: ClassCatalog
+                     ) -> list[tuple[str, str, str | None]]:
+    """(a, b, thesis) to compare: the thesis' pairs of COMPARISONS whose skills both ran (a =
+    the one the thesis says is better), then every other pair of run skills sharing class and
+    basin, in run order, without a thesis claim (None)."""
+    run = [s for s in skills if s in catalog.skills]
+    out = [(a, b, why) for a, b, why in COMPARISONS if a in run and b in run]
+    listed = {frozenset((a, b)) for a, b, _ in out}
+    for i, a in enumerate(run):
+        for b in run[i + 1:]:
+            if frozenset((a, b)) not in listed and shares_trials(a, b, catalog):
+                out.append((a, b, None))
+    return out
+
+
+def compare(a: str, b: str, why: str | None, by_skill: dict[str, list[dict]],
             catalog: ClassCatalog) -> dict | None:
-    """Paired comparison of skill a vs b (same objects, offsets, seeds), per condition."""
+    """Paired comparison of skill a vs b (same objects, offsets, seeds), per condition: the
+    success rates and McNemar (the fields bench_generality reads) and every measure of
+    grasp_nodes.experiments.paired with its verdict (why None: no thesis claim)."""
     if a not in by_skill or b not in by_skill:
         return None
-    paired = (catalog.skills[a].object_class == catalog.skills[b].object_class
-              and catalog.skills[a].basin == catalog.skills[b].basin)
-    out = {"a": a, "b": b, "thesis": why, "paired": paired}
+    out = {"a": a, "b": b, "thesis": why, "paired": shares_trials(a, b, catalog)}
     for cond in CONDITIONS:
         ta = {t["object_index"]: t for t in by_skill[a] if t["condition"] == cond}
         tb = {t["object_index"]: t for t in by_skill[b] if t["condition"] == cond}
         common = sorted(set(ta) & set(tb))
-        only_a = sum(ta[i]["success"] and not tb[i]["success"] for i in common)
-        only_b = sum(tb[i]["success"] and not ta[i]["success"] for i in common)
-        ra, rb = rate([ta[i] for i in common]), rate([tb[i] for i in common])
-        out[cond] = {"n": len(common), "rate_a": ra["rate"], "rate_b": rb["rate"],
-                     "wilson95_a": ra["wilson95"], "wilson95_b": rb["wilson95"],
-                     "only_a": int(only_a), "only_b": int(only_b),
-                     "mcnemar_p": mcnemar_p(int(only_a), int(only_b)),
-                     "a_beats_b": bool(ra["rate"] is not None and rb["rate"] is not None
-                                       and ra["rate"] > rb["rate"])}
-        out[cond]["verdict"] = verdict(out[cond])
+        measures = paired.compare_measures([(ta[i], tb[i]) for i in common])
+        for m in measures.values():
+            m["verdict"] = paired.measure_verdict(m, thesis=why is not None)
+        ok = measures["success"]
+        out[cond] = {"n": len(common), "rate_a": ok["rate_a"], "rate_b": ok["rate_b"],
+                     "wilson95_a": ok["wilson95_a"], "wilson95_b": ok["wilson95_b"],
+                     "only_a": ok["only_a"], "only_b": ok["only_b"], "mcnemar_p": ok["p"],
+                     "a_beats_b": bool(ok["a_better"]), "measures": measures,
+                     "verdict": ok["verdict"]}
     return out
 
 
 def verdict(o: dict, alpha: float = 0.05) -> str:
     """The thesis' direction (a beats b) on paired trials: it holds only with the sign and
     McNemar p < alpha; the right sign alone is not a result at this n."""
-    if o["a_beats_b"] and o["mcnemar_p"] < alpha:
-        return f"as the thesis (p < {alpha:g})"
-    if o["a_beats_b"]:
-        return f"the thesis' sign, not significant at {1 - alpha:.0%}"
-    return "NOT as the thesis"
+    return paired.measure_verdict({"n": o.get("n", 1), "p": o["mcnemar_p"],
+                                   "a_better": bool(o["a_beats_b"])}, thesis=True, alpha=alpha)
 
 
 def summarize(spec: GeneralitySpec, catalog: ClassCatalog, trials: list[dict]) -> dict:
@@ -346,7 +361,8 @@ def summarize(spec: GeneralitySpec, catalog: ClassCatalog, trials: list[dict]) -
                                      "rule": basin.rule},
                          **skill_summary(by_skill.get(skill, []))}
     comparisons = [c for c in (compare(a, b, why, by_skill, catalog)
-                               for a, b, why in COMPARISONS) if c is not None]
+                               for a, b, why in comparison_pairs(spec.skills, catalog))
+                   if c is not None]
     return {"skills": skills, "comparisons": comparisons}
 
 
@@ -382,8 +398,14 @@ def trials_csv(trials: list[dict]) -> str:
         w.writerow([t["key"], t["skill"], t["object_index"], t["condition"],
                     t["object_info"]["kind"], dx, dy, dyaw, t.get("seed", ""),
                     int(bool(t["success"])), t.get("outcome", ""), t.get("reason", ""),
-                    t["object_info"]["description"]])
+                    t["object_info"]["description"], _csv_value(primary_success(t)),
+                    _csv_value(t.get(paired.DISPLACEMENT_KEY))])
     return buf.getvalue()
+
+
+def _csv_value(v) -> str | int | float:
+    """Empty for a measure the record lacks; 0/1 for a flag."""
+    return "" if v is None else int(v) if isinstance(v, bool) else v
 
 
 def _pct(r: dict) -> str:
@@ -401,12 +423,13 @@ def summary_lines(results: dict) -> list[str]:
         lines.append(f"{skill} ({s['class']}): nominal {_pct(s['nominal'])}, offset "
                      f"{_pct(s['offset'])}; failures: {fails}")
     for c in results["summary"]["comparisons"]:
-        o = c["offset"]
-        if o["n"]:
-            lines.append(f"{c['a']} vs {c['b']} at offsets: {o['rate_a']:.0%} vs "
-                         f"{o['rate_b']:.0%} (only {c['a']}: {o['only_a']}, only {c['b']}: "
-                         f"{o['only_b']}, McNemar p {o['mcnemar_p']:.2g}): "
-                         f"{verdict(o)}")
+        for cond, where in (("offset", "at offsets"), ("nominal", "at the nominal pose")):
+            o = c[cond]
+            if not o["n"]:
+                continue
+            for m in o["measures"].values():
+                lines.append(f"{c['a']} vs {c['b']} {where}, "
+                             f"{paired.measure_text(m, c['a'], c['b'])}: {m['verdict']}")
     return lines
 
 

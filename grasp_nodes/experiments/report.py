@@ -177,10 +177,7 @@ def paired_direction(better: dict, worse: dict, metric: str,
     same on cells_of's primary_success (no edge pinches; n = 0 when a trial lacks it);
     "force": Wilcoxon signed-rank on the paired cell forces (the median of a cell's seeds'
     `force_key`; lower is better). n counts cells, n_trials the trials in them."""
-    from scipy.stats import wilcoxon  # scipy.stats: ~0.3 s of import, only for the statistics
-
-    # generality pulls the sampler (trimesh)
-    from grasp_nodes.experiments.generality import mcnemar_p
+    from grasp_nodes.experiments.paired import mcnemar_p, signed_rank_p
 
     a = cells_of(better["trials"], force_key)
     b = cells_of(worse["trials"], force_key)
@@ -201,10 +198,7 @@ def paired_direction(better: dict, worse: dict, metric: str,
     pairs = [(a[k]["force"], b[k]["force"]) for k in common]
     pairs = [(fa, fb) for fa, fb in pairs if fa is not None and fb is not None]
     d = np.array([fb - fa for fa, fb in pairs])  # > 0: `better` exerted less
-    if len(d) == 0 or not np.any(d != 0):
-        p = 1.0
-    else:
-        p = float(wilcoxon(d, zero_method="wilcox", alternative="two-sided").pvalue)
+    p = signed_rank_p(d)
     med = float(np.median(d)) if len(d) else None
     return {"metric": metric, "n": len(d), "force_key": force_key,
             "n_trials": sum(a[k]["n"] + b[k]["n"] for k in common),
