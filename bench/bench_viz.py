@@ -3,8 +3,10 @@
 run() -> {"name": {"value", "unit", "baseline", "ratio", "note"}}.
 
 The default graph (config/graph.yaml: sim_bridge lockstep with the i-HY over the allen wrench,
-contact_detector, space_sweeper, skill_executor; idle, so the simulator ticks as fast as the
-graph answers) plus the viz_bridge node, all launched once. /sim/tick is counted by a
+contact_detector, space_sweeper, skill_executor; idle and unpaced - the executor's
+idle_real_time_factor 0, so the simulator ticks as fast as the graph answers, as every idle
+default graph did before session 12's 10 Hz idle pacing) plus the viz_bridge node, all
+launched once. /sim/tick is counted by a
 subscriber in this process over WINDOW_S windows, ROUNDS times in turn: no viewer; a viewer
 (the `websockets` client of test/viz/foxglove_ws.py, its own process at normal priority, like
 a Foxglove app beside the graph) subscribed to every channel (every ROS topic and every
@@ -116,6 +118,11 @@ def run() -> dict:
 
     port = _free_port()
     graph = load_graph(ROOT / "config" / "graph.yaml")
+    # saturated, as measured before: an idle executor paced at 10 Hz would cap the tick rate
+    nodes = tuple(dataclasses.replace(n, parameters={**n.parameters,
+                                                     "idle_real_time_factor": 0.0})
+                  if n.name == "skill_executor" else n for n in graph.nodes)
+    graph = dataclasses.replace(graph, nodes=nodes)
     viz = NodeSpec("viz_bridge", "grasp_nodes.nodes.viz_bridge_node:main",
                    parameters={"port": port})
     graph = dataclasses.replace(graph, nodes=(*graph.nodes, viz))

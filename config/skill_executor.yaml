@@ -5,6 +5,8 @@
   ros__parameters:
     hand: ihy                      # must match sim_bridge's hand
     answer_when_idle: true         # hold commands while idle (false: trial scripts, lockstep)
+    idle_real_time_factor: 0.1     # idle lockstep ticks: at most 0.1 sim s per wall s (10 Hz);
+                                   # 0 = as fast as the graph goes (a skill is never paced)
     contacts_timeout_s: 2.0        # wall s to wait for /contacts of a tick before aborting
     detector_start_timeout_s: 30.0 # the same wait before the first /contacts this node ever
                                    # gets (a fresh detector still being discovered)

@@ -4,9 +4,9 @@ Two modules need a bag of the default graph recorded by launch.recording.GraphRe
 topic, the recorder started once the graph is up): test_ros_path.py asserts what `grasp demo
 --record` did and recorded, test/viz/test_viz_bag.py opens such a bag in third-party readers and
 serves it to a Foxglove viewer. Both used to run the default graph for it; one run serves both.
-The default graph is never idle (its skill executor answers every lockstep tick, so the
-simulator steps as fast as it can: ~0.8 CPU-s per wall second measured, session 11), so each
-launch of it is a cost of its own.
+The default graph is never idle (its skill executor answers lockstep ticks while no skill
+runs: 10 per wall second since session 12, ~0.3 CPU-s per wall second; before that every tick
+at once, ~0.8), so each launch of it is a cost of its own.
 
 Through test/trial_cache.py's store (`stored_once`): the first caller runs the demo under a
 file lock and writes its result (JSON) beside the bag; a caller on another worker that asks

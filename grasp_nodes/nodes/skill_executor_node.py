@@ -28,14 +28,19 @@ actions, and the hand as a control_msgs GripperCommand action.
 Every control tick (one `/sim/tick` plus its sensor messages, rebuilt with TickAssembler, and
 the contact detector's `/contacts` of the same (epoch, tick)) is answered with one
 ControlCommand on `/control/command` — a hold command when idle — so the simulator's lockstep
-never stalls on us. If `/contacts` does not arrive within `contacts_timeout_s` (wall) the tick
-is answered without it: a running skill is aborted ("contact_detector silent") and the arm
-stopped / hand opened, exactly as the in-process runner does on a stale sensor. Until the
-first `/contacts` of this node's life that wait is `detector_start_timeout_s` instead: on a
-freshly launched graph under load, DDS discovery between a new detector and a new executor
-took longer than 2 s once (CI emulation ci11, session 11: the first skill of a fresh trial graph
-aborted "no /contacts for tick 0 within 2.0 s", 0.16 s after the executor came up), and a
-detector that has not yet been heard from is not a dead one.
+goes on. While no skill runs those holds are paced (`idle_real_time_factor`, default 0.1: one
+lockstep tick per 0.1 s of wall time; docs/design.md "Idle pacing"): a tick waits, held, until
+it is due (the 50 Hz watchdog timer releases it), so an idle graph costs a fraction of a core
+instead of stepping its world as fast as the machine goes. A skill started meanwhile starts at
+once on the held tick; a source that moves on without our answer (a bag played into the graph,
+a real-time simulator) is not paced. If `/contacts` does not arrive within
+`contacts_timeout_s` (wall) the tick is answered without it: a running skill is aborted
+("contact_detector silent") and the arm stopped / hand opened, exactly as the in-process runner
+does on a stale sensor. Until the first `/contacts` of this node's life that wait is
+`detector_start_timeout_s` instead: on a freshly launched graph under load, DDS discovery
+between a new detector and a new executor took longer than 2 s once (CI emulation ci11, session
+11: the first skill of a fresh trial graph aborted "no /contacts for tick 0 within 2.0 s", 0.16 s
+after the executor came up), and a detector that has not yet been heard from is not a dead one.
 
 Epochs (docs/design.md "Epochs and ticks"): a tick of a newer epoch means the scene was
 replaced; ticks, contact states and images of older epochs are dropped, the hand follows
@@ -81,7 +86,7 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
 from grasp_nodes import ros_conversions as rc
-from grasp_nodes.core.errors import GraspNodesError, SkillError
+from grasp_nodes.core.errors import ConfigError, GraspNodesError, SkillError
 from grasp_nodes.core.hand_description import hand_info
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd, SensorBatch
 from grasp_nodes.core.param_schema import ParamSchema, ParamSpec
@@ -119,6 +124,20 @@ INTAKE_PERIOD_S = 5.0  # /diagnostics period (wall)
 # perception, /skills/cancel and /skills/scene_change each hold one while they wait, and an
 # action cancel must still find a free one (it is acknowledged at once)
 HOST_WORKERS = 8
+# idle pacing (idle_real_time_factor): the slowest allowed idle rate keeps one idle tick within
+# 0.2 s of wall time at 10 ms ticks, well inside the simulator's lockstep_resend_s (0.5 s: a
+# longer hold would make it re-publish the whole tick) and the contact detector's 2 s
+# staleness report; after a stop (a skill, a machine busy elsewhere) the idle ticks catch up
+# at most this many ticks at once, then the schedule restarts from now
+IDLE_MIN_FACTOR = 0.05
+IDLE_MAX_DEBT_TICKS = 5
+
+
+def _idle_factor_rule(value: float) -> None:
+    if 0.0 < value < IDLE_MIN_FACTOR:
+        raise ConfigError(f"parameter 'idle_real_time_factor' must be 0 (unpaced) or "
+                          f">= {IDLE_MIN_FACTOR:g}, got {value!r}")
+
 
 # The node's parameters (config/skill_executor.yaml documents them; test/test_param_schema.py
 # holds the file to this table). Skill parameters are per skill (core.skills, per request).
@@ -128,6 +147,16 @@ PARAMS = ParamSchema("skill_executor", (
               "answer ticks with hold commands while no skill runs; false keeps a lockstep "
               "simulator at its current tick until a skill starts (trial scripts: the skill "
               "then sees exactly the ticks an in-process run sees)"),
+    ParamSpec("idle_real_time_factor", 0.1,
+              "while no skill runs, answer a lockstep simulator's ticks no faster than this "
+              "many sim s per wall s: 0.1 = 10 idle ticks per wall s at 10 ms ticks (sensors, "
+              "/clock and /tf keep flowing for viewers and watchdogs; nothing acts on an idle "
+              "world); 0 = every idle tick at once, as fast as the graph goes. A skill starts "
+              "at once on the tick held for it and runs lockstep as fast as it can",
+              lo=0.0, hi=100.0, rule=_idle_factor_rule,
+              rule_text=f"0 (unpaced) or >= {IDLE_MIN_FACTOR:g}",
+              source="measured: an unpaced idle default graph ran 0.23-0.30x real time at "
+                     "0.5-1.2 cores on the 2-core machine (bench/idle_graph_cost.py, session 12)"),
     ParamSpec("contacts_timeout_s", 2.0, "wall s to wait for /contacts of a tick",
               lo=0.05, hi=60.0),
     ParamSpec("detector_start_timeout_s", 30.0,
@@ -258,6 +287,8 @@ class SkillExecutorNode(Node):
         self._camera_info: CameraInfo | None = None
         self._last_arm_pose: np.ndarray | None = None  # of the current epoch
         self._held_tick: tuple[SensorBatch, ContactState | None] | None = None
+        self._idle_next: float | None = None  # wall time the next idle tick is due (paced)
+        self._lockstep = True  # the latest SimTick's: idle pacing holds lockstep ticks only
         self._tick_lock = threading.RLock()
         self._last_cmd: ControlCommand | None = None
         self._last_batch_wall = -math.inf  # wall time the newest tick was assembled
@@ -343,6 +374,7 @@ class SkillExecutorNode(Node):
             self._asm.add(kind, msg)
             if kind == "tick":
                 self._intake.on_sim_tick(msg)
+                self._lockstep = bool(msg.lockstep)
             if self._asm.epoch != epoch:
                 self._start_epoch(epoch)
             for tick in self._asm.pop_repeats():
@@ -479,6 +511,7 @@ class SkillExecutorNode(Node):
 
     def _on_watchdog(self) -> None:
         self._answer_ready_ticks(timed_out=True)
+        self._release_idle_tick()
         run = self._run
         limit = float(self.get_parameter("tick_timeout_s").value)
         if run is not None and self._tick_silence(run) > limit:
@@ -532,15 +565,53 @@ class SkillExecutorNode(Node):
                     else None)
         run = self._run
         if run is None or (not run.started and batch.epoch < run.min_epoch):
-            if not self.get_parameter("answer_when_idle").value:
-                self._held_tick = (batch, contacts_msg)
+            if not self.get_parameter("answer_when_idle").value or not self._idle_due(batch):
+                self._held_tick = (batch, contacts_msg)  # a skill starts on it (_launch)
                 return
             cmd = ControlCmd(batch.tick, ArmCmd("hold"), HandCmd("hold"))
         else:
             cmd = self._tick_skill(run, batch, contacts)
-        self._last_cmd = rc.command_msg(cmd, batch.t, batch.epoch, e0)
+        self._send(cmd, batch)
+
+    def _send(self, cmd: ControlCmd, batch: SensorBatch) -> None:
+        """Publish the answer to `batch`'s tick (kept for a re-announced tick's repeat)."""
+        self._last_cmd = rc.command_msg(cmd, batch.t, batch.epoch, self._asm.epoch_start_sec)
         self._cmd_pub.publish(self._last_cmd)
         self._intake.answered += 1
+
+    def _idle_due(self, batch: SensorBatch) -> bool:
+        """May idle tick `batch` be answered now (idle_real_time_factor)? Lockstep ticks are
+        due one per control period / factor of wall time; a real-time simulator paces itself.
+        Consumes the slot when it says yes."""
+        factor = float(self.get_parameter("idle_real_time_factor").value)
+        if factor <= 0.0 or not self._lockstep:
+            return True
+        held = self._held_tick
+        if held is not None and (held[0].epoch, held[0].tick) < (batch.epoch, batch.tick):
+            # a newer tick while one is held: its source went on without our answer (a bag
+            # played into the graph, not a lockstep simulator waiting on us), so pacing would
+            # only drop answers: the held tick is answered now, and this one at once
+            self._held_tick = None
+            self._send(ControlCmd(held[0].tick, ArmCmd("hold"), HandCmd("hold")), held[0])
+            return True
+        interval = self._asm.period_s / factor
+        now = time.monotonic()
+        if self._idle_next is None or now - self._idle_next > IDLE_MAX_DEBT_TICKS * interval:
+            self._idle_next = now  # first idle tick, or far behind: no burst to catch up
+        if now < self._idle_next:
+            return False
+        self._idle_next += interval
+        return True
+
+    def _release_idle_tick(self) -> None:
+        """Answer the tick held by idle pacing once it is due (from the 50 Hz watchdog; a
+        tick held for answer_when_idle false waits for a skill instead)."""
+        if self._held_tick is None or not self.get_parameter("answer_when_idle").value:
+            return
+        with self._tick_lock:
+            held, self._held_tick = self._held_tick, None
+            if held is not None:
+                self._answer_locked(*held)  # answered if due, else held again
 
     def _tick_skill(self, run: _Run, batch: SensorBatch, contacts) -> ControlCmd:
         """One control tick of the running skill: the runner's step (the same abort rules

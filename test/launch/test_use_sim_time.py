@@ -100,7 +100,10 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
         return out
 
     def enough() -> bool:
-        if not (len(got["state"]) >= 3 and len(got["map"]) >= 2 and len(got["diag"]) >= 6):
+        # and the ticks counted below: the idle executor answers 10 lockstep ticks per wall s
+        # (idle_real_time_factor 0.1), so the other counts alone could end the wait first
+        if not (len(got["state"]) >= 3 and len(got["map"]) >= 2 and len(got["diag"]) >= 6
+                and len(got["tick"]) > 20):
             return False
         # under sim time: every publisher heard from has stamped after its first /clock
         return not sim or all(_after_first_clock(v) for v in per_source().values())

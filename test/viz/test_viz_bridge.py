@@ -141,8 +141,9 @@ def test_launch_viz_adds_a_not_required_viz_bridge():
 class SeenEnough:
     """`watch(until=)`: every required topic and the skill's service seen, and every taxel
     plot topic has run for PLOT_BATCHES batches of samples (so that one message per sample is
-    told from any other ratio by the check below). The graph runs free meanwhile (its idle
-    executor answers every lockstep tick: ~0.8 CPU-s per wall s), so no longer than that."""
+    told from any other ratio by the check below). The graph runs idle meanwhile (its
+    executor answers 10 lockstep ticks per wall s, idle_real_time_factor 0.1: ~0.3 CPU-s per
+    wall s), so no longer than that."""
 
     def __init__(self) -> None:
         self.per_batch: int | None = None  # /hand/taxels samples per batch, decoded once
