@@ -319,7 +319,8 @@ def compare(a: str, b: str, why: str | None, by_skill: dict[str, list[dict]],
             catalog: ClassCatalog) -> dict | None:
     """Paired comparison of skill a vs b (same objects, offsets, seeds), per condition: the
     success rates and McNemar (the fields bench_generality reads) and every measure of
-    grasp_nodes.experiments.paired with its verdict (why None: no thesis claim)."""
+    grasp_nodes.experiments.paired with its verdict (why None: no thesis claim; at the
+    nominal pose the thesis claims nothing either, a control)."""
     if a not in by_skill or b not in by_skill:
         return None
     out = {"a": a, "b": b, "thesis": why, "paired": shares_trials(a, b, catalog)}
@@ -328,8 +329,9 @@ def compare(a: str, b: str, why: str | None, by_skill: dict[str, list[dict]],
         tb = {t["object_index"]: t for t in by_skill[b] if t["condition"] == cond}
         common = sorted(set(ta) & set(tb))
         measures = paired.compare_measures([(ta[i], tb[i]) for i in common])
-        for m in measures.values():
-            m["verdict"] = paired.measure_verdict(m, thesis=why is not None)
+        for m in measures.values():  # the thesis' claim is about offsets (COMPARISONS)
+            m["verdict"] = paired.measure_verdict(
+                m, thesis=why is not None and cond == "offset", a=a, b=b)
         ok = measures["success"]
         out[cond] = {"n": len(common), "rate_a": ok["rate_a"], "rate_b": ok["rate_b"],
                      "wilson95_a": ok["wilson95_a"], "wilson95_b": ok["wilson95_b"],

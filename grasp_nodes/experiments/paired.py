@@ -110,15 +110,17 @@ def _ci(k: int, n: int) -> list[float] | None:
     return list(ci) if ci else None
 
 
-def measure_verdict(m: dict, thesis: bool, alpha: float = ALPHA) -> str:
-    """The thesis' direction (a better than b), or for a pair without a thesis claim the
-    observed direction; 'not measured' when no pair had the measure."""
+def measure_verdict(m: dict, thesis: bool, alpha: float = ALPHA, a: str = "a",
+                    b: str = "b") -> str:
+    """The thesis' direction (a better than b), or where the thesis claims nothing (another
+    pair, or the nominal pose: its claim is about offsets) the observed direction; 'not
+    measured' when no pair had the measure."""
     if m["n"] == 0:
         return "not measured (no pair has it: records made before the measure existed)"
     sig = m["p"] < alpha
     if not thesis:
         side = ("no difference" if m["a_better"] is None else
-                "a better" if m["a_better"] else "b better")
+                f"{a} better" if m["a_better"] else f"{b} better")
         return f"no thesis claim; {side}{f' (p < {alpha:g})' if sig else ', not significant'}"
     if m["a_better"] and sig:
         return f"as the thesis (p < {alpha:g})"

@@ -50,6 +50,8 @@ def test_no_discordant_pair_is_p_one_and_no_direction():
     assert (m["only_a"], m["only_b"], m["p"], m["a_better"]) == (0, 0, 1.0, None)
     assert paired.measure_verdict(m, thesis=True) == "NOT as the thesis (no difference)"
     assert paired.measure_verdict(m, thesis=False).startswith("no thesis claim; no difference")
+    assert paired.measure_verdict({**m, "a_better": False, "p": 0.01}, thesis=False,
+                                  b="olc") == "no thesis claim; olc better (p < 0.05)"
 
 
 def test_primary_success_turns_an_edge_pinch_into_a_failure_and_drops_unjudged_pairs():
@@ -123,6 +125,7 @@ def test_generality_compares_every_measure_per_condition_in_the_thesis_order():
     assert off["close_displacement"]["verdict"] == "as the thesis (p < 0.05)"
     nom = c["nominal"]["measures"]
     assert nom["close_displacement"]["a_better"] is None and nom["success"]["p"] == 1.0
+    assert nom["success"]["verdict"].startswith("no thesis claim")  # a control
     # the old fields (bench_generality) are the final-success measure's
     assert c["offset"]["mcnemar_p"] == off["success"]["p"] and c["offset"]["a_beats_b"]
     lines = gen.summary_lines({"summary": {"skills": {}, "comparisons": [c]}})
