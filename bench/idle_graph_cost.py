@@ -3,8 +3,8 @@ rate (issue #12 part 6: the suite is CPU-bound and many graph tests sit idle bet
 
 Launches config/graph.yaml (every node its own process), waits until it is ready and a few
 seconds more (discovery, the first ticks), then counts, over `--seconds` of wall time, each
-node's CPU (user + system, psutil) and the /sim/tick messages a probe node receives (SimTicks,
-re-announcements included). `--set node.param=value` overrides a node's parameter (e.g.
+node's CPU (user + system, psutil) and the ticks the simulator stepped (the newest /sim/tick a
+probe node received, before and after). `--set node.param=value` overrides a node's parameter (e.g.
 `--set skill_executor.idle_real_time_factor=0` for the unbounded lockstep idle).
 
     .venv/bin/python bench/idle_graph_cost.py [--seconds 20] [--set NODE.PARAM=VALUE ...]
@@ -33,7 +33,8 @@ WARM_UP_S = 3.0
 
 
 class _TickProbe:
-    """Counts /sim/tick and keeps the latest sim time (SimTick.t) in a context of its own."""
+    """The latest /sim/tick's number and sim time, in a context of its own (tick numbers, not
+    message counts: a probe that falls behind loses messages, not ticks)."""
 
     def __init__(self, domain_id: int) -> None:
         import rclpy
@@ -44,7 +45,7 @@ class _TickProbe:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("idle_cost_probe", context=self.context)
-        self.count = 0
+        self.tick = 0
         self.sim_t = 0.0
         self.node.create_subscription(
             SimTick, "/sim/tick", self._on_tick,
@@ -53,8 +54,8 @@ class _TickProbe:
         self.executor.add_node(self.node)
 
     def _on_tick(self, msg) -> None:
-        self.count += 1
-        self.sim_t = float(msg.sim_time_s)
+        self.tick = max(self.tick, int(msg.tick))  # one epoch: the graph's first scene
+        self.sim_t = max(self.sim_t, float(msg.sim_time_s))
 
     def spin(self, seconds: float) -> None:
         t0 = time.monotonic()
@@ -110,11 +111,11 @@ def measure(seconds: float, sets: list[str], viz: bool) -> dict:
             probe.spin(WARM_UP_S)
             pids = running.pids()
             cpu0 = {name: _cpu(pid) for name, pid in pids.items()}
-            n0, t0, w0 = probe.count, probe.sim_t, time.monotonic()
+            n0, t0, w0 = probe.tick, probe.sim_t, time.monotonic()
             probe.spin(seconds)
             wall = time.monotonic() - w0
             cpu = {name: round(_cpu(pid) - cpu0[name], 2) for name, pid in pids.items()}
-            ticks, sim_s = probe.count - n0, probe.sim_t - t0
+            ticks, sim_s = probe.tick - n0, probe.sim_t - t0
         finally:
             probe.close()
     return {"window_s": round(wall, 2), "cpu_s": cpu, "cpu_s_total": round(sum(cpu.values()), 2),

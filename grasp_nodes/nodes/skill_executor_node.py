@@ -155,7 +155,7 @@ PARAMS = ParamSchema("skill_executor", (
               "at once on the tick held for it and runs lockstep as fast as it can",
               lo=0.0, hi=100.0, rule=_idle_factor_rule,
               rule_text=f"0 (unpaced) or >= {IDLE_MIN_FACTOR:g}",
-              source="measured: an unpaced idle default graph ran 0.23-0.30x real time at "
+              source="measured: an unpaced idle default graph ran 0.23-0.47x real time at "
                      "0.5-1.2 cores on the 2-core machine (bench/idle_graph_cost.py, session 12)"),
     ParamSpec("contacts_timeout_s", 2.0, "wall s to wait for /contacts of a tick",
               lo=0.05, hi=60.0),
