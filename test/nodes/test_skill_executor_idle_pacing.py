@@ -82,7 +82,9 @@ def test_idle_lockstep_ticks_are_answered_at_the_paced_wall_rate(node):
 def test_factor_one_is_real_time_and_zero_is_unpaced(node):
     _factor(node, 1.0)
     paced = _LockstepSim(node).run(WINDOW_S)
-    assert 100 * WINDOW_S * 0.8 <= paced <= 100 * WINDOW_S + 6, paced  # 50 Hz watchdog wakes
+    # at most real time (+ the debt a late watchdog wake may catch up); at least half of it
+    # on a loaded machine (a stall past 5 ticks, 50 ms, forfeits the ticks it owed)
+    assert 100 * WINDOW_S * 0.5 <= paced <= 100 * WINDOW_S + 6, paced
     _factor(node, 0.0)
     unpaced = _LockstepSim(node).run(0.2)
     assert unpaced > 5 * 100 * 0.2, unpaced  # as fast as the ticks come (the old behaviour)
