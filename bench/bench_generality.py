@@ -45,7 +45,7 @@ def _comparison_entry(c: dict) -> dict:
             "ratio": ratio,
             "note": f"{c['a']} vs {c['b']} (baseline) on the same {o['n']} objects and offsets; "
                     f"only {c['a']}: {o['only_a']}, only {c['b']}: {o['only_b']}, exact "
-                    f"McNemar p {o['mcnemar_p']:.2g}; thesis: {c['thesis']}"}
+                    f"McNemar p {o['mcnemar_p']:.2g}; thesis: {c['thesis'] or 'no claim'}"}
 
 
 def run() -> dict:
