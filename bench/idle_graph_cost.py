@@ -47,6 +47,7 @@ class _TickProbe:
         self.node = rclpy.create_node("idle_cost_probe", context=self.context)
         self.tick = 0
         self.sim_t = 0.0
+        self.heard = False  # a /sim/tick arrived (the subscription has matched)
         self.node.create_subscription(
             SimTick, "/sim/tick", self._on_tick,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
@@ -54,6 +55,7 @@ class _TickProbe:
         self.executor.add_node(self.node)
 
     def _on_tick(self, msg) -> None:
+        self.heard = True
         self.tick = max(self.tick, int(msg.tick))  # one epoch: the graph's first scene
         self.sim_t = max(self.sim_t, float(msg.sim_time_s))
 
@@ -108,6 +110,11 @@ def measure(seconds: float, sets: list[str], viz: bool) -> dict:
         running.wait_ready(READY_TIMEOUT_S)
         probe = _TickProbe(running.domain_id)
         try:
+            deadline = time.monotonic() + READY_TIMEOUT_S
+            while not probe.heard:  # else the window's first reading is 0, not the graph's tick
+                if time.monotonic() > deadline:
+                    raise SystemExit("no /sim/tick reached the probe")
+                probe.spin(0.1)
             probe.spin(WARM_UP_S)
             pids = running.pids()
             cpu0 = {name: _cpu(pid) for name, pid in pids.items()}
