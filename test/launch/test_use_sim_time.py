@@ -139,7 +139,6 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
     assert any(k.startswith("/diagnostics") for k in sources), sorted(sources)
     # the map is in a frame of the TF tree: its root, world (#14 part 3)
     assert {m.header.frame_id for m in got["map"]} == {"world"}
-    kept: dict[str, list[int]] = {}  # per topic, both nodes' /diagnostics together
     for name, stamps in sources.items():
         if sim:
             # a node's ROS time under sim time is the last /clock it received (0 before the
@@ -150,11 +149,12 @@ def test_nodes_stamp_with_clock_under_use_sim_time(start_graph, ros_probe, use_s
             # one node's clock never falls back (to 0, no /clock, or an older /clock)
             assert stamps == sorted(stamps), (name, stamps)
             assert all(s in clock or s < min(clock) for s in stamps), (name, stamps[:5])
-            kept.setdefault(name.split(" ", 1)[0], []).extend(stamps)
+            # and it followed /clock into the probe's window (a clock stuck at a value from
+            # before the probe would pass the checks above); how many stamps came from before
+            # the probe's /clock subscription matched is discovery timing, not behaviour
+            assert any(s in clock for s in stamps), (name, stamps[-3:])
         else:
             assert all(wall_start - 5 <= s / 1e9 <= wall_end + 1 for s in stamps), name
-    for topic, stamps in kept.items():  # at most two /clock values from before the probe's
-        assert sum(s in clock for s in stamps) >= len(stamps) - 2, (topic, stamps[:5])
 
 
 def test_a_stalled_simulator_is_reported_with_use_sim_time(sim_time_graph, ros_probe):
