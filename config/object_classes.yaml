@@ -8,7 +8,7 @@
 # Every number carries a `source`: a thesis section, a config file it is derived from, or
 # "assumed" (with the reason). Some numbers were changed after a trial result was seen: the
 # surface class' length minimum (22 -> 46 mm) and width maximum (100 -> 86 mm), the fingerwalk
-# class and its basin; docs/parameters.md lists each with the result that moved it (and any
+# class and its basin, the SDM sphere minimum and friction-limited payload; docs/parameters.md lists each with the result that moved it (and any
 # later one). A number not listed there was set before its results were looked at.
 #
 # `skills` maps a skill to its class and to the offset basin the generality benchmark
@@ -32,11 +32,16 @@ hands:
     payload_kg:
       power:
         value: 0.5
+        friction_grip_n: 6.2
         source: >-
-          assumed: the thesis gives no SDM payload (the D&H papers were not available
-          offline); about the friction limit 2 mu F / g of the simulated close at mu = 0.3
-          (80 N tendon tension, config/hands.yaml; 40 N gave 4.4 N of squeeze, docs/status.md,
-          so ~8.8 N at 80 N)
+          value assumed: the thesis gives no SDM payload (the D&H papers were not available
+          offline), the cap. friction_grip_n measured (session 12, after the seed-11/13 SDM
+          losses above the friction limit: docs/parameters.md): m_max(mu) = mu F / g,
+          F the summed contact normal force the 80 N close presses with while it lifts a
+          probe object (grasp_nodes.experiments.sdm_grip_force,
+          docs/generality/sdm_payload/grip_force.txt): 6.2-30 N over 80-100 mm cylinders,
+          spheres and blocks, falling with size; the lowest, at the 100 mm grasper width, taken
+          (0.19 kg at mu 0.3, the 0.5 kg cap from mu 0.79). Was 0.5 kg at every mu
 
 defaults:
   mass_min_kg:

@@ -14,6 +14,13 @@ not. The ellipse's axes are not the object's extents (1.155 x for a rectangle, 0
 triangle: `perception.ellipse_factor`), so only an estimate whose whole plausible extent
 interval lies outside the class (beyond `perception.tolerance`) is refused.
 
+A hand's payload for a grasp type may be friction-limited (`friction_grip_n`: the summed
+contact normal force its close was measured to press with, grasp_nodes.experiments.
+sdm_grip_force): an object of friction mu is then in the class only up to
+m_max(mu) = min(payload, mu F_grip / g) (`mass_for`), since friction is all that holds it in
+the hand. The sampler draws mu before the mass and the mass up to that bound; perception
+carries no mass, so `admits` does not refuse on it.
+
 `shape_min_m` (optional): a larger minimum width for one shape, where the mechanism bounds that
 shape alone (sdm_grasper: spheres, grasp_nodes.experiments.sdm_reach). It binds the true
 geometry (`contains(shape=...)`, the benchmark's sampler, `describe`); a perceived blob carries
@@ -56,6 +63,7 @@ BASIN_RULES = ("surface_straddle", "open_hand_enclose", "pinch_bracket", "finger
                "measured")
 COMPUTED_RULES = tuple(r for r in BASIN_RULES if r != "measured")
 DEFAULT_MESH_SIDES = (3, 8)
+G = 9.81  # m/s^2, as the simulator (sim_bridge.world)
 
 
 @dataclass(frozen=True)
@@ -72,6 +80,21 @@ class Range:
     def overlap(self, other: Range) -> tuple[float, float] | None:
         lo, hi = max(self.lo, other.lo), min(self.hi, other.hi)
         return (lo, hi) if lo <= hi else None
+
+
+@dataclass(frozen=True)
+class Payload:
+    """The heaviest object a hand holds in one grasp type; with `friction_grip_n` (N) also at
+    most mu F / g for an object of friction mu (the module docstring)."""
+
+    value: float
+    source: str
+    friction_grip_n: float | None = None
+
+    def max_kg(self, mu: float) -> float:
+        if self.friction_grip_n is None:
+            return self.value
+        return min(self.value, mu * self.friction_grip_n / G)
 
 
 @dataclass(frozen=True)
@@ -124,6 +147,23 @@ class ObjectClass:
     yaw: Range
     perception: PerceptionTolerance = field(repr=False)
     shape_min: Mapping[str, Range] = field(default_factory=dict)  # kind -> width minimum
+    payload: Payload | None = None  # None: `mass` alone (classes built by hand in tests)
+
+    def mass_for(self, mu: float) -> Range:
+        """The mass range of an object of friction `mu`: `mass`, its top lowered to the
+        payload's friction limit mu F_grip / g where the payload has one."""
+        if self.payload is None or self.payload.friction_grip_n is None:
+            return self.mass
+        hi = min(self.mass.hi, self.payload.max_kg(mu))
+        return Range(self.mass.lo, hi, f"{self.mass.source}; friction limit mu x "
+                     f"{self.payload.friction_grip_n:g} N / g")
+
+    def describe_mass(self) -> str:
+        p = self.payload
+        if p is None or p.friction_grip_n is None:
+            return f"{self.mass.lo * 1e3:g} g-{self.mass.hi:g} kg"
+        return (f"{self.mass.lo * 1e3:g} g-min({self.mass.hi:g} kg, mu x "
+                f"{p.friction_grip_n / G:.2f} kg)")
 
     def extent(self, name: str) -> Range:
         return getattr(self, name)
@@ -146,7 +186,7 @@ class ObjectClass:
         mins = "".join(f"; {k} width >= {r.lo * 1e3:g} mm" for k, r in self.shape_min.items())
         return (f"{self.summary} ({self.section}): width {mm(self.width)}, length "
                 f"{mm(self.length)}, height {mm(self.height)}{across}; mass "
-                f"{self.mass.lo * 1e3:g} g-{self.mass.hi:g} kg; mu {self.mu.lo:g}-{self.mu.hi:g}; "
+                f"{self.describe_mass()}; mu {self.mu.lo:g}-{self.mu.hi:g}; "
                 f"shapes {', '.join(self.shapes)}{mins}")
 
     # ------------------------------------------------------------------ true geometry
@@ -167,8 +207,10 @@ class ObjectClass:
         if self.across is not None and across is not None and not self.across.contains(across):
             reasons.append(f"extent across the palm {across * 1e3:.1f} mm outside "
                            f"{self.across.lo * 1e3:g}-{self.across.hi * 1e3:g} mm")
-        if not self.mass.contains(mass):
-            reasons.append(f"mass {mass:.3f} kg outside {self.mass.lo:g}-{self.mass.hi:g} kg")
+        m = self.mass_for(mu)
+        if not m.contains(mass):
+            why = "" if m.hi == self.mass.hi else f" (friction limit at mu {mu:g})"
+            reasons.append(f"mass {mass:.3f} kg outside {m.lo:g}-{m.hi:.3g} kg{why}")
         if not self.mu.contains(mu):
             reasons.append(f"mu {mu:g} outside {self.mu.lo:g}-{self.mu.hi:g}")
         return Admission(not reasons, tuple(reasons))
@@ -261,6 +303,7 @@ class ClassCatalog:
     payload_sources: Mapping[tuple[str, str], str]
     density_kg_m3: Range
     path: str = ""
+    payloads: Mapping[tuple[str, str], Payload] = field(default_factory=dict)
 
     def for_skill(self, skill: str) -> ObjectClass | None:
         entry = self.skills.get(skill)
@@ -323,16 +366,22 @@ def _names(v: Any, allowed: tuple[str, ...], where: str, required: bool = True) 
     return tuple(v)
 
 
-def _payloads(hands: dict) -> dict[tuple[str, str], tuple[float, str]]:
+def _payloads(hands: dict) -> dict[tuple[str, str], Payload]:
     out = {}
     for hand, entry in _mapping(hands, "hands").items():
         grasps = _mapping(_mapping(entry, f"hands.{hand}").get("payload_kg"),
                           f"hands.{hand}.payload_kg")
         for grasp, q in grasps.items():
-            value, src = _scalar(q, f"hands.{hand}.payload_kg.{grasp}")
+            where = f"hands.{hand}.payload_kg.{grasp}"
+            value, src = _scalar(q, where)
             if value <= 0:
-                raise ConfigError(f"hands.{hand}.payload_kg.{grasp}: must be > 0")
-            out[(str(hand), str(grasp))] = (value, src)
+                raise ConfigError(f"{where}: must be > 0")
+            grip = q.get("friction_grip_n")
+            if grip is not None:
+                grip = _number(grip, f"{where}.friction_grip_n")
+                if grip <= 0:
+                    raise ConfigError(f"{where}.friction_grip_n: must be > 0, got {grip}")
+            out[(str(hand), str(grasp))] = Payload(value, src, grip)
     return out
 
 
@@ -388,13 +437,18 @@ def _class(name: str, d: dict, defaults: dict, payloads: dict,
     if sides[0] < 3:
         raise ConfigError(f"{where}.mesh_sides: a polygon has at least 3 sides")
     mass_min, _ = _scalar(defaults.get("mass_min_kg"), "defaults.mass_min_kg")
-    payload, payload_src = payloads[(hand, grasp)]
-    if not 0 < mass_min <= payload:
-        raise ConfigError(f"{where}: mass_min_kg {mass_min} not in (0, payload {payload}]")
+    payload = payloads[(hand, grasp)]
+    if not 0 < mass_min <= payload.value:
+        raise ConfigError(f"{where}: mass_min_kg {mass_min} not in (0, payload "
+                          f"{payload.value}]")
     mu = _range(d.get("mu", defaults.get("mu")), f"{where}.mu")
     yaw = _range(d.get("yaw_rad", defaults.get("yaw_rad")), f"{where}.yaw_rad")
     if mu.lo < 0 or yaw.lo < -math.pi - 1e-9 or yaw.hi > math.pi + 1e-9:
         raise ConfigError(f"{where}: mu must be >= 0 and yaw within [-pi, pi]")
+    if payload.max_kg(mu.lo) < mass_min:
+        raise ConfigError(f"{where}: at its lowest mu {mu.lo:g} the friction limit "
+                          f"{payload.max_kg(mu.lo):.3g} kg of hands.{hand}.payload_kg.{grasp} is "
+                          f"below mass_min_kg {mass_min}")
     c = ObjectClass(
         name=name, summary=d["summary"].strip(), section=d["section"].strip(), hand=hand,
         grasp=grasp, frame=frame, shapes=_names(d.get("shapes"), SHAPES, f"{where}.shapes"),
@@ -405,9 +459,11 @@ def _class(name: str, d: dict, defaults: dict, payloads: dict,
         height=_range(d.get("height_m"), f"{where}.height_m", positive=True),
         across=(_range(d["across_m"], f"{where}.across_m", positive=True)
                 if "across_m" in d else None),
-        mass=Range(mass_min, payload, f"10 g: defaults.mass_min_kg; payload: {payload_src}"),
+        mass=Range(mass_min, payload.value,
+                   f"10 g: defaults.mass_min_kg; payload: {payload.source}"),
         mu=mu, yaw=yaw, perception=perception,
-        shape_min=_shape_min(d.get("shape_min_m", {}), f"{where}.shape_min_m"))
+        shape_min=_shape_min(d.get("shape_min_m", {}), f"{where}.shape_min_m"),
+        payload=payload)
     _check_feasible(c)
     return c
 
@@ -466,7 +522,7 @@ def parse_object_classes(doc: Any, path: str = "") -> ClassCatalog:
                               f"class frame {cls.frame!r}")
         skills[str(skill)] = SkillClass(str(skill), d["class"], d["basin"])
     return ClassCatalog(classes, basins, skills,
-                        {k: v[1] for k, v in payloads.items()}, density, path)
+                        {k: v.source for k, v in payloads.items()}, density, path, payloads)
 
 
 def load_object_classes(path: str | Path | None = None) -> ClassCatalog:

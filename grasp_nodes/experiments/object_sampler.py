@@ -11,9 +11,12 @@ same draw writes the same file.
 Sizes are uniform in the class ranges (length >= width; a shape's tied extents equal, e.g. a
 cylinder's width = length = diameter: object_classes.EQUAL_EXTENTS); mass is log-uniform
 (§5.2: masses span orders of magnitude) between the class range and what the size allows at
-the sampling densities; mu and yaw uniform. Shapes are stratified: every block of as many
-objects as the class has shapes holds each shape once, in a seeded order. Object i depends
-only on (seed, class name, i): the first N objects of a larger N are the same objects.
+the sampling densities, its top at the class' friction limit for the object's mu where the
+hand's payload has one (mu is drawn before the mass; for a class without one the draws are
+those of a mass range independent of mu); mu and yaw uniform. Shapes are stratified: every
+block of as many objects as the class has shapes holds each shape once, in a seeded order.
+Object i depends only on (seed, class name, i): the first N objects of a larger N are the same
+objects.
 
 Object frame: length along x, width along y, origin at the centre of the bounding box (as the
 catalog compounds, docs/design.md "Frames").
@@ -247,10 +250,16 @@ def _across(outline: np.ndarray, yaw: float) -> float:
     return float(x.max() - x.min())
 
 
-def _mass(rng: np.random.Generator, cls: ObjectClass, density: Range,
-          volume: float) -> float | None:
-    lo = max(cls.mass.lo, density.lo * volume)
-    hi = min(cls.mass.hi, density.hi * volume)
+def _mass(rng: np.random.Generator, cls: ObjectClass, density: Range, volume: float,
+          mu: float) -> float | None:
+    """Log-uniform in the class' mass range for this mu (a friction-limited payload lowers
+    its top: ObjectClass.mass_for) and what the volume allows at the sampling densities."""
+    m_range = cls.mass_for(mu)
+    top = m_range.hi
+    if top < cls.mass.hi:  # the friction limit: down to the spec's 0.1 g, so a spec stays in
+        top = math.floor(top * 10 ** MASS_DIGITS) / 10 ** MASS_DIGITS
+    lo = max(m_range.lo, density.lo * volume)
+    hi = min(top, density.hi * volume)
     if lo > hi:
         return None
     m = math.exp(rng.uniform(math.log(lo), math.log(hi))) if hi > lo else lo
@@ -290,7 +299,7 @@ def sample_object(cls: ObjectClass, density: Range, seed: int, index: int,
         across = _across(geo.footprint, yaw)
         if cls.across is not None and not cls.across.contains(across):
             continue
-        mass = _mass(rng, cls, density, geo.volume_m3)
+        mass = _mass(rng, cls, density, geo.volume_m3, mu)  # mu is drawn first
         if mass is None:
             continue
         break

@@ -176,7 +176,7 @@ def test_sdm_class_takes_spheres_only_from_the_distal_reach(tmp_path):
     d = 0.084  # the session-11 seed-11 sphere that dropped out at 84 mm
     small = sdm.contains(d, d, d, 0.39, 0.31, across=d, shape="sphere")
     assert not small and "sphere" in small.reason and "distal" in small.reason
-    assert sdm.contains(d, d, 0.15, 0.39, 0.31, across=d, shape="cylinder")
+    assert sdm.contains(d, d, 0.15, 0.15, 0.31, across=d, shape="cylinder")
     assert sdm.contains(0.09, 0.09, 0.09, 0.2, 0.5, across=0.09, shape="sphere")
     assert sdm.admits(estimate(d, d, d, factor=1.0))
     assert "sphere width >= 88.4 mm" in sdm.describe()
@@ -184,6 +184,58 @@ def test_sdm_class_takes_spheres_only_from_the_distal_reach(tmp_path):
     spheres = [o for seed in (1, 2, 3) for o in sample_objects(
         sdm, cat.density_kg_m3, 20, seed, tmp_path) if o.kind == "sphere"]
     assert spheres and min(o.width_m for o in spheres) >= bound
+
+
+G = 9.81
+
+
+def test_the_sdm_payload_is_friction_limited_by_the_measured_squeeze():
+    """m_max(mu) = min(0.5 kg, mu F_grip / g), F_grip the lowest summed contact normal force
+    measured on the probe objects (docs/generality/sdm_payload/grip_force.txt); the
+    session-12 seed-11/13 losses lie above it, the template objects below; perception has no
+    mass, so an estimate is not refused on it."""
+    catalog = oc.load_object_classes()
+    sdm = catalog.classes["sdm_grasper"]
+    grip = catalog.payloads[("sdm", "power")].friction_grip_n
+    measured = CONFIG.parent / "docs" / "generality" / "sdm_payload" / "grip_force.txt"
+    lowest = [float(line.split()[1]) for line in measured.read_text().splitlines()
+              if line.startswith("lowest:")]
+    assert grip == pytest.approx(min(lowest), abs=0.05)
+    for mu in (0.3, 0.34, 0.5, 0.79, 0.9):
+        assert sdm.mass_for(mu).hi == pytest.approx(min(0.5, mu * grip / G))
+        assert sdm.mass_for(mu).lo == sdm.mass.lo == 0.01
+    assert sdm.mass_for(0.3).hi == pytest.approx(0.19, abs=0.005)
+    assert sdm.mass_for(0.9).hi == sdm.mass.hi == 0.5
+    for d, mass, mu in ((0.091, 0.401, 0.31), (0.096, 0.438, 0.34), (0.093, 0.424, 0.34)):
+        lost = sdm.contains(d, d, d, mass, mu, across=d, shape="sphere")
+        assert not lost and "friction limit at mu" in lost.reason
+        assert sdm.admits(estimate(d, d, d, factor=1.0))  # no mass in an estimate
+    assert sdm.contains(0.09, 0.09, 0.09, 0.9 * 0.5, 0.9, across=0.09, shape="sphere")
+    assert f"mu x {grip / G:.2f} kg" in sdm.describe()
+
+
+def test_the_ihy_payloads_do_not_depend_on_friction():
+    catalog = oc.load_object_classes()
+    for cls in catalog.classes.values():
+        if cls.hand == "ihy":
+            assert catalog.payloads[(cls.hand, cls.grasp)].friction_grip_n is None
+            assert all(cls.mass_for(mu) == cls.mass for mu in (0.0, 0.3, 0.9))
+            assert "mu x" not in cls.describe()
+
+
+@pytest.mark.parametrize("grip, needle", [
+    (-1.0, "friction_grip_n: must be > 0"), (0, "friction_grip_n: must be > 0"),
+    ("8 N", "friction_grip_n: expected a finite number"),
+    (True, "friction_grip_n: expected a finite number"),
+    (float("nan"), "friction_grip_n: expected a finite number"),
+    (0.001, "below mass_min_kg"),  # at mu 0.3: 0.03 g, lighter than the lightest object
+])
+def test_a_bad_friction_grip_is_a_config_error(grip, needle):
+    d = copy.deepcopy(doc())
+    d["hands"]["sdm"]["payload_kg"]["power"]["friction_grip_n"] = grip
+    with pytest.raises(ConfigError) as err:
+        oc.parse_object_classes(d)
+    assert needle in str(err.value) and "hands.sdm.payload_kg.power" in str(err.value)
 
 
 def test_a_shape_minimum_must_name_a_shape_of_the_class():

@@ -108,6 +108,38 @@ def test_sdm_samples_fit_the_grasper_at_their_yaw(drawn):
         assert o.across_m <= 0.10 + 1e-9
 
 
+def test_sdm_masses_stay_below_the_friction_limit_of_their_mu(catalog, tmp_path):
+    """The SDM payload is friction-limited (config/object_classes.yaml hands.sdm): mu is drawn
+    before the mass and the mass up to min(0.5 kg, mu F_grip / g), in the object and in its
+    spec, at the benchmark's seeds 11 and 13."""
+    cls = catalog.classes["sdm_grasper"]
+    grip = catalog.payloads[("sdm", "power")].friction_grip_n
+    objs = [o for seed in (11, 13) for o in sample_objects(
+        cls, catalog.density_kg_m3, 30, seed, tmp_path)]
+    for o in objs:
+        m_max = min(0.5, o.mu * grip / 9.81)
+        assert o.mass_kg <= m_max + 1e-12, o.description
+        assert parse_object_spec(o.spec).mass <= m_max + 1e-12, o.spec
+    assert any(o.mu < 0.79 for o in objs)  # the limit binds below mu 0.79
+
+
+# The i-HY classes' first 30 objects at seed 11, hashed before the SDM payload became
+# friction-limited (session 12): the change must not move a single i-HY draw.
+IHY_SEED11_N30 = {"surface": "1ac9b554bc260f8a", "pinch": "3cd5070237314be5",
+                  "open_hand": "35f5358a79a11452", "fingerwalk": "6e4867b5ff5afb84"}
+
+
+def test_the_ihy_classes_draw_exactly_the_objects_they_drew_before(catalog, tmp_path):
+    import hashlib
+    import json
+
+    for name, digest in IHY_SEED11_N30.items():
+        objs = sample_objects(catalog.classes[name], catalog.density_kg_m3, 30, 11, tmp_path)
+        rows = [[o.kind, o.length_m, o.width_m, o.height_m, o.mass_kg, o.mu, o.yaw_rad,
+                 round(o.across_m, 6), [list(p) for p in o.footprint_m]] for o in objs]
+        assert hashlib.sha256(json.dumps(rows).encode()).hexdigest()[:16] == digest, name
+
+
 def test_masses_span_the_class_log_uniformly(catalog, tmp_path):
     cls = catalog.classes["open_hand"]
     objs = sample_objects(cls, catalog.density_kg_m3, 60, 5, tmp_path)
