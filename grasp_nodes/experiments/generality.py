@@ -63,6 +63,14 @@ COMPARISONS = (
      "§5.4.3: with contact-relative control 'the admissible offset ... was larger than both "
      "open loop cases'"),
 )
+# which paired measures each thesis pair's claim is about: §2.6 compares the SDM skills'
+# success basins (and forces, on the peg; the benchmark's free objects carry none), not how far
+# the hand moves the object; §5.4.3 names all three (admissible offset in the primary grasp,
+# "because the fingers stopped against the object rather than pushing it way")
+CLAIMED_MEASURES = {
+    ("reactive_align_grasp", "feed_forward_grasp"): ("success",),
+    ("contact_relative_close", "open_loop_close"): paired.MEASURES,
+}
 CSV_COLUMNS = ("key", "skill", "object_index", "condition", "kind", "dx_m", "dy_m", "dyaw_rad",
                "seed", "success", "outcome", "reason", "object", "primary_success",
                "close_displacement_m")
@@ -329,9 +337,10 @@ def compare(a: str, b: str, why: str | None, by_skill: dict[str, list[dict]],
         tb = {t["object_index"]: t for t in by_skill[b] if t["condition"] == cond}
         common = sorted(set(ta) & set(tb))
         measures = paired.compare_measures([(ta[i], tb[i]) for i in common])
+        claimed = CLAIMED_MEASURES.get((a, b), ()) if why is not None else ()
         for m in measures.values():  # the thesis' claim is about offsets (COMPARISONS)
             m["verdict"] = paired.measure_verdict(
-                m, thesis=why is not None and cond == "offset", a=a, b=b)
+                m, thesis=cond == "offset" and m["measure"] in claimed, a=a, b=b)
         ok = measures["success"]
         out[cond] = {"n": len(common), "rate_a": ok["rate_a"], "rate_b": ok["rate_b"],
                      "wilson95_a": ok["wilson95_a"], "wilson95_b": ok["wilson95_b"],

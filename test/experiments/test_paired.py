@@ -134,6 +134,20 @@ def test_generality_compares_every_measure_per_condition_in_the_thesis_order():
                                "lift: median 2.0 vs 22.5 mm over 6 pairs")
 
 
+def test_the_sdm_pair_claims_success_only_not_the_close_displacement():
+    """§2.6 compares the SDM skills' success basins; how far the hand moves the object is
+    §5.4.3's measure, so for reactive vs feed-forward it is reported without a thesis claim."""
+    ra, ff = "reactive_align_grasp", "feed_forward_grasp"
+    catalog = load_object_classes()
+    by_skill = {ra: [_trial(ra, i, "offset", success=True, disp=0.0) for i in range(6)],
+                ff: [_trial(ff, i, "offset", success=i < 2, disp=0.0) for i in range(6)]}
+    c = gen.compare(*gen.comparison_pairs((ra, ff), catalog)[0], by_skill, catalog)
+    off = c["offset"]["measures"]
+    assert off["success"]["verdict"].startswith("the thesis' sign")  # 4 vs 0: p 0.125
+    assert off["close_displacement"]["verdict"].startswith("no thesis claim; no difference")
+    assert off["primary_success"]["verdict"].startswith("no thesis claim")
+
+
 def test_pairs_without_a_thesis_claim_are_those_sharing_class_and_basin():
     catalog = load_object_classes()
     skills = tuple(catalog.skills)
