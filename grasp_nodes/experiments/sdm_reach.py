@@ -68,19 +68,19 @@ class ReachProbe:
 
 
 def probe(spec: str, hand: str = HAND) -> ReachProbe:
-    """Place the open hand at the zero position (trial._zero_pose, ground truth, as in
+    """Place the open hand at the zero position (trial.zero_pose, ground truth, as in
     `grasp trial`), keep the proximals at rest (blocked by the first touch) and turn every
     distal joint; distances from pybullet's closest points on the hand's own links."""
     import pybullet as p  # the simulator only where a probe runs
 
-    from grasp_nodes.experiments.trial import _zero_pose, default_mount
+    from grasp_nodes.experiments.trial import zero_pose, default_mount
     from sim_bridge.world import SimConfig
     from sim_bridge.world_pool import trial_world
 
     limit = distal_swing_limit(hand)
     with trial_world(SimConfig.from_yaml(arm="wam")) as w:
         w.load_scene(hand, spec, default_mount(hand), seed=0)
-        zero = _zero_pose(w, hand)
+        zero = zero_pose(w, hand)
         h, kw = w.hand, {"physicsClientId": w.client}
         centre = np.array(p.getBasePositionAndOrientation(w.obj.body_id, **kw)[0])
 

@@ -78,7 +78,7 @@ def _object_box(world) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
-def _zero_pose(world, hand: str, skill: str = "surface_grasp",
+def zero_pose(world, hand: str, skill: str = "surface_grasp",
                params: dict | None = None) -> np.ndarray:
     """The lab's zero position from ground truth (as the experimenter set it up, §2.4/§5.4.1).
 
@@ -217,7 +217,7 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
         probe.load_scene(hand, object_spec, mount, seed=seed)
         if probe.obj is None:
             raise SpecError("a trial needs an object (got 'none')")
-        zero = _zero_pose(probe, hand, skill, resolved)
+        zero = zero_pose(probe, hand, skill, resolved)
     start = _start_pose(zero, hand)
     target = zero + np.array([dx, dy, 0.0, dyaw])
     target[3] = (target[3] + math.pi) % (2 * math.pi) - math.pi  # yaw offsets wrap (ch5-bottle)

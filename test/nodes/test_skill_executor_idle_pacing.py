@@ -48,18 +48,25 @@ class _LockstepSim:
     def __init__(self, node) -> None:
         self.node = node
         self.tick = 0
+        self.held = 0  # ticks not answered within the call that handed them over
+
+    def _announce(self) -> None:
+        pub = self.node._cmd_pub
+        self.node._answer(SensorBatch(tick=self.tick, t=self.tick * PERIOD_S), None)
+        if not (pub.msgs and pub.msgs[-1].tick == self.tick):
+            self.held += 1
 
     def run(self, seconds: float) -> int:
         """Tick for `seconds` of wall time; the number of ticks answered."""
         node, pub = self.node, self.node._cmd_pub
         n0 = len(pub.msgs)
-        node._answer(SensorBatch(tick=self.tick, t=self.tick * PERIOD_S), None)
+        self._announce()
         end = next_watchdog = time.monotonic()
         end += seconds
         while time.monotonic() < end:
             if pub.msgs and pub.msgs[-1].tick == self.tick:  # answered: the next tick comes
                 self.tick += 1
-                node._answer(SensorBatch(tick=self.tick, t=self.tick * PERIOD_S), None)
+                self._announce()
                 continue
             now = time.monotonic()
             if now >= next_watchdog:
@@ -86,8 +93,11 @@ def test_factor_one_is_real_time_and_zero_is_unpaced(node):
     # on a loaded machine (a stall past 5 ticks, 50 ms, forfeits the ticks it owed)
     assert 100 * WINDOW_S * 0.5 <= paced <= 100 * WINDOW_S + 6, paced
     _factor(node, 0.0)
-    unpaced = _LockstepSim(node).run(0.2)
-    assert unpaced > 5 * 100 * 0.2, unpaced  # as fast as the ticks come (the old behaviour)
+    sim = _LockstepSim(node)
+    unpaced = sim.run(0.2)
+    # as fast as the ticks come (the old behaviour): each answered in the call that brought
+    # it, none held for the watchdog (a count of ticks per wall s would measure the machine)
+    assert sim.held == 0 and unpaced == sim.tick + 1 > 10, (sim.held, unpaced)
 
 
 def test_a_skill_starts_at_once_on_the_held_tick(node):
@@ -113,8 +123,9 @@ def test_a_source_that_does_not_wait_is_not_paced(node):
 def test_real_time_ticks_are_not_paced(node):
     node._on_input("tick", SimTick(tick=0, period_s=PERIOD_S, lockstep=False))
     assert not node._lockstep
-    answered = _LockstepSim(node).run(0.2)
-    assert answered > 5 * 100 * 0.2, answered
+    sim = _LockstepSim(node)
+    answered = sim.run(0.2)
+    assert sim.held == 0 and answered == sim.tick + 1 > 10, (sim.held, answered)
 
 
 @pytest.mark.parametrize("value, ok", [(0.0, True), (0.05, True), (100.0, True),
