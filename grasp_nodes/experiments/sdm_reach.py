@@ -73,7 +73,7 @@ def probe(spec: str, hand: str = HAND) -> ReachProbe:
     distal joint; distances from pybullet's closest points on the hand's own links."""
     import pybullet as p  # the simulator only where a probe runs
 
-    from grasp_nodes.experiments.trial import zero_pose, default_mount
+    from grasp_nodes.experiments.trial import default_mount, zero_pose
     from sim_bridge.world import SimConfig
     from sim_bridge.world_pool import trial_world
 
