@@ -66,41 +66,25 @@ def measure(spec: str, skill: str = "feed_forward_grasp", seed: int = 0) -> Grip
     """Run one nominal trial of `skill` on `spec` and sum the contact normals while held."""
     import pybullet as p  # the simulator only where a measurement runs
 
-    from grasp_nodes.core.contact_fusion import HandContactDetector
-    from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
-    from grasp_nodes.core.skills.runner import run_skill
-    from grasp_nodes.experiments.trial import plan_trial
-    from sim_bridge import judge as judge_mod
-    from sim_bridge.sim_port import SimHandPort
-    from sim_bridge.world import GroundTruth, SimConfig
-    from sim_bridge.world_pool import trial_world
+    from grasp_nodes.experiments.trial import run_trial
 
-    plan = plan_trial(skill, spec, HAND, (0.0, 0.0, 0.0), seed)
     sums: list[float] = []
     last_contacts = [0]
-    with trial_world(SimConfig.from_yaml(arm=plan.arm)) as world:
-        world.load_scene(plan.hand, spec, plan.mount, seed=seed, arm_start=plan.start)
-        port = SimHandPort(world)
-        judge, truth = judge_mod.TrialJudge(world), GroundTruth(world)
-        skill_obj = get_skill_class(skill)(plan.params)
-        z0 = float(np.asarray(truth.object_pose())[2])
-        kw = {"physicsClientId": world.client}
+    z0: list[float] = []
 
-        def on_tick(*_a) -> None:
-            judge.observe()
-            if skill_obj.state != "close_and_lift":
-                return
-            if float(np.asarray(truth.object_pose())[2]) - z0 < HELD_RISE_M:
-                return
-            cps = p.getContactPoints(world.body, world.obj.body_id, **kw)
-            if cps:  # contact normal force is field 9 of a pybullet contact point
-                sums.append(float(sum(c[9] for c in cps)))
-                last_contacts[0] = len(cps)
+    def watch(world, skill_obj) -> None:
+        z = float(np.asarray(world.ground_truth.object_pose())[2])
+        if not z0:
+            z0.append(z)
+        if skill_obj.state != "close_and_lift" or z - z0[0] < HELD_RISE_M:
+            return
+        cps = p.getContactPoints(world.body, world.obj.body_id, physicsClientId=world.client)
+        if cps:  # contact normal force is field 9 of a pybullet contact point
+            sums.append(float(sum(c[9] for c in cps)))
+            last_contacts[0] = len(cps)
 
-        result = run_skill(skill_obj, port, HandContactDetector(port.hand),
-                           SkillRequest(target=plan.target), on_tick=on_tick)
-        verdict = judge.judge(result.outcome).as_dict()
-    return GripForce(spec, skill, str(verdict["outcome"]), len(sums),
+    record = run_trial(skill, spec, HAND, seed=seed, watch=watch)
+    return GripForce(spec, skill, str(record["outcome"]), len(sums),
                      statistics.median(sums) if sums else 0.0, last_contacts[0])
 
 

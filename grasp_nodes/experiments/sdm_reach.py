@@ -147,51 +147,37 @@ def trace_close(skill: str, spec: str, every: int = 20, seed: int = 0) -> dict:
     """One nominal trial, printing every `every` ticks of close_and_lift: the proximal /
     distal joint angles (deg from rest), each distal link's distance to the object (mm, <= 0
     touching) and every contact point relative to the object's centre (y + = past the centre,
-    away from the palm; z + = up) with its normal force (N). Returns the judge's verdict."""
+    away from the palm; z + = up) with its normal force (N). Returns the trial's judged outcome
+    (`grasp trial`'s in-process path: run_trial, shake included)."""
     import pybullet as p  # the simulator only where a trace runs
 
-    from grasp_nodes.core.contact_fusion import HandContactDetector
-    from grasp_nodes.core.skills.base import SkillRequest, get_skill_class
-    from grasp_nodes.core.skills.runner import run_skill
-    from grasp_nodes.experiments.trial import plan_trial
-    from sim_bridge import judge as judge_mod
-    from sim_bridge.sim_port import SimHandPort
-    from sim_bridge.world import GroundTruth, SimConfig
-    from sim_bridge.world_pool import trial_world
+    from grasp_nodes.experiments.trial import run_trial
 
-    plan = plan_trial(skill, spec, HAND, (0.0, 0.0, 0.0), seed)
-    with trial_world(SimConfig.from_yaml(arm=plan.arm)) as world:
-        world.load_scene(plan.hand, spec, plan.mount, seed=seed, arm_start=plan.start)
-        port = SimHandPort(world)
-        judge, truth = judge_mod.TrialJudge(world), GroundTruth(world)
-        skill_obj = get_skill_class(skill)(plan.params)
-        h, kw = world.hand, {"physicsClientId": world.client}
+    ticks = [0]
+
+    def watch(world, skill_obj) -> None:
+        ticks[0] += 1
+        if ticks[0] % every or skill_obj.state != "close_and_lift":
+            return
+        h, kw, truth = world.hand, {"physicsClientId": world.client}, world.ground_truth
         joints = [f"{f}_{seg}_joint" for seg in ("proximal", "distal") for f in h.fingers]
         names = {v: n for n, v in h.link_index.items()}
-        ticks = [0]
+        centre, palm = np.array(truth.object_pose()[:3]), truth.arm_pose()
+        q = np.degrees(h.joint_states(joints)[0])
+        gaps = [min((c[8] for c in p.getClosestPoints(
+            world.body, world.obj.body_id, 0.2, linkIndexA=h.link_index[f"{f}_distal"],
+            **kw)), default=math.inf) * 1e3 for f in h.fingers]
+        pts = sorted(f"{names.get(c[3], c[3])}:y{(c[6][1] - centre[1]) * 1e3:+.0f}"
+                     f"z{(c[6][2] - centre[2]) * 1e3:+.0f}N{c[9]:.1f}"
+                     for c in p.getContactPoints(world.body, world.obj.body_id, **kw))
+        n = len(h.fingers)
+        print(f"{ticks[0]:4d} object z {centre[2] * 1e3:.1f} mm, palm->centre "
+              f"{(centre[1] - palm[1]) * 1e3:.1f} mm; proximal {np.round(q[:n], 1)} distal "
+              f"{np.round(q[n:], 1)} deg; distal gaps {np.round(gaps, 1)} mm; "
+              f"tension {h.tension:.0f} N\n      {' '.join(pts)}")
 
-        def on_tick(*_a) -> None:
-            judge.observe()
-            ticks[0] += 1
-            if ticks[0] % every or skill_obj.state != "close_and_lift":
-                return
-            centre, palm = np.array(truth.object_pose()[:3]), truth.arm_pose()
-            q = np.degrees(h.joint_states(joints)[0])
-            gaps = [min((c[8] for c in p.getClosestPoints(
-                world.body, world.obj.body_id, 0.2, linkIndexA=h.link_index[f"{f}_distal"],
-                **kw)), default=math.inf) * 1e3 for f in h.fingers]
-            pts = sorted(f"{names.get(c[3], c[3])}:y{(c[6][1] - centre[1]) * 1e3:+.0f}"
-                         f"z{(c[6][2] - centre[2]) * 1e3:+.0f}N{c[9]:.1f}"
-                         for c in p.getContactPoints(world.body, world.obj.body_id, **kw))
-            n = len(h.fingers)
-            print(f"{ticks[0]:4d} object z {centre[2] * 1e3:.1f} mm, palm->centre "
-                  f"{(centre[1] - palm[1]) * 1e3:.1f} mm; proximal {np.round(q[:n], 1)} distal "
-                  f"{np.round(q[n:], 1)} deg; distal gaps {np.round(gaps, 1)} mm; "
-                  f"tension {h.tension:.0f} N\n      {' '.join(pts)}")
-
-        result = run_skill(skill_obj, port, HandContactDetector(port.hand),
-                           SkillRequest(target=plan.target), on_tick=on_tick)
-        verdict = judge.judge(result.outcome).as_dict()
+    record = run_trial(skill, spec, HAND, seed=seed, watch=watch)
+    verdict = {k: record[k] for k in ("outcome", "success", "reason") if k in record}
     print("verdict", verdict)
     return verdict
 

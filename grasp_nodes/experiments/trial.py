@@ -38,6 +38,7 @@ Protocols (offsets shift the BELIEVED target relative to the true object: percep
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -235,8 +236,11 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
 
 def run_trial(skill: str, object_spec: str, hand: str | None = None,
               offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
-              shake: bool | None = None, mount: str | None = None) -> dict:
-    """Run one trial in-process and return a JSON-serialisable dict (protocol: module doc)."""
+              shake: bool | None = None, mount: str | None = None,
+              watch: Callable[[Any, Any], None] | None = None) -> dict:
+    """Run one trial in-process and return a JSON-serialisable dict (protocol: module doc).
+    `watch(world, skill)`, if given, is called every tick after the skill's step (a
+    diagnostic's look at the ground truth: experiments.sdm_reach, sdm_grip_force)."""
     from sim_bridge import judge as judge_mod  # the simulator only where a trial runs
     from sim_bridge.sim_port import SimHandPort  # the simulator only where a trial runs
     from sim_bridge.world import SimConfig  # the simulator only where a trial runs
@@ -258,6 +262,8 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         def on_tick(*_) -> None:
             judge.observe()
             closing.observe(instance)  # after the skill decided: lift_begun sees this tick's state
+            if watch is not None:
+                watch(world, instance)
 
         result = run_skill(instance, PhaseForcePort(port, instance, phases), detector,
                            SkillRequest(target=plan.target), on_tick=on_tick)
