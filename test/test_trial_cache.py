@@ -64,11 +64,21 @@ def test_a_failing_trial_is_not_stored(monkeypatch, tmp_path):
 
 
 def test_the_key_binds_run_trials_own_arguments():
-    """trial_key binds plan_trial's signature: run_trial must take exactly its arguments."""
+    """trial_key binds plan_trial's signature: run_trial takes exactly its arguments plus
+    `watch`, a diagnostic hook with side effects that a stored record cannot replay (next
+    test)."""
     import inspect
 
     from grasp_nodes.experiments.trial import plan_trial, run_trial
 
     run, plan = inspect.signature(run_trial), inspect.signature(plan_trial)
-    assert [(p.name, p.default) for p in run.parameters.values()] == \
-        [(p.name, p.default) for p in plan.parameters.values()]
+    run_params = [(p.name, p.default) for p in run.parameters.values()]
+    assert run_params[:-1] == [(p.name, p.default) for p in plan.parameters.values()]
+    assert run_params[-1] == ("watch", None)
+
+
+def test_a_watched_request_is_refused_by_the_store(counted, monkeypatch, tmp_path):
+    monkeypatch.setenv(trial_cache.STORE_ENV, str(tmp_path))
+    with pytest.raises(TypeError, match="watch"):
+        trial_cache.cached_trial("surface_grasp", "allen_wrench", watch=lambda w, s: None)
+    assert not counted and not list(tmp_path.glob("*.json"))
