@@ -350,14 +350,28 @@ def skill_default_hand(skill: str) -> str:
 # ----------------------------------------------------------------------------- report
 
 
+def _mirrored(r, mirror: bool):
+    if r is None or not mirror:
+        return r
+    reach = max(abs(r[0]), abs(r[1]))
+    return [-reach, reach]
+
+
 def _measured(summary: dict, c: Condition) -> dict:
-    xr = summary["x_range_m"]
-    if xr is not None and c.mirror_x:
-        reach = max(abs(xr[0]), abs(xr[1]))
-        xr = [-reach, reach]
-    return {"x": xr, "y": summary["y_range_m"], "yaw_inside": summary["yaw_inside_rad"],
+    """The extents compared with the thesis' are the region's around the zero position ("the
+    grasp space ... ±120mm in x", §2.6): a failed cell inside it does not cut them short. The
+    runs along the lines through zero are kept beside them ("x_line", "y_line")."""
+    return {"x": _mirrored(summary["x_region_m"], c.mirror_x), "y": summary["y_region_m"],
+            "x_line": _mirrored(summary["x_range_m"], c.mirror_x),
+            "y_line": summary["y_range_m"], "yaw_inside": summary["yaw_inside_rad"],
             "area": summary["basin_area_m2"], "success": summary["success_fraction"],
             "force": summary["max_force_n"]}
+
+
+def _fmt_extent(m: dict, axis: str) -> str:
+    """The region's extent, and the line through zero's run where a failed cell cuts it."""
+    region, line = _fmt_range(m[axis]), _fmt_range(m[f"{axis}_line"])
+    return region if region == line else f"{region} (line through 0: {line})"
 
 
 def _fmt_range(r, unit="mm") -> str:
@@ -381,11 +395,11 @@ def _grid_edge(spec: SweepSpec, axis: str, r, mirrored: bool) -> bool:
 def _range_sentence(label: str, axis: str, meas, thesis, spec: SweepSpec,
                     why: dict, summary: dict, mirrored: bool) -> str:
     step = getattr(spec.grid, axis).step * 1e3
-    raw = summary[f"{axis}_range_m"]
+    raw = summary[f"{axis}_region_m"]
     other = "y" if axis == "x" else "x"
     at = summary[f"{axis}_range_at"][f"{other}_m"]
     if abs(at) > 1e-9:  # the grid has no 0 on the other axis: say where the line was taken
-        label = f"{label} (at {other} = {at * 1e3:+.0f} mm, the grid value nearest 0)"
+        label = f"{label} (around {other} = {at * 1e3:+.0f} mm, the grid value nearest 0)"
     if meas is None:
         return (f"{label}: no success at the nominal offset, so no {axis} range at all "
                 f"(thesis {_fmt_range(thesis)}).")
@@ -397,6 +411,10 @@ def _range_sentence(label: str, axis: str, meas, thesis, spec: SweepSpec,
     s = (f"{label}: {axis} range {_fmt_range(meas)} vs thesis {_fmt_range(thesis)} "
          f"({diff}, step {step:.0f} mm; "
          f"{'both edges within' if tol else 'an edge outside'} ±{EDGE_MARGIN_MM:.0f} mm)")
+    line = _mirrored(summary[f"{axis}_range_m"], mirrored)
+    if line != meas:  # a failed cell on the line through zero, inside the region
+        s += (f"; the extent is the region's: the line {other} = {at * 1e3:+.0f} mm alone runs "
+              f"{_fmt_range(line)}, cut by failed cells inside the region")
     if _grid_edge(spec, axis, raw, mirrored):
         s += "; the basin reaches the edge of the swept grid, so it is at least this large"
     s += "."
@@ -474,7 +492,7 @@ def build_report(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]], 
         s = res["summary"]
         m = _measured(s, c)
         th = c.thesis
-        sim = {a: _fmt_range(m[a]) if getattr(spec.grid, a).size > 1 else "—"
+        sim = {a: _fmt_extent(m, a) if getattr(spec.grid, a).size > 1 else "—"
                for a in ("x", "y")}
         lines.append(
             f"| {c.label} | {c.skill} / {c.hand} | {s['n_trials']} "

@@ -295,7 +295,8 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
     f_head = f"force N, median over {'cells' if every else 'held cells'}"
     lines += ["", "**Ours** (95 % Wilson intervals over cells: a cell is one offset with all its "
               "seeds, held when the majority of its seeds held, a tie counting as held; its "
-              "force is the median of its seeds'; trial counts beside):", "",
+              "force is the median of its seeds'; trial counts beside; x and y range: the extent of the "
+              "region of held cells around the zero position):", "",
               "| condition | success | in the thesis' region (thesis: all held) "
               f"| outside it (thesis: none held) | x range | y range | {f_head} |"
               + (" whole-trial maximum N, same cells |" if whole else ""),
@@ -307,8 +308,8 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
         cmap = cells_of(res["trials"], measure)
         cells = list(cmap.values())
         reg = region_split(c, cells)
-        xr = pr._fmt_range(m["x"]) if spec.grid.x.size > 1 else "—"
-        yr = pr._fmt_range(m["y"]) if spec.grid.y.size > 1 else "—"
+        xr = pr._fmt_extent(m, "x") if spec.grid.x.size > 1 else "—"
+        yr = pr._fmt_extent(m, "y") if spec.grid.y.size > 1 else "—"
         used_keys = [k for k, x in cmap.items() if every or x["success"]]
         used = [cmap[k] for k in used_keys]
         f_med = _median_force(used)

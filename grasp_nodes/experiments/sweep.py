@@ -553,6 +553,27 @@ def contiguous_range(values: tuple[float, ...], inside: np.ndarray) -> list[floa
     return [float(values[lo]), float(values[hi])]
 
 
+def basin_cells(grid: Grid, trials: list[dict]) -> np.ndarray:
+    """[yaw, y, x] True where a cell is in the basin (SUCCESS_CELL_FRACTION of its seeds)."""
+    return np.nan_to_num(cell_success(grid, trials), nan=0.0) >= SUCCESS_CELL_FRACTION
+
+
+def region_ranges(x_values: tuple[float, ...], y_values: tuple[float, ...],
+                  inside: np.ndarray) -> tuple[list[float] | None, list[float] | None]:
+    """x and y [lo, hi] of the region of held cells (4-connected, inside[y, x]) that contains
+    the cell nearest the origin (None, None if that cell failed). Unlike contiguous_range on
+    the lines through 0, a failed cell inside the region does not cut its extent short."""
+    from scipy import ndimage  # lazy: ~0.6 s of import, paid once per summary, not per trial
+
+    k_y, k_x = _nearest(y_values), _nearest(x_values)
+    labels, _ = ndimage.label(inside)  # the default structure is 4-connectivity
+    if not inside[k_y, k_x]:
+        return None, None
+    ys, xs = np.nonzero(labels == labels[k_y, k_x])
+    return ([float(x_values[xs.min()]), float(x_values[xs.max()])],
+            [float(y_values[ys.min()]), float(y_values[ys.max()])])
+
+
 def _stats(xs: list[float]) -> dict | None:
     if not xs:
         return None
@@ -562,9 +583,9 @@ def _stats(xs: list[float]) -> dict | None:
 
 
 def summarize(grid: Grid, trials: list[dict]) -> dict:
-    """Success fraction, basin area, contiguous ranges through the origin, force statistics."""
-    frac = cell_success(grid, trials)
-    inside = np.nan_to_num(frac, nan=0.0) >= SUCCESS_CELL_FRACTION
+    """Success fraction, basin area, contiguous ranges through the origin, the extents of the
+    region around it, force statistics."""
+    inside = basin_cells(grid, trials)
     k_yaw, k_y, k_x = _nearest(grid.yaw.values), _nearest(grid.y.values), _nearest(grid.x.values)
     cell = grid.cell_area_m2
     areas = [float(inside[k].sum() * cell) if cell else None for k in range(grid.yaw.size)]
@@ -587,6 +608,8 @@ def summarize(grid: Grid, trials: list[dict]) -> dict:
         "x_range_at": {"y_m": grid.y.values[k_y], "yaw_rad": grid.yaw.values[k_yaw]},
         "y_range_m": contiguous_range(grid.y.values, inside[k_yaw, :, k_x]),
         "y_range_at": {"x_m": grid.x.values[k_x], "yaw_rad": grid.yaw.values[k_yaw]},
+        **dict(zip(("x_region_m", "y_region_m"),
+                   region_ranges(grid.x.values, grid.y.values, inside[k_yaw]))),
         "yaw_range_rad": contiguous_range(grid.yaw.values, inside[:, k_y, k_x]),
         "yaw_inside_rad": [float(grid.yaw.values[k]) for k in range(grid.yaw.size)
                            if inside[k, k_y, k_x]],
@@ -719,9 +742,17 @@ def load_results(path: str | os.PathLike) -> dict:
     if path.is_dir():
         path = path / RESULTS_FILE
     try:
-        return json.loads(path.read_text())
+        res = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise ConfigError(f"cannot read sweep results {path}: {exc}") from exc
+    summary = res.get("summary") if isinstance(res, dict) else None
+    if isinstance(summary, dict) and "x_region_m" not in summary:
+        # results written before the region extents existed: derived from their own trials
+        grid = SweepSpec.from_dict(res["sweep"]).grid
+        inside = basin_cells(grid, res["trials"])
+        summary["x_region_m"], summary["y_region_m"] = region_ranges(
+            grid.x.values, grid.y.values, inside[_nearest(grid.yaw.values)])
+    return res
 
 
 __all__ = ["SweepError", "SweepOutcome", "SweepSpec", "comparable_trials",

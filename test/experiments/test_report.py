@@ -135,6 +135,36 @@ def test_report_from_fake_results_on_the_thesis_protocols(tmp_path):
 
 
 @pytest.mark.unit
+def test_extents_are_the_regions_when_a_cell_on_the_line_through_zero_fails(tmp_path):
+    """A failed cell at (+40, 0) mm inside the reactive region (ch2-cylinder's two
+    ambiguous-contact cells): the extent compared with §2.6's is the region's, and the cut
+    line through zero is shown beside it, not compared instead of it."""
+    def holed(spec: SweepSpec, preset: str, label: str) -> dict:
+        res = fake_results(spec, preset, label)
+        if label == "reactive":
+            for t in res["trials"]:
+                if math.isclose(t["offset"][0], 0.04) and abs(t["offset"][1]) < 1e-9:
+                    t["success"] = False
+            res["summary"] = summarize(spec.grid, res["trials"])
+        return res
+
+    p = presets.get_preset("ch2-cylinder")
+    pdir = tmp_path / "ch2-cylinder"
+    for c in p.conditions:
+        spec = presets.condition_spec(c, False)
+        (pdir / presets._slug(c.label)).mkdir(parents=True)
+        (pdir / presets._slug(c.label) / "results.json").write_text(
+            json.dumps(holed(spec, "ch2-cylinder", c.label)))
+    (pdir / "preset.json").write_text(json.dumps({"preset": "ch2-cylinder", "quick": False}))
+    (pdir / "comparison.png").write_bytes(b"png")
+    cyl = _section(report.write_report(tmp_path).read_text(), "ch2-cylinder")
+    # the fake reactive region is 1.5 x the ff one: x <= 120 mm, y -45...+75 mm
+    assert "| ±120 mm (line through 0: ±30 mm) | -40…+70 mm |" in cyl
+    assert "reactive: x range ±120 mm vs thesis ±120 mm (within one grid step" in cyl
+    assert "the line y = +0 mm alone runs ±30 mm, cut by failed cells inside the region" in cyl
+
+
+@pytest.mark.unit
 def test_report_flags_results_that_are_not_the_protocol(tmp_path):
     def moved_grid(c, quick):  # someone narrowed the grid: reported, never silently compared
         spec = presets.condition_spec(c, quick)

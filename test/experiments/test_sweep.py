@@ -147,6 +147,38 @@ def test_contiguous_range_stops_at_a_hole_and_yaw_range():
     assert s["basin_area_m2"] is None and s["max_force_n"] is None
 
 
+def _grid_trials(grid, held) -> list[dict]:
+    return [{"grid_index": i, "success": bool(held(x, y)), "max_planar_force_n": None}
+            for i, (x, y, _yaw) in enumerate(grid.points())]
+
+
+def test_region_extent_goes_round_a_hole_and_leaves_out_islands():
+    grid = parse_grid("0:100:10", "-50:50:10")
+
+    def held(x, y):  # a region x <= 60, |y| <= 30 mm with a hole at (20, 0) on the x line,
+        hole = math.isclose(x, 0.02) and abs(y) < 1e-9
+        island = math.isclose(x, 0.09) and math.isclose(y, 0.05)  # and a detached cell
+        return (x <= 0.06 + 1e-9 and abs(y) <= 0.03 + 1e-9 and not hole) or island
+
+    s = summarize(grid, _grid_trials(grid, held))
+    assert s["x_range_m"] == pytest.approx([0.0, 0.01])  # the line through 0 stops at the hole
+    assert s["x_region_m"] == pytest.approx([0.0, 0.06])  # the region goes round it
+    assert s["y_region_m"] == pytest.approx([-0.03, 0.03])  # the island is not part of it
+    failed_origin = summarize(grid, _grid_trials(grid, lambda x, y: x > 0.005))
+    assert failed_origin["x_region_m"] is None and failed_origin["y_region_m"] is None
+
+
+def test_results_written_before_region_extents_get_them_from_their_trials(tmp_path):
+    spec = small_spec()
+    out = tmp_path / "old"
+    run_sweep(spec, out, workers=1, trial_fn=FAKE, progress=False, plot=False)
+    res = json.loads((out / "results.json").read_text())
+    fresh = {k: res["summary"].pop(k) for k in ("x_region_m", "y_region_m")}
+    (out / "results.json").write_text(json.dumps(res))
+    again = load_results(out)["summary"]
+    assert {k: again[k] for k in fresh} == fresh
+
+
 def test_unreachable_scheduler_is_one_clear_error(tmp_path):
     out = tmp_path / "never"
     with pytest.raises(ConfigError, match="cannot reach Dask scheduler") as info:
