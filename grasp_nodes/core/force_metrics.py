@@ -9,6 +9,9 @@ a grasp is the maximum of the filtered planar magnitude |(fx, fy)| over the tria
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
+from collections import deque
+
 import numpy as np
 
 from grasp_nodes.core.errors import SensorError
@@ -34,7 +37,13 @@ class PlanarForceMonitor:
         if int(window) < 1:
             raise SensorError(f"median window must be >= 1 sample, got {window}")
         self.window = int(window)
-        self._tail = np.zeros(0)
+        # the last `window` - 1 samples in arrival order and the same values sorted: each new
+        # sample is one insort and one removal, its median two list reads. Per 10 ms batch this
+        # is ~10x cheaper than sliding_window_view + np.median (issue #17) and gives the same
+        # numbers: np.median of an even window is the mean of its two middle order
+        # statistics, (a + b) / 2 in float64, of an odd one the middle value itself
+        self._recent: deque[float] = deque()
+        self._sorted: list[float] = []
         self.max_n = 0.0
         self.n_samples = 0
         self.last_filtered = float("nan")
@@ -50,20 +59,29 @@ class PlanarForceMonitor:
         if batch is None or batch.n_samples == 0:
             return np.zeros(0)
         mag = planar_magnitude(batch)
-        mag = mag[np.isfinite(mag)]
-        self.n_samples += mag.size
-        buf = np.concatenate([self._tail, mag])
-        med = np.zeros(0)
-        if buf.size >= self.window:
-            win = np.lib.stride_tricks.sliding_window_view(buf, self.window)
-            med = np.median(win, axis=1)
-            self.max_n = max(self.max_n, float(med.max()))
-            self.last_filtered = float(med[-1])
-        self._tail = buf[-(self.window - 1):] if self.window > 1 else np.zeros(0)
-        return med
+        values = mag[np.isfinite(mag)].tolist()
+        self.n_samples += len(values)
+        recent, ordered, w = self._recent, self._sorted, self.window
+        hi = w // 2
+        even = w % 2 == 0
+        med: list[float] = []
+        for v in values:
+            recent.append(v)
+            insort(ordered, v)
+            if len(recent) == w:
+                med.append((ordered[hi - 1] + ordered[hi]) / 2 if even else ordered[hi])
+                # keep the last w - 1 (magnitudes are finite and >= +0.0: equal values are
+                # the same bits, whichever of them is removed)
+                del ordered[bisect_left(ordered, recent.popleft())]
+        if not med:
+            return np.zeros(0)
+        self.max_n = max(self.max_n, max(med))
+        self.last_filtered = med[-1]
+        return np.array(med)
 
     def reset(self) -> None:
-        self._tail = np.zeros(0)
+        self._recent.clear()
+        self._sorted.clear()
         self.max_n = 0.0
         self.n_samples = 0
         self.last_filtered = float("nan")

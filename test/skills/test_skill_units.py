@@ -249,7 +249,7 @@ def test_planar_force_median_rejects_spikes_and_is_streaming():
     for k in range(100):
         mon.update(SampleBatch(names, k * 0.01, 0.001, data[k * 10:(k + 1) * 10]))
     assert mon.max_n == pytest.approx(5.0)
-    assert mon._tail.size == 19  # bounded state
+    assert len(mon._recent) == len(mon._sorted) == 19  # bounded state
     data[500:520, 0] = 30.0  # a 20 ms plateau survives
     mon.reset()
     mon.update(SampleBatch(names, 0.0, 0.001, data))
