@@ -25,6 +25,11 @@ def first_order_iir(b0: float, a1: float, x: np.ndarray,
         from scipy.signal import lfilter  # lazy: buys ~2 s of process start-up (module doc)
 
         return lfilter([b0], [1.0, a1], x, axis=0, zi=z)
+    if x.ndim <= 2:  # the pipelines' case: per column in scalar floats (~4x faster at 10 x 8)
+        cols = [x.tolist()] if x.ndim == 1 else x.T.tolist()
+        y_cols, z_end = first_order_iir_columns(float(b0), float(a1), cols, z.ravel().tolist())
+        y = np.array(y_cols, dtype=float).T.reshape(x.shape) if cols else np.empty_like(x)
+        return np.ascontiguousarray(y), np.array(z_end).reshape(z.shape)
     y = np.empty_like(x)
     state = z[0]
     for k in range(x.shape[0]):
@@ -32,3 +37,21 @@ def first_order_iir(b0: float, a1: float, x: np.ndarray,
         y[k] = yk
         state = -(a1 * yk)
     return y, state[np.newaxis, ...]
+
+
+def first_order_iir_columns(b0: float, a1: float, columns: list[list[float]],
+                            states: list[float]) -> tuple[list[list[float]], list[float]]:
+    """`first_order_iir` of each column (a list of samples) from its state, in scalar floats:
+    the same two IEEE operations per sample as the array recursion (y = z + b0 x, z = -(a1 y)),
+    so the same bits. Returns (filtered columns, final states)."""
+    out: list[list[float]] = []
+    ends: list[float] = []
+    for col, z in zip(columns, states, strict=True):
+        ys = []
+        for v in col:
+            y = z + b0 * v
+            ys.append(y)
+            z = -(a1 * y)
+        out.append(ys)
+        ends.append(z)
+    return out, ends

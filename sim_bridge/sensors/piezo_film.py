@@ -77,8 +77,12 @@ class PiezoFilmModel:
         forces = np.asarray(forces, dtype=float)
         if forces.ndim != 2 or forces.shape[1] != self.n_pads:
             raise ValueError(f"forces must be [n_samples, {self.n_pads}], got {forces.shape}")
-        forces = np.maximum(np.nan_to_num(forces, nan=0.0), 0.0)  # pads only push
-        steps = np.diff(forces, axis=0, prepend=self._last_force[np.newaxis, :])
+        if not np.isfinite(forces).all():  # (nan_to_num costs ~10 us a call: only if needed)
+            forces = np.nan_to_num(forces, nan=0.0)
+        forces = np.maximum(forces, 0.0)  # pads only push
+        # = np.diff(forces, axis=0, prepend=last force): the same subtraction, without its
+        # wrapper's ~5 us
+        steps = forces - np.concatenate((self._last_force[np.newaxis, :], forces[:-1]))
         drive = -self.sensitivity_v_per_n * steps
         # v[k] = a*v[k-1] + drive[k]  ->  lfilter(b=[1], a=[1, -a]) with state a*v[-1]
         # (first_order_iir: the same arithmetic without importing scipy.signal)
@@ -87,4 +91,5 @@ class PiezoFilmModel:
         self._v = zf[0] / self._a
         self._last_force = forces[-1].copy()
         noise = self.rng.normal(0.0, self.noise_v_rms, size=clean.shape)
-        return np.clip(clean + noise, -self.saturation_v, self.saturation_v)
+        # = np.clip(., -sat, sat) (NaN propagates alike) without its wrapper's overhead
+        return np.minimum(np.maximum(clean + noise, -self.saturation_v), self.saturation_v)

@@ -27,3 +27,10 @@ def test_one_dimensional_input_and_state():
     want_y, want_z = lfilter([0.3], [1.0, -0.7], x, zi=[0.2])
     y, z = first_order_iir(0.3, -0.7, x, [0.2])
     assert np.array_equal(y, want_y) and np.array_equal(z, want_z)
+
+
+def test_empty_inputs_keep_their_shapes():
+    y, z = first_order_iir(0.3, -0.7, np.zeros((0, 3)), np.ones((1, 3)))
+    assert y.shape == (0, 3) and np.array_equal(z, np.ones((1, 3)))
+    y, z = first_order_iir(0.3, -0.7, np.zeros((4, 0)), np.zeros((1, 0)))
+    assert y.shape == (4, 0) and z.shape == (1, 0)
