@@ -36,6 +36,7 @@ numbers per pad (no buffers); cost per sample is O(n_pads).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -160,37 +161,30 @@ class PiezoContactDetector:
             return self._empty(batch.t_first)
         self._baseline = np.where(np.isnan(self._baseline), 0.0, self._baseline)
         a_sig = lowpass_alpha(self.signal_cutoff_hz, dt)
-        signal, _ = first_order_iir(a_sig, a_sig - 1.0, x,
-                                    zi=((1.0 - a_sig) * self._signal)[np.newaxis, :])
-        self._signal = signal[-1].copy()
         a_base = lowpass_alpha(self.baseline_cutoff_hz, dt)
         on = self.snr_threshold
         off = self.snr_threshold * self.release_ratio
         if self.baseline_mode == "literal":
-            prev = self._literal_baseline(np.abs(x), a_base)
-            # the snr of sample k uses the baseline before sample k is averaged in
-            snr = np.abs(signal) / np.maximum(prev, self.min_baseline_v)
-            armed = (self._count[np.newaxis, :] - n_s + np.arange(n_s)[:, np.newaxis]
-                     >= self.warmup_samples)
-            snr = np.where(armed, snr, 0.0)
-            active = self._schmitt(snr, on, off)
-        else:
-            snr = np.empty_like(x)
-            active = np.empty(x.shape, dtype=bool)
-            state = self._active.copy()
-            base = self._baseline.copy()
-            count = self._count.copy()
-            for k in range(n_s):
-                armed = count >= self.warmup_samples
-                snr[k] = np.where(armed, np.abs(signal[k]) / np.maximum(base, self.min_baseline_v),
-                                  0.0)
-                state = np.where(snr[k] >= on, True, np.where(snr[k] < off, False, state))
-                active[k] = state
-                quiet = ~state
-                count[quiet] += 1.0
-                gain = np.maximum(a_base, 1.0 / count[quiet])
-                base[quiet] += gain * (np.abs(x[k, quiet]) - base[quiet])
-            self._baseline, self._count = base, count
+            return self._process_literal(batch, x, dt, a_sig, a_base, on, off)
+        signal, _ = first_order_iir(a_sig, a_sig - 1.0, x,
+                                    zi=((1.0 - a_sig) * self._signal)[np.newaxis, :])
+        self._signal = signal[-1].copy()
+        snr = np.empty_like(x)
+        active = np.empty(x.shape, dtype=bool)
+        state = self._active.copy()
+        base = self._baseline.copy()
+        count = self._count.copy()
+        for k in range(n_s):
+            armed = count >= self.warmup_samples
+            snr[k] = np.where(armed, np.abs(signal[k]) / np.maximum(base, self.min_baseline_v),
+                              0.0)
+            state = np.where(snr[k] >= on, True, np.where(snr[k] < off, False, state))
+            active[k] = state
+            quiet = ~state
+            count[quiet] += 1.0
+            gain = np.maximum(a_base, 1.0 / count[quiet])
+            base[quiet] += gain * (np.abs(x[k, quiet]) - base[quiet])
+        self._baseline, self._count = base, count
         starts = active & ~np.vstack([self._active[np.newaxis, :], active[:-1]])
         self._active = active[-1].copy()
         neg = signal < 0.0
@@ -211,37 +205,94 @@ class PiezoContactDetector:
             baseline=self._baseline.copy(),
         )
 
-    def _literal_baseline(self, ax: np.ndarray, a_base: float) -> np.ndarray:
-        """Baseline before each sample [n_s, n_pads]; updates the state. Running mean of |x|
-        while fewer than 1/alpha samples are in (unbiased start), then the §2.2 IIR."""
-        n_s = ax.shape[0]
+    def _process_literal(self, batch: SampleBatch, x: np.ndarray, dt: float, a_sig: float,
+                         a_base: float, on: float, off: float) -> PiezoBatchResult:
+        """The literal §2.2 pipeline, pad by pad in scalar floats (issue #17: a 10 x 8 batch
+        is ~100 short array calls in array form). Per sample, in this order:
+        signal   y = z + a_sig x, z = -((a_sig - 1) y)   (`first_order_iir`'s arithmetic)
+        baseline before the sample (the snr of sample k uses it), then the sample averaged
+                 in: running mean (baseline_0 count_0 + cumsum |x|) / count while count <=
+                 1/alpha (unbiased start), from then on the IIR seeded from the last mean
+        snr      |y| / max(baseline, min_baseline_v), 0 until warmup_samples are averaged
+        Schmitt  on at snr >= threshold, off below threshold * release_ratio, else held.
+        Every operation is the one the array form did per element (IEEE: the same bits;
+        test_piezo_contact compares both on random streams)."""
+        n_s = len(x)
         n_switch = 1.0 / a_base
-        k = self._count[np.newaxis, :] + np.arange(1, n_s + 1)[:, np.newaxis]  # count after
-        mean = (self._baseline * self._count + np.cumsum(ax, axis=0)) / k
-        iir, _ = first_order_iir(a_base, a_base - 1.0, ax,
-                                 zi=((1.0 - a_base) * self._baseline)[np.newaxis, :])
-        if np.all(self._count >= n_switch):
-            after = iir
-        else:  # per pad: running mean up to n_switch, then the IIR seeded from it
-            after = np.where(k <= n_switch, mean, np.nan)
-            for j in np.flatnonzero(np.isnan(after).any(axis=0)):
-                i0 = int(np.argmax(np.isnan(after[:, j])))
-                seed = after[i0 - 1, j] if i0 > 0 else self._baseline[j]
-                rest, _ = first_order_iir(a_base, a_base - 1.0, ax[i0:, j],
-                                          zi=[(1.0 - a_base) * seed])
-                after[i0:, j] = rest
-        prev = np.vstack([self._baseline[np.newaxis, :], after[:-1]])
-        self._baseline = after[-1].copy()
+        b_sig, a1_sig, keep_sig = a_sig, a_sig - 1.0, 1.0 - a_sig
+        b_base, a1_base, keep_base = a_base, a_base - 1.0, 1.0 - a_base
+        warm, floor = self.warmup_samples, self.min_baseline_v
+        t_first = batch.t_first
+        n_pads = len(self.pad_names)
+        signal_end, base_end = [0.0] * n_pads, [0.0] * n_pads
+        peak, act_end, fired = [0.0] * n_pads, [False] * n_pads, [False] * n_pads
+        onset, removal = [False] * n_pads, [False] * n_pads
+        event = [math.nan] * n_pads
+        for j, (col, s_prev, base, count, state) in enumerate(zip(
+                x.T.tolist(), self._signal.tolist(), self._baseline.tolist(),
+                self._count.tolist(), self._active.tolist(), strict=True)):
+            z_sig = keep_sig * s_prev
+            base_count = base * count
+            csum = 0.0  # cumsum of |x| (|x| >= +0.0: 0.0 + |x_0| is |x_0|)
+            z_base = 0.0
+            iir = False  # switched to the IIR (stays switched for the rest of the batch)
+            top, any_on, first = 0.0, False, -1
+            for i, v in enumerate(col):
+                y = z_sig + b_sig * v
+                z_sig = -(a1_sig * y)
+                ax = abs(v)
+                prev = base  # the baseline before this sample
+                csum += ax
+                if not iir:
+                    k = count + (i + 1)
+                    mean = (base_count + csum) / k
+                    if k <= n_switch and mean == mean:  # (a NaN mean ends the mean, as NaN did)
+                        base = mean
+                    else:
+                        iir = True
+                        z_base = keep_base * base  # seeded from the last mean (or the state)
+                if iir:
+                    base = z_base + b_base * ax
+                    z_base = -(a1_base * base)
+                if count + i >= warm:  # armed (np.maximum's NaN propagation kept)
+                    snr = abs(y) / (prev if prev >= floor or prev != prev else floor)
+                else:
+                    snr = 0.0
+                was = state
+                if snr >= on:
+                    state = True
+                elif snr < off:
+                    state = False
+                if state:
+                    any_on = True
+                    if not was:  # an excursion starts: its polarity tells the event
+                        if first < 0:
+                            first = i
+                        if y < 0.0:
+                            onset[j] = True
+                        else:
+                            removal[j] = True
+                if snr > top or i == 0 or snr != snr:  # = np.max (a NaN stays)
+                    top = snr
+            signal_end[j], base_end[j], act_end[j] = y, base, state
+            peak[j], fired[j] = top, any_on
+            if first >= 0:
+                event[j] = t_first + dt * first
+        self._signal = np.array(signal_end)
+        self._baseline = np.array(base_end)
         self._count = self._count + n_s
-        return prev
-
-    def _schmitt(self, snr: np.ndarray, on: float, off: float) -> np.ndarray:
-        """Hysteresis state per sample, vectorised: the latest set/reset decides."""
-        code = np.where(snr >= on, 1, np.where(snr < off, -1, 0))
-        idx = np.where(code != 0, np.arange(snr.shape[0])[:, np.newaxis], -1)
-        last = np.maximum.accumulate(idx, axis=0)
-        picked = np.take_along_axis(code, np.maximum(last, 0), axis=0)
-        return np.where(last >= 0, picked > 0, self._active[np.newaxis, :])
+        self._active = np.array(act_end, dtype=bool)
+        return PiezoBatchResult(
+            pad_names=self.pad_names,
+            t_end=t_first + dt * (n_s - 1),
+            snr_peak=np.array(peak),
+            active=self._active.copy(),
+            fired=np.array(fired, dtype=bool),
+            onset=np.array(onset, dtype=bool),
+            removal=np.array(removal, dtype=bool),
+            event_time=np.array(event),
+            baseline=self._baseline.copy(),
+        )
 
     def _empty(self, t: float) -> PiezoBatchResult:
         n = len(self.pad_names)

@@ -7,7 +7,8 @@ import pytest
 
 from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.hand_port import SampleBatch
-from grasp_nodes.core.piezo_contact import PiezoContactDetector, lowpass_alpha
+from grasp_nodes.core.first_order_filter import first_order_iir
+from grasp_nodes.core.piezo_contact import PiezoBatchResult, PiezoContactDetector, lowpass_alpha
 from sim_bridge.sensors.piezo_film import PiezoFilmModel
 
 pytestmark = pytest.mark.unit
@@ -158,3 +159,107 @@ def test_baseline_warm_up_is_the_running_mean_then_iir():
     big = np.zeros((BATCH, 1))
     big[5] = -1.0  # a huge transient inside the warm-up: not an event (not armed yet)
     assert not early.process(SampleBatch(("p0",), 0.0, DT, big)).onset[0]
+
+
+class _ArrayLiteral(PiezoContactDetector):
+    """The literal pipeline in its array form (the code before issue #17's scalar pass), the
+    spec the scalar pass must equal bit for bit."""
+
+    def process(self, batch):
+        x = self._columns(batch)
+        x = np.where(np.isfinite(x), x, 0.0)
+        n_s = x.shape[0]
+        dt = float(batch.period)
+        if n_s == 0:
+            return self._empty(batch.t_first)
+        self._baseline = np.where(np.isnan(self._baseline), 0.0, self._baseline)
+        a_sig = lowpass_alpha(self.signal_cutoff_hz, dt)
+        signal, _ = first_order_iir(a_sig, a_sig - 1.0, x,
+                                    zi=((1.0 - a_sig) * self._signal)[np.newaxis, :])
+        self._signal = signal[-1].copy()
+        a_base = lowpass_alpha(self.baseline_cutoff_hz, dt)
+        on = self.snr_threshold
+        off = self.snr_threshold * self.release_ratio
+        prev = self._literal_baseline(np.abs(x), a_base)
+        snr = np.abs(signal) / np.maximum(prev, self.min_baseline_v)
+        armed = (self._count[np.newaxis, :] - n_s + np.arange(n_s)[:, np.newaxis]
+                 >= self.warmup_samples)
+        snr = np.where(armed, snr, 0.0)
+        active = self._schmitt(snr, on, off)
+        starts = active & ~np.vstack([self._active[np.newaxis, :], active[:-1]])
+        self._active = active[-1].copy()
+        neg = signal < 0.0
+        first = np.argmax(starts, axis=0)
+        t = batch.t_first + dt * first
+        return PiezoBatchResult(
+            pad_names=self.pad_names, t_end=batch.t_first + dt * (n_s - 1),
+            snr_peak=np.max(snr, axis=0), active=self._active.copy(),
+            fired=np.any(active, axis=0), onset=np.any(starts & neg, axis=0),
+            removal=np.any(starts & ~neg, axis=0),
+            event_time=np.where(np.any(starts, axis=0), t, np.nan),
+            baseline=self._baseline.copy())
+
+    def _literal_baseline(self, ax, a_base):
+        n_s = ax.shape[0]
+        n_switch = 1.0 / a_base
+        k = self._count[np.newaxis, :] + np.arange(1, n_s + 1)[:, np.newaxis]
+        mean = (self._baseline * self._count + np.cumsum(ax, axis=0)) / k
+        iir, _ = first_order_iir(a_base, a_base - 1.0, ax,
+                                 zi=((1.0 - a_base) * self._baseline)[np.newaxis, :])
+        if np.all(self._count >= n_switch):
+            after = iir
+        else:
+            after = np.where(k <= n_switch, mean, np.nan)
+            for j in np.flatnonzero(np.isnan(after).any(axis=0)):
+                i0 = int(np.argmax(np.isnan(after[:, j])))
+                seed = after[i0 - 1, j] if i0 > 0 else self._baseline[j]
+                rest, _ = first_order_iir(a_base, a_base - 1.0, ax[i0:, j],
+                                          zi=[(1.0 - a_base) * seed])
+                after[i0:, j] = rest
+        prev = np.vstack([self._baseline[np.newaxis, :], after[:-1]])
+        self._baseline = after[-1].copy()
+        self._count = self._count + n_s
+        return prev
+
+    def _schmitt(self, snr, on, off):
+        code = np.where(snr >= on, 1, np.where(snr < off, -1, 0))
+        idx = np.where(code != 0, np.arange(snr.shape[0])[:, np.newaxis], -1)
+        last = np.maximum.accumulate(idx, axis=0)
+        picked = np.take_along_axis(code, np.maximum(last, 0), axis=0)
+        return np.where(last >= 0, picked > 0, self._active[np.newaxis, :])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_scalar_literal_pipeline_equals_the_array_form_bit_for_bit(seed):
+    """Random film streams with contacts, dropped samples, odd batch sizes, a reset and a
+    baseline cut-off whose 1/alpha switch falls inside a batch, on 8 pads."""
+    rng = np.random.default_rng(seed)
+    pads = tuple(f"p{i}" for i in range(8))
+    kw = {"snr_threshold": float(rng.uniform(2.0, 9.0)),
+          "baseline_cutoff_hz": float(rng.choice([0.1, 3.0, 7.3])),
+          "release_ratio": float(rng.uniform(0.2, 0.9)),
+          "warmup_samples": int(rng.integers(0, 150))}
+    model = PiezoFilmModel(list(pads), rng=np.random.default_rng(seed + 100))
+    forces = np.zeros((3000, 8))
+    for _ in range(30):  # steps and ramps of contact force on random pads
+        j, t0, n = int(rng.integers(8)), int(rng.integers(3000)), int(rng.integers(1, 400))
+        forces[t0:t0 + n, j] += rng.uniform(0.05, 3.0)
+    volts = model.sample_batch(forces)
+    volts[rng.random(volts.shape) < 0.01] = np.nan
+    volts[rng.random(volts.shape) < 0.01] = 0.0
+    new, ref = PiezoContactDetector(pads, **kw), _ArrayLiteral(pads, **kw)
+    k = 0
+    while k < len(volts):
+        n = int(rng.integers(0, 23))
+        if rng.random() < 0.01:
+            new.reset()
+            ref.reset()
+        b = SampleBatch(pads, k * DT, DT, volts[k:k + n])
+        a, r = new.process(b), ref.process(b)
+        for f in ("snr_peak", "active", "fired", "onset", "removal", "event_time", "baseline"):
+            ga, gr = getattr(a, f), getattr(r, f)
+            assert ga.dtype == gr.dtype and ga.tobytes() == gr.tobytes(), (k, f)
+        assert a.t_end == r.t_end
+        for f in ("_signal", "_baseline", "_count", "_active"):
+            assert getattr(new, f).tobytes() == getattr(ref, f).tobytes(), (k, f)
+        k += n
