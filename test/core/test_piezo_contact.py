@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from grasp_nodes.core.errors import ConfigError
-from grasp_nodes.core.hand_port import SampleBatch
 from grasp_nodes.core.first_order_filter import first_order_iir
+from grasp_nodes.core.hand_port import SampleBatch
 from grasp_nodes.core.piezo_contact import PiezoBatchResult, PiezoContactDetector, lowpass_alpha
 from sim_bridge.sensors.piezo_film import PiezoFilmModel
 
