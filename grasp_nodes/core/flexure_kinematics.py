@@ -24,6 +24,8 @@ import numpy as np
 
 from grasp_nodes.core.errors import ConfigError
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False  # shared constant: I + ... always makes a new array
 N_STEPS_THESIS = 5  # §3.3.3: "five steps along the length of the joint"
 SCHEMES = ("midpoint", "eq32")
 
@@ -82,10 +84,23 @@ def rotvec_to_matrix(rotvec: np.ndarray) -> np.ndarray:
     w = np.asarray(rotvec, dtype=float)
     th = np.linalg.norm(w, axis=-1)[..., None, None]
     K = _skew(w)
+    return _rodrigues(th, K, K @ K, np.sin(th), np.cos(th))
+
+
+def _rodrigues(th: np.ndarray, K: np.ndarray, KK: np.ndarray, sin_th: np.ndarray,
+               cos_th: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """I + a K + b K² of `rotvec_to_matrix` from its angle, [w]x, [w]x² and sin/cos of the
+    angle (shared with `constant_rate_pose`, which computes them too). ``b`` is
+    (1 - cos th) / th² if the caller has it and no angle is below 1e-8."""
     small = th < 1e-8
-    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(th) / np.where(small, 1.0, th))
-    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(th)) / np.where(small, 1.0, th**2))
-    return np.eye(3) + a * K + b * (K @ K)
+    if small.any():
+        a = np.where(small, 1.0 - th**2 / 6.0, sin_th / np.where(small, 1.0, th))
+        b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - cos_th) / np.where(small, 1.0, th**2))
+    else:  # the where()s' other branch, as they computed it (issue #17: half the calls)
+        a = sin_th / th
+        if b is None:
+            b = (1.0 - cos_th) / th**2
+    return _EYE3 + a * K + b * KK
 
 
 def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
@@ -98,7 +113,11 @@ def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
         axis=-1,
     )
     s = np.sin(th)
-    scale = np.where(s < 1e-8, 0.5 + th**2 / 12.0, th / (2.0 * np.where(s < 1e-8, 1.0, s)))
+    small = s < 1e-8
+    if small.any():
+        scale = np.where(small, 0.5 + th**2 / 12.0, th / (2.0 * np.where(small, 1.0, s)))
+    else:  # the where()'s other branch, as it computed it
+        scale = th / (2.0 * s)
     return v * scale[..., None]
 
 
@@ -171,12 +190,20 @@ def constant_rate_pose(rotvec: np.ndarray, length_m: float) -> tuple[np.ndarray,
     w = np.asarray(rotvec, dtype=float)
     th = np.linalg.norm(w, axis=-1)[..., None, None]
     K = _skew(w)
+    KK = K @ K  # (R and V share the angle, [w]x, [w]x² and sin/cos: computed once, #17)
+    cos_th, sin_th = np.cos(th), np.sin(th)
     small = th < 1e-6
-    ths = np.where(small, 1.0, th)
-    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(th)) / ths**2)
-    c = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (th - np.sin(th)) / ths**3)
-    V = np.eye(3) + b * K + c * (K @ K)
-    return rotvec_to_matrix(w), V @ np.array([0.0, 0.0, float(length_m)])
+    if small.any():
+        ths = np.where(small, 1.0, th)
+        b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - cos_th) / ths**2)
+        c = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (th - sin_th) / ths**3)
+        R = _rodrigues(th, K, KK, sin_th, cos_th)
+    else:  # the where()s' other branch (ths = th), as they computed it
+        b = (1.0 - cos_th) / th**2
+        c = (th - sin_th) / th**3
+        R = _rodrigues(th, K, KK, sin_th, cos_th, b)  # its b is this b: no angle < 1e-8
+    V = _EYE3 + b * K + c * KK
+    return R, V @ np.array([0.0, 0.0, float(length_m)])
 
 
 def deformation_from_euler(theta_xyz: np.ndarray) -> np.ndarray:

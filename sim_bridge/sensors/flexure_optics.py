@@ -74,8 +74,9 @@ def _pt_irradiance(pp, g: dict[str, np.ndarray], R: np.ndarray, p: np.ndarray) -
     u = d / np.sqrt(r2)[..., None]
     cos_led = np.einsum("nkc,nc->nk", u, axis)
     cos_pt = -np.sum(u * g["pt_normal"], axis=-1)
-    pattern = np.clip(cos_led, 0, None) ** pp.led_lambert_m
-    accept = np.clip(cos_pt, 0, None) ** pp.pt_cos_n
+    # = np.clip(., 0, None), which is np.maximum(., 0) behind a wrapper (numpy's _clip)
+    pattern = np.maximum(cos_led, 0.0) ** pp.led_lambert_m
+    accept = np.maximum(cos_pt, 0.0) ** pp.pt_cos_n
     return pattern * accept / r2
 
 

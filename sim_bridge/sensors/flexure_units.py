@@ -26,6 +26,11 @@ from grasp_nodes.core.flexure_calibration_tool import (
     run_calibration,
     write_calibration_yaml,
 )
+from grasp_nodes.core.flexure_kinematics import (
+    constant_rate_pose,
+    euler_xyz_to_matrix,
+    matrix_to_rotvec,
+)
 from grasp_nodes.core.hand_port import HandInfo
 from sim_bridge.sensors import flexure_optics as fo
 from sim_bridge.sensors.flexure_optics import create_flexure_model, quantise
@@ -148,12 +153,6 @@ class FlexureSensorBank:
             # each simulated flexure is one lumped segment: a uniform rate along the joint
             # (`deformation_from_segments` of one segment: [θx, θz, θx, θz])
             return fo.fibre_expected_uniform(self._constants(), t[:, 0:1], t[:, 2:3])
-        from grasp_nodes.core.flexure_kinematics import (
-            constant_rate_pose,
-            euler_xyz_to_matrix,
-            matrix_to_rotvec,
-        )
-
         t = fo._finite(t, (3,), "theta_xyz")
         R, p = constant_rate_pose(matrix_to_rotvec(euler_xyz_to_matrix(t)),
                                   params.joint_length_m)

@@ -111,3 +111,25 @@ def test_deformation_helpers():
     np.testing.assert_allclose(d, np.radians([30.0, 0.0, 30.0, 0.0]), atol=1e-12)
     d = deformation_from_euler(np.radians([0.0, 10.0, 0.0]))
     np.testing.assert_allclose(d, 0.0, atol=1e-12)
+
+
+def test_small_angle_branches_do_not_change_the_other_poses():
+    """The no-small-angle fast paths (issue #17) give each pose the bits the where() form gives
+    it: a batch computed alone equals the same rows of the batch with zero/tiny angles added
+    (which takes the where() form)."""
+    from grasp_nodes.core.flexure_kinematics import (
+        constant_rate_pose,
+        matrix_to_rotvec,
+        rotvec_to_matrix,
+    )
+
+    rng = np.random.default_rng(7)
+    w = rng.normal(size=(50, 3)) * 10 ** rng.uniform(-5, 0.4, (50, 1))
+    both = np.concatenate([w, np.zeros((1, 3)), np.full((1, 3), 3e-9), np.full((1, 3), 4e-7)])
+    n = len(w)
+    assert rotvec_to_matrix(w).tobytes() == rotvec_to_matrix(both)[:n].tobytes()
+    R, p = constant_rate_pose(w, 0.017)
+    R2, p2 = constant_rate_pose(both, 0.017)
+    assert R.tobytes() == R2[:n].tobytes() and p.tobytes() == p2[:n].tobytes()
+    Rs = rotvec_to_matrix(both)
+    assert matrix_to_rotvec(Rs[:n]).tobytes() == matrix_to_rotvec(Rs)[:n].tobytes()
