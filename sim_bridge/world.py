@@ -398,8 +398,7 @@ class SimWorld:
             self._baro = BarometerTaxelModel(self._taxels, rate_hz=cfg.taxel_rate_hz,
                                              rng=np.random.default_rng(seeds[1]),
                                              draw_ahead=True)  # its own generator
-        n_piezo = -(-n_steps // self._div["piezo"])
-        self._piezo_force_buf = np.zeros((n_piezo, len(self._pad_names)))
+        self._pad_slot_list = self._pad_slots.tolist()
         # the joint sensors read from the step's one joint-state read of arm + hand where it
         # covers their joints: slots of their joints in it (None: the hand reads them itself)
         ids = self.arm.joint_ids + self.hand.actuation_ids
@@ -457,8 +456,8 @@ class SimWorld:
         taxel_t: list[float] = []
         flex_rows: list[np.ndarray] = []
         flex_t: list[float] = []
-        n_piezo = 0
-        pf_buf = self._piezo_force_buf
+        pad_forces: list[list[float]] = []  # the pads' normal forces, one row per piezo sample
+        pad_slots = self._pad_slot_list
         reactions: list[tuple[float, ...]] = []  # the F/T's raw reads, wrenches once per tick
         # what samples on which step, decided once per tick (0 = not sampled); the loop body
         # runs 1000 times per simulated second, so every lookup moved out of it counts (#17)
@@ -529,8 +528,8 @@ class SimWorld:
             if not sampling:
                 continue
             if piezo_div and s % piezo_div == 0:
-                pf_buf[n_piezo] = hand.link_normal_forces(points)[self._pad_slots]
-                n_piezo += 1
+                link_forces = hand.link_normal_force_list(points)
+                pad_forces.append([link_forces[k] for k in pad_slots])
             if encoder_div and s % encoder_div == 0:
                 if enc_slots is not None:
                     enc_due = s
@@ -575,8 +574,8 @@ class SimWorld:
         def first_t(d: int) -> float:
             return (t0_step + d - (t0_step % d)) * dt
 
-        if self._piezo is not None and n_piezo:
-            volts = self._piezo.sample_batch(pf_buf[:n_piezo])
+        if self._piezo is not None and pad_forces:
+            volts = self._piezo.sample_batch(np.array(pad_forces, dtype=float))
             batch.piezo = SampleBatch(self._pad_names, first_t(div["piezo"]),
                                       div["piezo"] * dt, volts)
         if reactions:

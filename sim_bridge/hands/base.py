@@ -331,6 +331,11 @@ class SimHand(ABC):
     # ----------------------------------------------------------------- sensing
     def link_normal_forces(self, points: list | tuple) -> np.ndarray:
         """Summed contact normal force (N) per link of ``info().links`` from raw contact tuples."""
+        return np.array(self.link_normal_force_list(points))
+
+    def link_normal_force_list(self, points: list | tuple) -> list[float]:
+        """`link_normal_forces` as a list (the 1 kHz piezo path picks its pads from it and
+        makes one array per tick, issue #17)."""
         out = [0.0] * len(self._sensor_link_ids)  # floats: the same sums as a numpy += loop
         slot, body = self._link_slot, self.body
         for cp in points:  # = _sensed_contacts without its positions (1 kHz piezo pads)
@@ -341,7 +346,7 @@ class SimHand(ABC):
                 k = slot.get(cp[_CP_LINK_B])
                 if k is not None:
                     out[k] += cp[_CP_NORMAL_FORCE]
-        return np.array(out)
+        return out
 
     def _sensed_contacts(self, points: list | tuple):
         """(sensor slot, contact position, normal force) of every contact a sensed link takes.

@@ -195,8 +195,10 @@ class SdmHand(SimHand):
     def sample_flexure_from(self, t: float, positions: list[float]) -> np.ndarray | None:
         if self._flex_bank is None:
             return None
-        q = np.array(positions, dtype=float)  # = flexure_angles from these positions
-        return self._flex_bank.sample(np.stack([q, np.zeros_like(q), np.zeros_like(q)], axis=1))
+        # = flexure_angles from these positions: (q, 0, 0) per joint (no np.stack: ~10 us)
+        t = np.zeros((len(positions), 3))
+        t[:, 0] = positions
+        return self._flex_bank.sample(t)
 
     def sample_servos(self, t: float) -> JointSample:
         """The tendon motor: spool travel (m) and tension (N)."""

@@ -53,7 +53,7 @@ def _finite(x: np.ndarray, shape_tail: tuple[int, ...], what: str) -> np.ndarray
     a = np.asarray(x, dtype=float)
     if a.shape[-len(shape_tail) :] != shape_tail:
         raise ConfigError(f"{what} must end in shape {shape_tail}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ConfigError(f"{what} contains NaN or inf")
     return a
 
