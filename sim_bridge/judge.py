@@ -119,9 +119,9 @@ class TrialJudge:
         pose = self.gt.object_pose()
         if pose is None:
             return
-        if np.any(self.gt.hand_object_forces() > 0):
+        if not self.touched and self.gt.hand_touches_object():
             self.touched = True
-        self.max_rise = max(self.max_rise, self.gt.object_rise_m())
+        self.max_rise = max(self.max_rise, self.gt.object_rise_m(pose))
         if self.seated is not None and self.dislodged_rise_m is None and self.seated.dislodged():
             self.dislodged_rise_m = self.gt.object_rise_m()
         if self._last is not None:

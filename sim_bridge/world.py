@@ -155,9 +155,16 @@ class GroundTruth:
         """[x, y, z, roll, pitch, yaw] of the object, None without object."""
         return None if self._w.obj is None else self._w.obj.pose()
 
-    def object_rise_m(self) -> float:
-        pose = self.object_pose()
+    def object_rise_m(self, pose: np.ndarray | None = None) -> float:
+        """Rise (m) of the object above its rest height; ``pose``: an `object_pose()` read of
+        the present state, to save a second read (the judge's per-tick check, issue #17)."""
+        if pose is None:
+            pose = self.object_pose()
         return 0.0 if pose is None else float(pose[2] - self._w._object_rest_z)
+
+    def hand_touches_object(self) -> bool:
+        """Some hand link pushes on the object (= ``np.any(hand_object_forces() > 0)``)."""
+        return any(f > 0 for f in self._w._object_link_forces)
 
     def object_lifted(self, min_rise_m: float = 0.02) -> bool:
         """The object is out of its mount / off the table by at least ``min_rise_m``."""
