@@ -24,8 +24,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from grasp_nodes.core.first_order_filter import first_order_iir
-
 # §2.2: 10 MΩ load resistor; capacitance of the DT1-028K from the MSI data sheet (assumption).
 LOAD_RESISTANCE_OHM = 10e6
 FILM_CAPACITANCE_F = 1.38e-9
@@ -80,16 +78,27 @@ class PiezoFilmModel:
         if not np.isfinite(forces).all():  # (nan_to_num costs ~10 us a call: only if needed)
             forces = np.nan_to_num(forces, nan=0.0)
         forces = np.maximum(forces, 0.0)  # pads only push
-        # = np.diff(forces, axis=0, prepend=last force): the same subtraction, without its
-        # wrapper's ~5 us
-        steps = forces - np.concatenate((self._last_force[np.newaxis, :], forces[:-1]))
-        drive = -self.sensitivity_v_per_n * steps
-        # v[k] = a*v[k-1] + drive[k]  ->  lfilter(b=[1], a=[1, -a]) with state a*v[-1]
-        # (first_order_iir: the same arithmetic without importing scipy.signal)
-        zi = (self._a * self._v)[np.newaxis, :]
-        clean, zf = first_order_iir(1.0, -self._a, drive, zi=zi)
-        self._v = zf[0] / self._a
-        self._last_force = forces[-1].copy()
+        # per pad in scalar floats, the operations of the array form (issue #17: a 10 x 8
+        # batch was ~15 array calls): step = F[k] - F[k-1] (F[-1]: the last batch's last
+        # force), drive = -S step, then first_order_iir(1, -a): v = z + 1.0 drive,
+        # z = -((-a) v) from z = a v[-1]; the state kept is z / a, as before
+        a, a1, gain = self._a, -self._a, -self.sensitivity_v_per_n
+        clean_cols, v_end = [], []
+        for col, prev, v_prev in zip(forces.T.tolist(), self._last_force.tolist(),
+                                     self._v.tolist(), strict=True):
+            z = a * v_prev
+            out = []
+            for f in col:
+                v = z + 1.0 * (gain * (f - prev))
+                out.append(v)
+                z = -(a1 * v)
+                prev = f
+            clean_cols.append(out)
+            v_end.append(z / a)
+        clean = (np.ascontiguousarray(np.array(clean_cols, dtype=float).T) if clean_cols
+                 else np.zeros(forces.shape))
+        self._v = np.array(v_end, dtype=float)
+        self._last_force = forces[-1].copy() if len(forces) else self._last_force
         noise = self.rng.normal(0.0, self.noise_v_rms, size=clean.shape)
         # = np.clip(., -sat, sat) (NaN propagates alike) without its wrapper's overhead
         return np.minimum(np.maximum(clean + noise, -self.saturation_v), self.saturation_v)

@@ -65,3 +65,34 @@ def test_bad_shapes_rejected():
         m.sample_batch(np.zeros((3, 3)))
     with pytest.raises(ValueError):
         PiezoFilmModel(["a"], rate_hz=0.0)
+
+
+def _array_form(model, forces):
+    """The model's batch in its array form (before issue #17's scalar pass): the spec."""
+    from grasp_nodes.core.first_order_filter import first_order_iir
+
+    forces = np.maximum(np.nan_to_num(np.asarray(forces, dtype=float), nan=0.0), 0.0)
+    steps = np.diff(forces, axis=0, prepend=model._last_force[np.newaxis, :])
+    drive = -model.sensitivity_v_per_n * steps
+    clean, zf = first_order_iir(1.0, -model._a, drive, zi=(model._a * model._v)[np.newaxis, :])
+    model._v = zf[0] / model._a
+    model._last_force = forces[-1].copy()
+    noise = model.rng.normal(0.0, model.noise_v_rms, size=clean.shape)
+    return np.clip(clean + noise, -model.saturation_v, model.saturation_v)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.015])
+def test_batches_equal_the_array_form_bit_for_bit(noise):
+    rng = np.random.default_rng(5)
+    pads = [f"p{i}" for i in range(8)]
+    new, ref = _model(noise, 9, pads), _model(noise, 9, pads)
+    for _ in range(300):
+        f = rng.normal(size=(int(rng.integers(1, 15)), 8)) * 10 ** rng.uniform(-3, 2)
+        for value, share in ((np.nan, 0.05), (np.inf, 0.02), (-np.inf, 0.02), (0.0, 0.1),
+                             (-0.0, 0.05), (1e12, 0.01)):
+            f[rng.random(f.shape) < share] = value
+        with np.errstate(over="ignore", invalid="ignore"):
+            a, b = new.sample_batch(f), _array_form(ref, f)
+        assert a.tobytes() == b.tobytes()
+        assert new._v.tobytes() == ref._v.tobytes()
+        assert new._last_force.tobytes() == ref._last_force.tobytes()
