@@ -158,6 +158,47 @@ class IhyFingerModel:
         free = self.dist_rest_rad + self.r_dist_m * tension / self.k_dist_nm_per_rad
         return tension, measured, free
 
+    # -- per-sample scalar forms (the estimator's 100 Hz x 3 fingers path, issue #17): the
+    # operations of the array methods above on Python floats, with numpy's semantics of
+    # maximum (the second operand on a tie, NaN kept) and clip (x on a tie, NaN kept), so
+    # the same bits (test_deflection_contact compares them)
+    def spool_travel_scalar(self, servo_position: float) -> float:
+        """`spool_travel` of one float reading."""
+        if self.servo_position_unit == "m":
+            return servo_position
+        return self.r_spool_m * (servo_position - self.servo_zero_rad)
+
+    def tension_bounds_scalar(self, tp: float,
+                              load_nm: float | None = None) -> tuple[float, float]:
+        """`tension_bounds` of one float proximal angle (and load)."""
+        if load_nm is not None:
+            t = (load_nm if load_nm > 0.0 or load_nm != load_nm else 0.0) / self.r_spool_m
+            return t, t
+        t_free = self.k_prox_nm_per_rad * (tp - self.prox_rest_rad)
+        t_free = (t_free if t_free > 0.0 or t_free != t_free else 0.0) / self.r_prox_m
+        lo = 0.0 if tp <= self.prox_open_rad + self.stop_tolerance_rad else t_free
+        hi = np.inf if tp >= self.prox_max_rad - self.stop_tolerance_rad else t_free
+        return lo, hi
+
+    def distal_reading_scalar(self, spool_m: float, tp: float,
+                       load_nm: float | None = None) -> tuple[float, float]:
+        """`distal_reading` (measured distal angle, deflection) of one float reading."""
+        across0 = spool_m - self.r_prox_m * (tp - self.tendon_zero_prox_rad)
+        a = across0 / self.r_dist_m
+        b = 1.0 / (self.k_tendon_n_per_m * self.r_dist_m) + self.r_dist_m / self.k_dist_nm_per_rad
+        lo, hi = self.tension_bounds_scalar(tp, load_nm)
+        x = (a if a > 0.0 or a != a else 0.0) / b
+        if lo != lo or hi != hi:  # a NaN bound: numpy's clip, as the array form
+            tension = float(np.clip(x, lo, hi))
+        else:
+            tension = lo if x < lo else x
+            tension = hi if tension > hi else tension
+        across = across0 - tension / self.k_tendon_n_per_m
+        measured = self.dist_rest_rad + (across if across > 0.0 or across != across
+                                         else 0.0) / self.r_dist_m
+        free = self.dist_rest_rad + self.r_dist_m * tension / self.k_dist_nm_per_rad
+        return measured, measured - free
+
     def measured_distal(self, spool_m, theta_prox, load_nm=None) -> np.ndarray:
         """Distal angle implied by spool travel, proximal encoder and tendon stretch (§6.3)."""
         return self._solve(spool_m, theta_prox, load_nm)[1]

@@ -86,7 +86,7 @@ class IhyDeflectionEstimator:
         if reading is None:
             return np.nan
         spool, theta_p, load = reading
-        measured, deflection = model.distal_reading(spool, theta_p, load)
+        measured, deflection = model.distal_reading_scalar(spool, theta_p, load)
         self._theta_d[finger] = float(measured)
         self._load_known[finger] = load is not None
         return float(deflection)
@@ -97,7 +97,7 @@ class IhyDeflectionEstimator:
         hist = self._servo_hist.get(finger)
         if theta_p is None or not hist:
             return None
-        lo, hi = model.tension_bounds(theta_p)
+        lo, hi = model.tension_bounds_scalar(theta_p)
         if lo != hi:  # on a stop: the spring does not give the tension; the load does
             on_stop = self._on_stop_with_load(finger, model, t)
             if on_stop is not None:
@@ -105,9 +105,9 @@ class IhyDeflectionEstimator:
         t_s, pos, _ = hist[-1]  # one instant: the latest servo sample, the encoder angle then
         theta_s = _interp_hist(self._enc_hist.get(finger, []), t_s)
         if theta_s is not None:
-            return float(model.spool_travel(pos)), theta_s, None
+            return model.spool_travel_scalar(pos), theta_s, None
         # the encoder history does not reach that sample yet: the servo extrapolated to t
-        return float(model.spool_travel(self._servo_at(finger, t))), theta_p, None
+        return model.spool_travel_scalar(self._servo_at(finger, t)), theta_p, None
 
     def _on_stop_with_load(self, finger, model, t):
         """Latest servo sample at or before t that has a load, with the encoder angle at that
@@ -120,11 +120,11 @@ class IhyDeflectionEstimator:
         theta_s = _interp_hist(self._enc_hist.get(finger, []), t_s)
         if theta_s is None:
             return None
-        lo, hi = model.tension_bounds(theta_s)
+        lo, hi = model.tension_bounds_scalar(theta_s)
         if lo == hi:
             return None
         tension = float(np.clip(model.tension_from_load(load), lo, hi))
-        return float(model.spool_travel(pos)), theta_s, tension * model.r_spool_m
+        return model.spool_travel_scalar(pos), theta_s, tension * model.r_spool_m
 
     def _record_servo(self, s: JointSample) -> None:
         for finger, (_, act, _) in self._models.items():

@@ -226,3 +226,34 @@ def test_on_the_closing_stop_without_load_a_press_is_hidden_but_with_load_it_sho
     assert float(m.distal_deflection(s, qp)) == pytest.approx(0.0, abs=1e-9)
     d = float(m.distal_deflection(s, qp, t * SIM["r_spool_m"]))
     assert d == pytest.approx(-force * x / SIM["k_dist_nm_per_rad"], rel=1e-6)
+
+
+@pytest.mark.parametrize("k_tendon", [float("inf"), 2000.0])
+def test_scalar_forms_equal_the_array_methods_bit_for_bit(k_tendon):
+    """The *_scalar forms (the estimator's per-sample path, issue #17) give the bits of
+    spool_travel, tension_bounds and distal_reading: random readings on and off both stops,
+    with and without load, slack and taut tendons."""
+    params = {**IHY, "k_tendon_n_per_m": k_tendon, "prox_open_rad": -0.1, "proximal_max": 1.2,
+              "prox_rest_rad": -0.3, "dist_rest_rad": 0.05, "servo_zero_rad": 0.2}
+    m = IhyFingerModel.from_params(params)
+    rng = np.random.default_rng(int(min(k_tendon, 99.0)))
+
+    def bits(x):
+        return np.asarray(x, dtype=float).tobytes()
+
+    for _ in range(3000):
+        tp = float(rng.choice([-0.1, -0.09, 1.2, 1.19, 0.0])) if rng.random() < 0.2 \
+            else float(rng.uniform(-0.2, 1.3))
+        pos = float(rng.uniform(-1.0, 6.0))
+        load = None if rng.random() < 0.5 else float(rng.choice([0.0, -0.0, -0.01,
+                                                                  rng.uniform(0, 0.2)]))
+        spool = m.spool_travel_scalar(pos)
+        assert bits(spool) == bits(m.spool_travel(pos))
+        if rng.random() < 0.1:  # exactly taut or slack at zero tension
+            spool = m.r_prox_m * (tp - m.tendon_zero_prox_rad)
+        lo, hi = m.tension_bounds_scalar(tp, load)
+        want_lo, want_hi = m.tension_bounds(tp, load)
+        assert bits(lo) == bits(want_lo) and bits(hi) == bits(want_hi)
+        got = m.distal_reading_scalar(spool, tp, load)
+        want = m.distal_reading(spool, tp, load)
+        assert bits(got[0]) == bits(want[0]) and bits(got[1]) == bits(want[1])
