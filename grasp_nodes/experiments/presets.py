@@ -170,13 +170,15 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
                   thesis=BLK_FF, mirror_x=True, why=FF_WHY),
         Condition("reactive", "reactive_align_grasp", "sdm", "wood_block",
                   ch2_grid(*_union_mm(BLK_FF, BLK_RE), 20), ("0:120:60", "-100:50:50", None),
-                  seeds=MIN_SEEDS, thesis=BLK_RE, mirror_x=True,
+                  seeds=MIN_SEEDS, thesis={**BLK_RE, "force": (3.0, 5.0)}, mirror_x=True,
                   why={**RE_WHY, "y_lo": "§2.6: the block's stronger edge contact gives the "
                        "piezo a clear signal, hence the long lower edge"})),
         "§2.6: reactive control enlarges the block's basin to -160...+60 mm in y",
         quote="§2.6: \"For the rectangular object, the grasp space was increased from "
               "approximately ±90mm in x and -30 to +40mm in y to ±120mm in x and -160mm to "
-              "+60mm in y.\"",
+              "+60mm in y.\"; \"unbalanced contact forces on the objects were limited to "
+              "between 3-5 N for all successful grasp locations for the reactive control "
+              "algorithm\" (both objects).",
         source=CH2_SOURCE, derived=CH2_DERIVED + " The reactive condition at 20 mm (§2.5).",
         direction=(("reactive", "feed-forward", "success"),)),
     Preset("ch5-bottle", "§5.4.2, Fig. 5.7", "i-HY power grasp of the 1.5 kg water bottle", (
