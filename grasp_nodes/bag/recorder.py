@@ -241,9 +241,9 @@ class BagWriter:
         self.files: list[FileInfo] = []
         self._writer: Writer | None = None
         self._stream = None
-        self._channels: dict[str, int] = {}
+        self._routes: dict[str, tuple[int, TopicInfo]] = {}  # topic -> (channel id, info)
         self._schemas: dict[str, int] = {}
-        self._last_flush = time.monotonic()
+        self._next_flush = time.monotonic() + self.options.flush_period_s
         self._closed = False
         self._splits = bool(self.options.max_bag_size or self.options.max_bag_duration_s)
         self._open_file()
@@ -267,22 +267,27 @@ class BagWriter:
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Append one serialized message (log time = receive time, ns since epoch)."""
-        if topic not in self._channels:
+        # the per-message path of every recorded topic (issue #17: within 5 % of the bare
+        # mcap writer): one lookup per message, the file's stats on the current FileInfo
+        route = self._routes.get(topic)
+        if route is None:
             raise BagError(f"topic {topic} was not added before writing")
         if self._splits:
             self._maybe_split(log_time_ns)
-        self._writer.add_message(self._channels[topic], log_time_ns, data,
+            route = self._routes[topic]  # a split re-registers the channels
+        channel, info = route
+        self._writer.add_message(channel, log_time_ns, data,
                                  log_time_ns if publish_time_ns is None else publish_time_ns)
-        f = self.files[-1]
-        if f.count == 0:
+        f = self._file
+        if not f.count:
             f.start_ns = f.end_ns = log_time_ns
         elif log_time_ns > f.end_ns:
             f.end_ns = log_time_ns
         elif log_time_ns < f.start_ns:
             f.start_ns = log_time_ns
         f.count += 1
-        self.topics[topic].count += 1
-        if time.monotonic() - self._last_flush >= self.options.flush_period_s:
+        info.count += 1
+        if time.monotonic() >= self._next_flush:
             self.flush()
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
@@ -292,7 +297,7 @@ class BagWriter:
     def flush(self) -> None:
         """Close the open chunk, hand everything to the OS, refresh metadata.yaml."""
         self._writer.flush()
-        self._last_flush = time.monotonic()
+        self._next_flush = time.monotonic() + self.options.flush_period_s
         write_metadata(self.path, self.metadata())
 
     def metadata(self) -> dict:
@@ -326,8 +331,9 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=self.options.chunk_size,
                               compression=_COMPRESSION[self.options.compression])
         self._writer.start(profile="ros2", library=f"grasp_nodes {__version__} (mcap-python)")
-        self.files.append(FileInfo(name))
-        self._channels.clear()
+        self._file = FileInfo(name)
+        self.files.append(self._file)
+        self._routes.clear()
         self._schemas.clear()
         self._writer.add_metadata(RUN_METADATA_NAME, self.run_metadata)
         for info in self.topics.values():
@@ -342,8 +348,8 @@ class BagWriter:
                                                typestore.full_schema(info.msgtype).encode())
             self._schemas[info.msgtype] = sid
         meta = {"offered_qos_profiles": qos_yaml(info.qos), "topic_type_hash": info.type_hash}
-        self._channels[info.name] = self._writer.register_channel(
-            info.name, info.serialization_format, sid, meta)
+        self._routes[info.name] = (self._writer.register_channel(
+            info.name, info.serialization_format, sid, meta), info)
 
     def _finish_file(self) -> None:
         doc = metadata_dict(self.topics.values(), self.files, self.run_metadata)
