@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import rclpy
 from grasp_interfaces.srv import SetRate
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -34,6 +35,9 @@ from grasp_nodes.nodes.runtime import SPIN_PERIOD_S, make_executor
 
 PUBLISHER_DEPTH = 100
 MATCH_SETTLE_S = 0.3  # after every publisher sees a subscriber (wait_for_subscribers)
+# at the end of the bag: how long a reliable publisher may wait for its readers' acks before
+# the node is destroyed (destroying it first drops what is still in flight: the last message)
+DRAIN_TIMEOUT_S = 2.0
 
 
 def qos_from_recorded(profiles: list[dict]) -> QoSProfile:
@@ -94,6 +98,20 @@ class PlayerNode(Node):
                 return True
             self._executor.spin_once(timeout_sec=SPIN_PERIOD_S)
         return timeout_s <= 0
+
+    def drain(self, timeout_s: float = DRAIN_TIMEOUT_S) -> bool:
+        """Wait until every reliable publisher's messages are acknowledged by its readers (at
+        most `timeout_s` in all); True if they all were. Best-effort ones return at once."""
+        deadline = time.monotonic() + timeout_s
+        acked = True
+        for topic, pub in self._pubs.items():
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                acked = False
+                self.get_logger().warning(
+                    f"{topic}: not every reader acknowledged the last messages within "
+                    f"{timeout_s:.1f} s of the end; they may have missed some")
+        return acked
 
     # -- Player callbacks
 
@@ -167,9 +185,13 @@ def play(bag: str, options: PlayOptions, ros_args: Sequence[str] | None = None,
                 signal.signal(sig, lambda *_: node.player.stop())
         if stop is not None:
             threading.Thread(target=lambda: (stop.wait(), node.player.stop()), daemon=True).start()
-        node.wait_for_subscribers(options.wait_for_subscribers_s)
+        matched = node.wait_for_subscribers(options.wait_for_subscribers_s)
+        node.get_logger().info(
+            f"playing {bag} at rate {options.rate:g}: {len(node.player.topics)} topic(s)"
+            + ("" if matched else " (not every topic has a subscriber yet)"))
         stats = node.player.run().as_dict()
         stats["unplayable"] = dict(node.unplayable)
+        node.drain()
     finally:
         if node is not None:
             executor.remove_node(node)

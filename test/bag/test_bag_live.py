@@ -163,6 +163,40 @@ def test_play_back_into_subscriber(env, recorded, procs):
     assert all_arrivals[-1] - all_arrivals[0] == pytest.approx(rec_span / 2, rel=0.15)
 
 
+def test_player_waits_for_acks_at_the_end_and_says_when_a_reader_never_gives_them(
+        env, recorded, procs):
+    """At the bag's end the player waits (DRAIN_TIMEOUT_S at most) for its reliable readers to
+    acknowledge the last messages before its node goes (ci13b: the last /replay/piezo message
+    was lost when the node was destroyed with it in flight). A reader stopped with SIGSTOP
+    never acknowledges: the player waits the timeout, warns, and still exits cleanly."""
+    from grasp_nodes.nodes.player_node import DRAIN_TIMEOUT_S
+
+    bag, counts, _ = recorded
+    sub = procs.start(str(HERE / "graph_subscriber.py"), str(sum(counts.values())), "60",
+                      "/replay/piezo:grasp_interfaces/msg/PiezoArray")
+    wait_line(sub, "ready")
+    player = procs.start("-m", "grasp_nodes.nodes.player_node", str(bag), "--rate", "0.5",
+                         "--topics", "/hand/piezo", "--remap", "/hand/piezo:=/replay/piezo",
+                         "--wait-for-subscribers", "30")
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:  # the player's log (stderr): matched, now playing
+        line = player.stderr.readline()
+        assert line or player.poll() is None, "the player ended before playing"
+        if "playing" in line:
+            break
+    time.sleep(0.5)  # some messages delivered and acknowledged; ~5.5 s of the bag to come
+    sub.send_signal(signal.SIGSTOP)
+    try:
+        t0 = time.monotonic()
+        _, err = player.communicate(timeout=60)
+        waited = time.monotonic() - t0
+    finally:
+        sub.send_signal(signal.SIGCONT)
+    assert player.returncode == 0, err[-2000:]
+    assert "not every reader acknowledged the last messages" in err
+    assert waited >= DRAIN_TIMEOUT_S * 0.9
+
+
 def test_sigkilled_recorder_leaves_readable_bag_and_repair_restores(env, procs, tmp_path):
     bag = tmp_path / "killed"
     rec = procs.start("-m", "grasp_nodes.nodes.recorder_node", "-o", str(bag),
