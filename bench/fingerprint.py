@@ -24,6 +24,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
+from grasp_nodes.experiments.trial import run_trial
+from sim_bridge.world import SimConfig, SimWorld
 
 # (skill, object, run_trial keywords): every hand family and the shaken path
 TRIALS = (
@@ -69,8 +71,6 @@ def feed(h, x) -> None:
 
 
 def trial_digest(skill: str, obj: str, kw: dict) -> tuple[str, str]:
-    from grasp_nodes.experiments.trial import run_trial
-
     try:
         record = run_trial(skill, obj, **kw)
     except Exception as exc:  # an error is part of the fingerprint too
@@ -107,8 +107,6 @@ def scene_digest(world, hand, obj, mount, start, hand_params, target) -> str:
 
 
 def main() -> int:
-    from sim_bridge.world import SimConfig, SimWorld
-
     total = hashlib.sha256()
     for skill, obj, kw in TRIALS:
         outcome, digest = trial_digest(skill, obj, kw)
