@@ -383,7 +383,7 @@ class SimWorld:
         self._n_steps = n_steps
         links = info.links
         self._pad_names = tuple(lk.piezo_pad for lk in links if lk.piezo_pad)
-        self._pad_slots = np.array([k for k, lk in enumerate(links) if lk.piezo_pad], dtype=int)
+        self._pad_slots = [k for k, lk in enumerate(links) if lk.piezo_pad]  # piezo pads' links
         self._taxels = [(name, lk.name, pos) for lk in links
                         for name, pos in zip(lk.taxels, lk.taxel_positions_m, strict=True)]
         self._div = {
@@ -405,7 +405,6 @@ class SimWorld:
             self._baro = BarometerTaxelModel(self._taxels, rate_hz=cfg.taxel_rate_hz,
                                              rng=np.random.default_rng(seeds[1]),
                                              draw_ahead=True)  # its own generator
-        self._pad_slot_list = self._pad_slots.tolist()
         # the joint sensors read from the step's one joint-state read of arm + hand where it
         # covers their joints: slots of their joints in it (None: the hand reads them itself)
         ids = self.arm.joint_ids + self.hand.actuation_ids
@@ -464,7 +463,7 @@ class SimWorld:
         flex_rows: list[np.ndarray] = []
         flex_t: list[float] = []
         pad_forces: list[list[float]] = []  # the pads' normal forces, one row per piezo sample
-        pad_slots = self._pad_slot_list
+        pad_slots = self._pad_slots
         reactions: list[tuple[float, ...]] = []  # the F/T's raw reads, wrenches once per tick
         # what samples on which step, decided once per tick (0 = not sampled); the loop body
         # runs 1000 times per simulated second, so every lookup moved out of it counts (#17)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grasp_nodes.core.errors import ConfigError, SensorError
-from grasp_nodes.core.first_order_filter import first_order_iir
+from grasp_nodes.core.first_order_filter import first_order_iir, first_order_iir_columns
 from grasp_nodes.core.hand_port import SampleBatch
 
 BASELINE_MODES = ("literal", "gated")
@@ -209,7 +209,7 @@ class PiezoContactDetector:
                          a_base: float, on: float, off: float) -> PiezoBatchResult:
         """The literal §2.2 pipeline, pad by pad in scalar floats (issue #17: a 10 x 8 batch
         is ~100 short array calls in array form). Per sample, in this order:
-        signal   y = z + a_sig x, z = -((a_sig - 1) y)   (`first_order_iir`'s arithmetic)
+        signal   y = z + a_sig x, z = -((a_sig - 1) y)   (`first_order_iir_columns`)
         baseline before the sample (the snr of sample k uses it), then the sample averaged
                  in: running mean (baseline_0 count_0 + cumsum |x|) / count while count <=
                  1/alpha (unbiased start), from then on the IIR seeded from the last mean
@@ -219,7 +219,6 @@ class PiezoContactDetector:
         test_piezo_contact compares both on random streams)."""
         n_s = len(x)
         n_switch = 1.0 / a_base
-        b_sig, a1_sig, keep_sig = a_sig, a_sig - 1.0, 1.0 - a_sig
         b_base, a1_base, keep_base = a_base, a_base - 1.0, 1.0 - a_base
         warm, floor = self.warmup_samples, self.min_baseline_v
         t_first = batch.t_first
@@ -228,18 +227,18 @@ class PiezoContactDetector:
         peak, act_end, fired = [0.0] * n_pads, [False] * n_pads, [False] * n_pads
         onset, removal = [False] * n_pads, [False] * n_pads
         event = [math.nan] * n_pads
-        for j, (col, s_prev, base, count, state) in enumerate(zip(
-                x.T.tolist(), self._signal.tolist(), self._baseline.tolist(),
-                self._count.tolist(), self._active.tolist(), strict=True)):
-            z_sig = keep_sig * s_prev
+        cols = x.T.tolist()
+        signals, _ = first_order_iir_columns(a_sig, a_sig - 1.0, cols,
+                                             [(1.0 - a_sig) * s for s in self._signal.tolist()])
+        for j, (col, ys, base, count, state) in enumerate(zip(
+                cols, signals, self._baseline.tolist(), self._count.tolist(),
+                self._active.tolist(), strict=True)):
             base_count = base * count
             csum = 0.0  # cumsum of |x| (|x| >= +0.0: 0.0 + |x_0| is |x_0|)
             z_base = 0.0
             iir = False  # switched to the IIR (stays switched for the rest of the batch)
             top, any_on, first = 0.0, False, -1
-            for i, v in enumerate(col):
-                y = z_sig + b_sig * v
-                z_sig = -(a1_sig * y)
+            for i, (v, y) in enumerate(zip(col, ys, strict=True)):
                 ax = abs(v)
                 prev = base  # the baseline before this sample
                 csum += ax

@@ -196,9 +196,9 @@ class SdmHand(SimHand):
         if self._flex_bank is None:
             return None
         # = flexure_angles from these positions: (q, 0, 0) per joint (no np.stack: ~10 us)
-        t = np.zeros((len(positions), 3))
-        t[:, 0] = positions
-        return self._flex_bank.sample(t)
+        theta = np.zeros((len(positions), 3))
+        theta[:, 0] = positions
+        return self._flex_bank.sample(theta)
 
     def sample_servos(self, t: float) -> JointSample:
         """The tendon motor: spool travel (m) and tension (N)."""

@@ -24,6 +24,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from grasp_nodes.core.first_order_filter import first_order_iir_columns
+
 # §2.2: 10 MΩ load resistor; capacitance of the DT1-028K from the MSI data sheet (assumption).
 LOAD_RESISTANCE_OHM = 10e6
 FILM_CAPACITANCE_F = 1.38e-9
@@ -80,21 +82,19 @@ class PiezoFilmModel:
         forces = np.maximum(forces, 0.0)  # pads only push
         # per pad in scalar floats, the operations of the array form (issue #17: a 10 x 8
         # batch was ~15 array calls): step = F[k] - F[k-1] (F[-1]: the last batch's last
-        # force), drive = -S step, then first_order_iir(1, -a): v = z + 1.0 drive,
-        # z = -((-a) v) from z = a v[-1]; the state kept is z / a, as before
-        a, a1, gain = self._a, -self._a, -self.sensitivity_v_per_n
-        clean_cols, v_end = [], []
-        for col, prev, v_prev in zip(forces.T.tolist(), self._last_force.tolist(),
-                                     self._v.tolist(), strict=True):
-            z = a * v_prev
-            out = []
+        # force), drive = -S step, then v[k] = a v[k-1] + drive[k] as first_order_iir(1, -a)
+        # from z = a v[-1]; the state kept is z / a, as before
+        a, gain = self._a, -self.sensitivity_v_per_n
+        drives = []
+        for col, prev in zip(forces.T.tolist(), self._last_force.tolist(), strict=True):
+            drive = []
             for f in col:
-                v = z + 1.0 * (gain * (f - prev))
-                out.append(v)
-                z = -(a1 * v)
+                drive.append(gain * (f - prev))
                 prev = f
-            clean_cols.append(out)
-            v_end.append(z / a)
+            drives.append(drive)
+        clean_cols, z_end = first_order_iir_columns(1.0, -a, drives,
+                                                    [a * v for v in self._v.tolist()])
+        v_end = [z / a for z in z_end]
         clean = (np.ascontiguousarray(np.array(clean_cols, dtype=float).T) if clean_cols
                  else np.zeros(forces.shape))
         self._v = np.array(v_end, dtype=float)
