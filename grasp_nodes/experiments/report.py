@@ -295,8 +295,8 @@ def section(name: str, preset: pr.Preset, loaded: dict, figure: str | None,
     f_head = f"force N, median over {'cells' if every else 'held cells'}"
     lines += ["", "**Ours** (95 % Wilson intervals over cells: a cell is one offset with all its "
               "seeds, held when the majority of its seeds held, a tie counting as held; its "
-              "force is the median of its seeds'; trial counts beside; x and y range: the extent of the "
-              "region of held cells around the zero position):", "",
+              "force is the median of its seeds'; trial counts beside; x and y range: the "
+              "extent of the region of held cells around the zero position):", "",
               "| condition | success | in the thesis' region (thesis: all held) "
               f"| outside it (thesis: none held) | x range | y range | {f_head} |"
               + (" whole-trial maximum N, same cells |" if whole else ""),

@@ -558,20 +558,22 @@ def basin_cells(grid: Grid, trials: list[dict]) -> np.ndarray:
     return np.nan_to_num(cell_success(grid, trials), nan=0.0) >= SUCCESS_CELL_FRACTION
 
 
-def region_ranges(x_values: tuple[float, ...], y_values: tuple[float, ...],
-                  inside: np.ndarray) -> tuple[list[float] | None, list[float] | None]:
-    """x and y [lo, hi] of the region of held cells (4-connected, inside[y, x]) that contains
-    the cell nearest the origin (None, None if that cell failed). Unlike contiguous_range on
-    the lines through 0, a failed cell inside the region does not cut its extent short."""
+def region_extents(grid: Grid, inside: np.ndarray) -> dict:
+    """{"x_region_m", "y_region_m"}: the x and y [lo, hi] of the region of held cells
+    (4-connected, at the yaw nearest 0; `inside` [yaw, y, x]) that contains the cell nearest
+    the origin, both None if that cell failed. Unlike contiguous_range on the lines through
+    0, a failed cell inside the region does not cut its extent short."""
+    plane = inside[_nearest(grid.yaw.values)]
+    k_y, k_x = _nearest(grid.y.values), _nearest(grid.x.values)
+    if not plane[k_y, k_x]:
+        return {"x_region_m": None, "y_region_m": None}
     from scipy import ndimage  # lazy: ~0.6 s of import, paid once per summary, not per trial
 
-    k_y, k_x = _nearest(y_values), _nearest(x_values)
-    labels, _ = ndimage.label(inside)  # the default structure is 4-connectivity
-    if not inside[k_y, k_x]:
-        return None, None
+    labels, _ = ndimage.label(plane)  # the default structure is 4-connectivity
     ys, xs = np.nonzero(labels == labels[k_y, k_x])
-    return ([float(x_values[xs.min()]), float(x_values[xs.max()])],
-            [float(y_values[ys.min()]), float(y_values[ys.max()])])
+    xv, yv = grid.x.values, grid.y.values
+    return {"x_region_m": [float(xv[xs.min()]), float(xv[xs.max()])],
+            "y_region_m": [float(yv[ys.min()]), float(yv[ys.max()])]}
 
 
 def _stats(xs: list[float]) -> dict | None:
@@ -608,8 +610,7 @@ def summarize(grid: Grid, trials: list[dict]) -> dict:
         "x_range_at": {"y_m": grid.y.values[k_y], "yaw_rad": grid.yaw.values[k_yaw]},
         "y_range_m": contiguous_range(grid.y.values, inside[k_yaw, :, k_x]),
         "y_range_at": {"x_m": grid.x.values[k_x], "yaw_rad": grid.yaw.values[k_yaw]},
-        **dict(zip(("x_region_m", "y_region_m"),
-                   region_ranges(grid.x.values, grid.y.values, inside[k_yaw]))),
+        **region_extents(grid, inside),
         "yaw_range_rad": contiguous_range(grid.yaw.values, inside[:, k_y, k_x]),
         "yaw_inside_rad": [float(grid.yaw.values[k]) for k in range(grid.yaw.size)
                            if inside[k, k_y, k_x]],
@@ -749,9 +750,7 @@ def load_results(path: str | os.PathLike) -> dict:
     if isinstance(summary, dict) and "x_region_m" not in summary:
         # results written before the region extents existed: derived from their own trials
         grid = SweepSpec.from_dict(res["sweep"]).grid
-        inside = basin_cells(grid, res["trials"])
-        summary["x_region_m"], summary["y_region_m"] = region_ranges(
-            grid.x.values, grid.y.values, inside[_nearest(grid.yaw.values)])
+        summary.update(region_extents(grid, basin_cells(grid, res["trials"])))
     return res
 
 

@@ -80,7 +80,7 @@ def _object_box(world) -> tuple[np.ndarray, np.ndarray]:
 
 
 def zero_pose(world, hand: str, skill: str = "surface_grasp",
-               params: dict | None = None) -> np.ndarray:
+              params: dict | None = None) -> np.ndarray:
     """The lab's zero position from ground truth (as the experimenter set it up, §2.4/§5.4.1).
 
     SDM (§2.4): "the point at which the hand contacts the object without any deflection,
