@@ -8,7 +8,8 @@ compression (zstd/lz4/none), split by size or duration, and a `metadata.yaml` th
 
 Crash safety: the open chunk is closed and the file flushed to the OS at least every
 `flush_period_s` (and whenever it reaches `chunk_size`), and metadata.yaml is rewritten at every
-flush, so a SIGKILLed recorder leaves every message older than one flush period readable;
+flush, so a SIGKILLed recorder leaves every message older than one flush period readable
+(the check runs when a message's log time, the wall clock at receipt, has moved a period);
 `grasp bag repair` restores the MCAP summary and exact counts.
 """
 
@@ -22,12 +23,12 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 from mcap.writer import CompressionType, Writer
 
 from grasp_nodes import __version__
 from grasp_nodes.bag import typestore
 from grasp_nodes.bag.errors import BagError, TopicFilterError
+from grasp_nodes.core.yaml_load import safe_dump
 
 ROSBAG2_VERSION = 9
 RUN_METADATA_NAME = "grasp_run"
@@ -102,7 +103,7 @@ def default_qos() -> dict:
 
 def qos_yaml(profiles: list[dict]) -> str:
     """The string form stored in an MCAP channel's `offered_qos_profiles` (as rosbag2 does)."""
-    return yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False)
+    return safe_dump(profiles, default_flow_style=False, sort_keys=False)
 
 
 @dataclass
@@ -159,7 +160,7 @@ def metadata_dict(topics: Iterable[TopicInfo], files: list[FileInfo],
 def write_metadata(bag_dir: Path, doc: dict) -> None:
     """Write metadata.yaml atomically (tmp + rename) so a crash never leaves half a file."""
     tmp = Path(bag_dir) / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump(doc, default_flow_style=False, sort_keys=False), "utf-8")
+    tmp.write_text(safe_dump(doc, default_flow_style=False, sort_keys=False), "utf-8")
     tmp.replace(Path(bag_dir) / "metadata.yaml")
 
 
@@ -227,6 +228,9 @@ def check_output_path(path: Path) -> None:
         raise BagError(f"output bag {path} already exists")
 
 
+_NO_MESSAGE_NS = 1 << 63  # above any log time: the first message sets the file's start
+
+
 class BagWriter:
     """Write serialized messages into a new rosbag2 MCAP bag directory."""
 
@@ -244,6 +248,7 @@ class BagWriter:
         self._routes: dict[str, tuple[int, TopicInfo]] = {}  # topic -> (channel id, info)
         self._schemas: dict[str, int] = {}
         self._next_flush = time.monotonic() + self.options.flush_period_s
+        self._flush_ns = int(self.options.flush_period_s * 1e9)
         self._closed = False
         self._splits = bool(self.options.max_bag_size or self.options.max_bag_duration_s)
         self._open_file()
@@ -268,7 +273,11 @@ class BagWriter:
               publish_time_ns: int | None = None) -> None:
         """Append one serialized message (log time = receive time, ns since epoch)."""
         # the per-message path of every recorded topic (issue #17: within 5 % of the bare
-        # mcap writer): one lookup per message, the file's stats on the current FileInfo
+        # mcap writer): one lookup, the topic's count, the file's time range; the file's
+        # count is the topics' counts since it opened (_sync_file). A clock read per message
+        # cost as much as all that, so the clock is read only when the log time has moved a
+        # flush period (or stepped back): the same moments for a live recorder, whose log
+        # time is the wall clock, and once per period of log time for an offline writer
         route = self._routes.get(topic)
         if route is None:
             raise BagError(f"topic {topic} was not added before writing")
@@ -276,17 +285,22 @@ class BagWriter:
             self._maybe_split(log_time_ns)
             route = self._routes[topic]  # a split re-registers the channels
         channel, info = route
-        self._writer.add_message(channel, log_time_ns, data,
-                                 log_time_ns if publish_time_ns is None else publish_time_ns)
-        f = self._file
-        if not f.count:
-            f.start_ns = f.end_ns = log_time_ns
-        elif log_time_ns > f.end_ns:
-            f.end_ns = log_time_ns
-        elif log_time_ns < f.start_ns:
-            f.start_ns = log_time_ns
-        f.count += 1
+        self._add_message(channel, log_time_ns, data,
+                          log_time_ns if publish_time_ns is None else publish_time_ns)
         info.count += 1
+        if log_time_ns > self._end_ns:
+            self._end_ns = log_time_ns
+        elif log_time_ns < self._start_ns:
+            self._start_ns = log_time_ns
+        if not self._window_lo <= log_time_ns < self._window_hi:
+            self._new_flush_window(log_time_ns)
+
+    def _new_flush_window(self, log_time_ns: int) -> None:
+        """Log time moved a flush period (or this file's first message): flush if it is due."""
+        if log_time_ns < self._start_ns:  # write() sets only the end on a file's first message
+            self._start_ns = log_time_ns
+        self._window_lo = log_time_ns - self._flush_ns
+        self._window_hi = log_time_ns + self._flush_ns
         if time.monotonic() >= self._next_flush:
             self.flush()
 
@@ -301,10 +315,12 @@ class BagWriter:
         write_metadata(self.path, self.metadata())
 
     def metadata(self) -> dict:
+        self._sync_file()
         return metadata_dict(self.topics.values(), self.files, self.run_metadata)
 
     @property
     def message_count(self) -> int:
+        self._sync_file()
         return sum(f.count for f in self.files)
 
     def close(self) -> dict:
@@ -331,14 +347,19 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=self.options.chunk_size,
                               compression=_COMPRESSION[self.options.compression])
         self._writer.start(profile="ros2", library=f"grasp_nodes {__version__} (mcap-python)")
+        self._add_message = self._writer.add_message
         self._file = FileInfo(name)
         self.files.append(self._file)
+        self._topic_counts_at_open = sum(t.count for t in self.topics.values())
+        self._start_ns, self._end_ns = _NO_MESSAGE_NS, -1
+        self._window_lo = self._window_hi = 0  # log times [lo, hi) needing no clock read
         self._routes.clear()
         self._schemas.clear()
         self._writer.add_metadata(RUN_METADATA_NAME, self.run_metadata)
         for info in self.topics.values():
             self._register(info)
         self._writer.flush()
+        self._next_flush = time.monotonic() + self.options.flush_period_s
         write_metadata(self.path, self.metadata())
 
     def _register(self, info: TopicInfo) -> None:
@@ -351,20 +372,27 @@ class BagWriter:
         self._routes[info.name] = (self._writer.register_channel(
             info.name, info.serialization_format, sid, meta), info)
 
+    def _sync_file(self) -> None:
+        """The current file's count and time range, from the per-message bookkeeping."""
+        f = self._file
+        f.count = sum(t.count for t in self.topics.values()) - self._topic_counts_at_open
+        if f.count:
+            f.start_ns, f.end_ns = self._start_ns, self._end_ns
+
     def _finish_file(self) -> None:
-        doc = metadata_dict(self.topics.values(), self.files, self.run_metadata)
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
+        doc = self.metadata()
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": safe_dump(
             doc["rosbag2_bagfile_information"], sort_keys=False)})
         self._writer.finish()
         self._stream.close()
 
     def _maybe_split(self, log_time_ns: int) -> None:
-        f = self.files[-1]
-        if f.count == 0:
+        if self._end_ns < 0:  # nothing in this file yet
             return
         o = self.options
         too_big = o.max_bag_size and self._stream.tell() >= o.max_bag_size
-        too_long = o.max_bag_duration_s and (log_time_ns - f.start_ns) >= o.max_bag_duration_s * 1e9
+        too_long = (o.max_bag_duration_s
+                    and (log_time_ns - self._start_ns) >= o.max_bag_duration_s * 1e9)
         if too_big or too_long:
             self._finish_file()
             self._open_file()
