@@ -254,3 +254,32 @@ def test_planar_force_median_rejects_spikes_and_is_streaming():
     mon.reset()
     mon.update(SampleBatch(names, 0.0, 0.001, data))
     assert mon.max_n == pytest.approx(math.hypot(30, 4))
+
+
+def test_reactive_press_in_accepts_the_pressed_sides_burst_only():
+    """After a distal first contact the skill presses in (its own step, not the thesis'): a
+    burst over both segments of the touched side's fingers is that press, not a §2.3 error;
+    a burst reaching the other side or the palm still ends the skill as ambiguous."""
+    from types import SimpleNamespace
+
+    from grasp_nodes.core.contact_truth_table import Verdict
+    from grasp_nodes.core.hand_description import hand_info
+
+    sk = make_skill("reactive_align_grasp")
+    sk.hand = hand_info("sdm")
+    sk.first_side = -1.0  # f0, f1 (finger_sides: the -x side)
+
+    def abort(state, pads, kind="ambiguous"):
+        sk.state = state
+        return sk.abort_on_ambiguous(SimpleNamespace(verdict=Verdict(kind, None, pads, "broad",
+                                                                     0.0)), 0.0)
+
+    same_side = ("f0_distal", "f1_distal", "f0_proximal", "f1_proximal")
+    assert not abort("press_in", same_side)
+    assert abort("press_in", (*same_side, "f2_proximal"))
+    assert abort("back_up", same_side) and abort("bound_1", same_side)
+    assert not abort("close_and_lift", (*same_side, "f2_proximal"))
+    sk.first_side = 1.0
+    assert abort("press_in", same_side)
+    assert not abort("press_in", ("f2_distal", "f3_proximal"))
+    assert not abort("press_in", ("f2_distal",), kind="sharp")

@@ -58,10 +58,19 @@ class ReactiveAlignGrasp(Skill):
     def abort_on_ambiguous(self, contacts, t: float) -> bool:
         """Only while sensing the object's position: closing touches every pad by design. A
         burst on one segment of the stacked fingers of one side (a tall object, Fig. 2.5) is
-        already one sharp side contact in the §2.3 truth table (contact_truth_table.py)."""
+        already one sharp side contact in the §2.3 truth table (contact_truth_table.py).
+        While pressing in after a distal first contact (this skill's step, not the thesis'),
+        pads of the touched side's fingers firing over both segments are what the press does:
+        it slides that side's links along the object's near face onto their proximal pads."""
         verdict = contacts.verdict
-        return verdict is not None and verdict.kind == "ambiguous" \
-            and self.state != "close_and_lift"
+        if verdict is None or verdict.kind != "ambiguous" or self.state == "close_and_lift":
+            return False
+        return not (self.state == "press_in" and self._on_first_side(verdict.pads))
+
+    def _on_first_side(self, pads) -> bool:
+        sides = {self._side(lk.name) if lk.finger else None
+                 for lk in self.hand.links if lk.piezo_pad in pads}
+        return sides == {self.first_side}
 
     def target_from_estimate(self, estimate, hand) -> np.ndarray:
         return zero_pose_from_estimate(estimate, hand)
