@@ -19,6 +19,7 @@ import itertools
 import json
 import math
 import os
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -121,6 +122,15 @@ RE_WHY = {"x_hi": "§2.6: the reactive region is limited on the side by the gras
 IHY_NOTE = ("the i-HY offsets are world x/y from the pre-grasp pose over the object "
             "(grasp_nodes/experiments/trial.py); the thesis does not say how its offsets were "
             "applied on the Baxter, whose own error was several cm (§5.4.1)")
+# the reactive approach's search range bounds the block's lower y edge on the line x = 0: at
+# y -160 mm the hand ends its approach without touching the block (ground truth: no
+# hand-object force in the trial, session 14 trace), i.e. not the piezo miss §2.6 names;
+# test_presets holds the 150 mm to the skill's default
+REACTIVE_REACH = ("the reactive approach gives up `overshoot_m` = 150 mm past the target "
+                  "(assumed; the thesis approaches \"until contact occurs\" with no stated "
+                  "limit), so where the object lies farther than that (the block at x = 0, "
+                  "y <= -160 mm) the trial ends 'approach found no contact' with the hand never "
+                  "having touched it")
 POWER_GRASP = {"preshape": 0.0}  # §5.4.2 "open-loop power grasps" (ihy_common.PRESHAPE_NAMES)
 CH2_QUICK = ("0:120:60", "-40:40:40", None)
 # §2.6's regions (m); the figure's two plots share axes, so both conditions of one object are
@@ -180,7 +190,7 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
               "between 3-5 N for all successful grasp locations for the reactive control "
               "algorithm\" (both objects).",
         source=CH2_SOURCE, derived=CH2_DERIVED + " The reactive condition at 20 mm (§2.5).",
-        direction=(("reactive", "feed-forward", "success"),)),
+        direction=(("reactive", "feed-forward", "success"),), protocol_note=REACTIVE_REACH),
     Preset("ch5-bottle", "§5.4.2, Fig. 5.7", "i-HY power grasp of the 1.5 kg water bottle", (
         Condition("stiff", "open_loop_close", "ihy_stiff", "water_bottle",
                   ("0", None, "-180:150:30"), ("0", None, "-60:60:60"), seeds=3,
@@ -469,14 +479,23 @@ def difference_sentences(preset: Preset, runs: list[tuple[Condition, SweepSpec, 
                     f"{c.label}: successful grasps exerted {f['min']:.1f}-{f['max']:.1f} N "
                     f"(median {f['median']:.1f} N) vs the thesis' {lo:.0f}-{hi:.0f} N: {where}.")
     for c, _, res in runs:  # how the failures failed: the judge's outcome per failed trial
-        outcomes: dict[str, int] = {}
-        for t in res["trials"]:
-            if not t["success"]:
-                outcomes[t.get("outcome", "?")] = outcomes.get(t.get("outcome", "?"), 0) + 1
-        if outcomes:
-            paragraphs.append(f"{c.label} failures by outcome: " + ", ".join(
-                f"{k} {v}" for k, v in sorted(outcomes.items(), key=lambda kv: -kv[1])) + ".")
+        failed = [t for t in res["trials"] if not t["success"]]
+        if failed:
+            paragraphs.append(f"{c.label} failures by outcome: {_failures(failed)}.")
     return paragraphs + _preset_comparison(preset, runs)
+
+
+def _failures(failed: list[dict], max_reasons: int = 3) -> str:
+    """'missed 87 (approach found no contact 84; ...)': the reasons where an outcome has at
+    most `max_reasons` distinct ones (a reason with a measured number in it varies by trial)."""
+    by_outcome = Counter(t.get("outcome", "?") for t in failed)
+    parts = []
+    for outcome, n in by_outcome.most_common():
+        reasons = Counter(t.get("reason", "") for t in failed if t.get("outcome", "?") == outcome)
+        detail = "; ".join(f"{r or '?'} {k}" for r, k in reasons.most_common()) \
+            if len(reasons) <= max_reasons else ""
+        parts.append(f"{outcome} {n}" + (f" ({detail})" if detail else ""))
+    return ", ".join(parts)
 
 
 def build_report(preset: Preset, runs: list[tuple[Condition, SweepSpec, dict]], quick: bool,

@@ -141,3 +141,21 @@ def test_reproduce_ch5_forces_quick_reports_three_forces(tmp_path):
     pd, tactile, rel = map(float, m.groups())
     assert all(math.isfinite(v) and v > 0 for v in (pd, tactile, rel))
     assert "thesis: contact-relative < tactile force control < PD servo" in report
+
+
+@pytest.mark.unit
+def test_reactive_reach_note_quotes_the_skills_default():
+    from grasp_nodes.core.skills.base import get_skill_class
+
+    default = get_skill_class("reactive_align_grasp").PARAMS["overshoot_m"].default
+    assert f"`overshoot_m` = {default * 1e3:.0f} mm" in presets.REACTIVE_REACH
+    assert presets.get_preset("ch2-block").protocol_note == presets.REACTIVE_REACH
+
+
+@pytest.mark.unit
+def test_failures_list_their_reasons_only_when_few():
+    trials = [{"outcome": "missed", "reason": "approach found no contact"}] * 3 + \
+        [{"outcome": "missed", "reason": "sideways search 2 found no object edge"}] + \
+        [{"outcome": "ejected", "reason": f"thrown out at {v:.2f} m/s"} for v in (1, 2, 3, 4)]
+    assert presets._failures(trials) == ("missed 4 (approach found no contact 3; sideways "
+                                         "search 2 found no object edge 1), ejected 4")
