@@ -131,6 +131,8 @@ REACTIVE_REACH = ("the reactive approach gives up `overshoot_m` = 150 mm past th
                   "limit), so where the object lies farther than that (the block at x = 0, "
                   "y <= -160 mm) the trial ends 'approach found no contact' with the hand never "
                   "having touched it")
+# ch5-tape: the close with geometry_rules 0, the §5.4.3 text as written
+TAPE_AS_WRITTEN = "compliant contact-relative as written"
 POWER_GRASP = {"preshape": 0.0}  # §5.4.2 "open-loop power grasps" (ihy_common.PRESHAPE_NAMES)
 CH2_QUICK = ("0:120:60", "-40:40:40", None)
 # §2.6's regions (m); the figure's two plots share axes, so both conditions of one object are
@@ -217,7 +219,13 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
                   ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None), seeds=MIN_SEEDS),
         Condition("compliant contact-relative", "contact_relative_close", "ihy", "tape_roll",
                   ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None),
-                  seeds=MIN_SEEDS)),
+                  seeds=MIN_SEEDS),
+        # the §5.4.3 controller as written, without the stopping rules and the pull the
+        # skill gained for its object class (sessions 6-8); added in session 14 with its
+        # protocol (this grid, these seeds, the directions below) before it ran
+        Condition(TAPE_AS_WRITTEN, "contact_relative_close", "ihy", "tape_roll",
+                  ("-80:80:20", "-80:80:20", None), ("-40:40:40", "0", None),
+                  seeds=MIN_SEEDS, params={"geometry_rules": 0.0})),
         "§5.4.3: contact-relative control admits the largest offsets, compliance alone the "
         "smallest (stiff open-loop in between)", compare="area_order", protocol_note=IHY_NOTE,
         quote="§5.4.3: \"The admissible offset in the primary grasp was larger than both open "
@@ -236,7 +244,9 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
         direction=(("compliant contact-relative", "stiff open-loop", "primary_success"),
                    ("compliant contact-relative", "compliant open-loop", "primary_success"),
                    ("compliant contact-relative", "stiff open-loop", "success"),
-                   ("stiff open-loop", "compliant open-loop", "success"))),
+                   ("stiff open-loop", "compliant open-loop", "success"),
+                   (TAPE_AS_WRITTEN, "stiff open-loop", "primary_success"),
+                   (TAPE_AS_WRITTEN, "compliant open-loop", "primary_success"))),
     Preset("ch5-forces", "§5.4.4, Fig. 5.10", "disturbance force on the 107 mm cylinder", (
         Condition("PD servo", "open_loop_close", "ihy", "cylinder_107",
                   ("-40:40:10", None, None), ("-20:20:20", None, None), seeds=MIN_SEEDS,
@@ -565,15 +575,20 @@ def _preset_comparison(preset: Preset, runs) -> list[str]:
     elif preset.compare == "area_order":
         areas = {c.label: (res["summary"]["basin_area_m2"] or 0.0,
                            res["summary"]["success_fraction"] or 0.0) for c, _, res in runs}
-        order = sorted(areas, key=lambda k: areas[k], reverse=True)
         expected = ["compliant contact-relative", "stiff open-loop", "compliant open-loop"]
-        text = order[0]
-        for prev, cur in itertools.pairwise(order):
-            text += f" {'=' if areas[prev] == areas[cur] else '>'} {cur}"
-        tie = any(areas[a] == areas[b] for a, b in itertools.pairwise(order))
-        same = order == expected and not tie
-        out.append(f"Basin size order (area, then success fraction): {text}; the thesis order "
-                   f"is {' > '.join(expected)}: {'same' if same else 'different'}.")
+        for first in ("compliant contact-relative", TAPE_AS_WRITTEN):
+            if first not in areas:
+                continue
+            labels = [first, *expected[1:]]
+            order = sorted((k for k in areas if k in labels), key=lambda k: areas[k],
+                           reverse=True)
+            text = order[0]
+            for prev, cur in itertools.pairwise(order):
+                text += f" {'=' if areas[prev] == areas[cur] else '>'} {cur}"
+            tie = any(areas[a] == areas[b] for a, b in itertools.pairwise(order))
+            same = order == labels and not tie
+            out.append(f"Basin size order (area, then success fraction): {text}; the thesis "
+                       f"order is {' > '.join(labels)}: {'same' if same else 'different'}.")
     elif preset.compare == "force_order":
         # §5.4.4 measures the disturbance force of every grasp of the mounted cylinder; a cell
         # (one offset, its seeds' median) is one measurement (experiments/cells.py)

@@ -48,6 +48,8 @@ THESIS_PROTOCOL = {
     ("ch5-tape", "compliant open-loop"): {"x": (-80, 80, 20), "y": (-80, 80, 20), "seeds": 3},
     ("ch5-tape", "compliant contact-relative"): {"x": (-80, 80, 20), "y": (-80, 80, 20),
                                                  "seeds": 3},
+    ("ch5-tape", "compliant contact-relative as written"): {"x": (-80, 80, 20),
+                                                            "y": (-80, 80, 20), "seeds": 3},
     # §5.4.4 a linear stage: one axis; range not in the text (+-40 mm at 10 mm)
     ("ch5-forces", "PD servo"): {"x": (-40, 40, 10), "seeds": 3},
     ("ch5-forces", "tactile force control"): {"x": (-40, 40, 10), "seeds": 3},
@@ -159,3 +161,12 @@ def test_failures_list_their_reasons_only_when_few():
         [{"outcome": "ejected", "reason": f"thrown out at {v:.2f} m/s"} for v in (1, 2, 3, 4)]
     assert presets._failures(trials) == ("missed 4 (approach found no contact 3; sideways "
                                          "search 2 found no object edge 1), ejected 4")
+
+
+@pytest.mark.unit
+def test_tape_as_written_is_the_same_close_without_the_geometry_rules():
+    tape = {c.label: c for c in presets.get_preset("ch5-tape").conditions}
+    ours, written = tape["compliant contact-relative"], tape[presets.TAPE_AS_WRITTEN]
+    assert (written.skill, written.hand, written.object_spec) == (ours.skill, ours.hand,
+                                                                  ours.object_spec)
+    assert written.params == {"geometry_rules": 0.0} and ours.params == {}

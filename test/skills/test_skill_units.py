@@ -283,3 +283,15 @@ def test_reactive_press_in_accepts_the_pressed_sides_burst_only():
     assert abort("press_in", same_side)
     assert not abort("press_in", ("f2_distal", "f3_proximal"))
     assert not abort("press_in", ("f2_distal",), kind="sharp")
+
+
+def test_contact_relative_as_written_has_no_close_geometry():
+    """geometry_rules 0: the §5.4.3 close as written (no met-pair, knuckle or pull rules)."""
+    from grasp_nodes.core.hand_description import hand_info
+
+    hand = hand_info("ihy")
+    for rules, has in ((1.0, True), (0.0, False)):
+        sk = make_skill("contact_relative_close", {"geometry_rules": rules})
+        sk.start(SkillRequest(target=(0.0, 0.0, 0.1, 0.0)), hand, 0.0)
+        sk.on_arrived(0.0)
+        assert (sk.crc.geometry is not None) == has

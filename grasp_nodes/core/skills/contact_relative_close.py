@@ -9,7 +9,9 @@ the object's top, and the two preshape fingers reading each other where their fr
 meet do not stop a finger). When every finger has stopped with the object's contacts on one
 side of the grasp only, that side pulls the object towards the centre while the other waits
 (ContactRelativeClose's pull, §5.4.3's "pulling it towards the center"); `extra["pulled"]`
-records it.
+records it. `geometry_rules` 0 switches those rules and the pull off: the controller as §5.4.3
+writes it ("a single finger contacting the object would stop and wait for other fingers to
+arrive, rather than pulling it towards the center"); ch5-tape runs both.
 
 Outcome: the close cannot lift what it does not hold. If after the lift the only fingers that
 read contact are the preshape pair that met each other (or none, once they met), the skill
@@ -101,6 +103,10 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
         "tighten_m": tighten_param("tendon tightening after contact (§5.4.3: 4 mm)"),
         "beyond_m": Param(0.01, 0.0, 0.045, "travel limit beyond the fingers in contact; "
                           "assumed (§5.4.3 gives no number)"),
+        "geometry_rules": Param(1.0, 0.0, 1.0, "1 = the proprioceptive stopping rules and the "
+                                "pull towards the centre (CloseGeometry, added for the object "
+                                "classes, sessions 6-8); 0 = the §5.4.3 controller as written: "
+                                "any contact stops a finger, which then waits"),
     }
 
     def on_arrived(self, t: float) -> None:
@@ -108,7 +114,8 @@ class ContactRelativeCloseSkill(OverheadIhySkill):
         # at 20 Hz, so its last sample is kept between ticks
         self.measured = MeasuredFingers(self.hand) if has_geometry(self.hand) else None
         self.crc = self.contact_close(self.hand.fingers, self.p["beyond_m"],
-                                      geometry=CloseGeometry.of(self.hand, self.tr.preshape))
+                                      geometry=CloseGeometry.of(self.hand, self.tr.preshape)
+                                      if self.p["geometry_rules"] else None)
         self.goto("close", t)
 
     def _observe(self, batch) -> None:
