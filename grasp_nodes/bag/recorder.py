@@ -290,15 +290,13 @@ class BagWriter:
         info.count += 1
         if log_time_ns > self._end_ns:
             self._end_ns = log_time_ns
-        elif log_time_ns < self._start_ns:
+        if log_time_ns < self._start_ns:
             self._start_ns = log_time_ns
         if not self._window_lo <= log_time_ns < self._window_hi:
             self._new_flush_window(log_time_ns)
 
     def _new_flush_window(self, log_time_ns: int) -> None:
         """Log time moved a flush period (or this file's first message): flush if it is due."""
-        if log_time_ns < self._start_ns:  # write() sets only the end on a file's first message
-            self._start_ns = log_time_ns
         self._window_lo = log_time_ns - self._flush_ns
         self._window_hi = log_time_ns + self._flush_ns
         if time.monotonic() >= self._next_flush:
@@ -327,9 +325,8 @@ class BagWriter:
         """Finish the current file (summary + index) and write the final metadata.yaml."""
         if self._closed:
             return self.metadata()
-        self._finish_file()
+        doc = self._finish_file()
         self._closed = True
-        doc = self.metadata()
         write_metadata(self.path, doc)
         return doc
 
@@ -379,12 +376,14 @@ class BagWriter:
         if f.count:
             f.start_ns, f.end_ns = self._start_ns, self._end_ns
 
-    def _finish_file(self) -> None:
+    def _finish_file(self) -> dict:
+        """Write the file's summary and close it; returns the bag's metadata document."""
         doc = self.metadata()
         self._writer.add_metadata("rosbag2", {"serialized_metadata": safe_dump(
             doc["rosbag2_bagfile_information"], sort_keys=False)})
         self._writer.finish()
         self._stream.close()
+        return doc
 
     def _maybe_split(self, log_time_ns: int) -> None:
         if self._end_ns < 0:  # nothing in this file yet
