@@ -12,6 +12,8 @@ from timeline import pytest_runtest_protocol  # noqa: F401 - the per-test timeli
 
 from grasp_nodes.dds import claim_domain_id, localhost_dds_env
 
+pytest_plugins = ("suite_watchdog",)  # a stuck test or worker ends with its stacks printed
+
 localhost_dds_env(os.environ)
 _SESSION_DOMAIN = claim_domain_id()
 os.environ["ROS_DOMAIN_ID"] = str(_SESSION_DOMAIN.id)
