@@ -275,9 +275,10 @@ class BagWriter:
         # the per-message path of every recorded topic (issue #17: within 5 % of the bare
         # mcap writer): one lookup, the topic's count, the file's time range; the file's
         # count is the topics' counts since it opened (_sync_file). A clock read per message
-        # cost as much as all that, so the clock is read only when the log time has moved a
-        # flush period (or stepped back): the same moments for a live recorder, whose log
-        # time is the wall clock, and once per period of log time for an offline writer
+        # cost as much as all that, so the clock is read only when the log time has moved as
+        # far as the clock had to until the next flush (or stepped back): the same moments
+        # for a live recorder, whose log time is the wall clock, and at most once per flush
+        # period of log time for an offline writer
         route = self._routes.get(topic)
         if route is None:
             raise BagError(f"topic {topic} was not added before writing")
@@ -296,11 +297,16 @@ class BagWriter:
             self._new_flush_window(log_time_ns)
 
     def _new_flush_window(self, log_time_ns: int) -> None:
-        """Log time moved a flush period (or this file's first message): flush if it is due."""
-        self._window_lo = log_time_ns - self._flush_ns
-        self._window_hi = log_time_ns + self._flush_ns
-        if time.monotonic() >= self._next_flush:
+        """Log time reached the flush's due moment (or stepped back, or this file's first
+        message): flush if it is due; the next check is due when the log time has moved as far
+        as the clock must until the next flush (at most a flush period)."""
+        now = time.monotonic()
+        if now >= self._next_flush:
             self.flush()
+            now = time.monotonic()
+        remaining_ns = int((self._next_flush - now) * 1e9)
+        self._window_lo = log_time_ns - self._flush_ns
+        self._window_hi = log_time_ns + min(max(remaining_ns, 0), self._flush_ns)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Add an MCAP metadata record (to the current file)."""

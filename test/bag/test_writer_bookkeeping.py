@@ -4,6 +4,7 @@ the per-message path lean: file stats synced lazily, the clock read once per log
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import pytest
@@ -79,6 +80,34 @@ def test_a_live_recorder_flushes_every_period(tmp_path):
     finally:
         writer.close()
     assert _metadata(bag)["message_count"] == 12
+
+
+def test_a_slow_flush_does_not_push_the_next_one_a_period_late(tmp_path):
+    """A flush that takes longer than the gap between messages (a loaded machine, a slow
+    disk) still leaves the next one due a flush period after it, not two."""
+    bag = tmp_path / "bag"
+    writer = _writer(bag, flush_period_s=0.2)
+    flushes: list[float] = []
+    real_flush = writer.flush
+
+    def slow_flush():
+        time.sleep(0.02)
+        real_flush()
+        flushes.append(time.monotonic())
+
+    writer.flush = slow_flush
+    try:
+        sent = [time.monotonic()]
+        while sent[-1] - sent[0] < 1.5:
+            writer.write(TOPICS[0], PAYLOAD, time.time_ns())
+            time.sleep(0.001)
+            sent.append(time.monotonic())
+    finally:
+        writer.close()
+    gap = max(b - a for a, b in itertools.pairwise(sent))
+    intervals = [b - a for a, b in itertools.pairwise(flushes)]
+    assert intervals and max(intervals) <= 0.2 + 0.02 + 2 * gap + 0.01, (intervals, gap)
+    assert len(intervals) >= 4
 
 
 def test_a_clock_step_back_still_flushes(tmp_path):
