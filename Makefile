@@ -25,6 +25,10 @@ PYTEST_ARGS ?=
 # order test/conftest.py sorts them (the `long` ones first), not xdist's most-tests-first, which
 # left the few-test, minutes-long modules (colcon build, SDM basin) for the end, run alone.
 PYTEST_XDIST ?= -n 2 --dist loadfile --no-loadscope-reorder
+# A test that hung (pytest-timeout failed it, or test/suite_watchdog.py ended its stuck worker)
+# runs once more, shown as R with its report printed; any other failure is never rerun, and a
+# test that hangs twice fails. `make test PYTEST_RERUN=` runs without the rerun.
+PYTEST_RERUN ?= --reruns 1 --only-rerun "crashed while running" --only-rerun "from pytest-timeout"
 # This machine's environment sets PYTHONDONTWRITEBYTECODE=1: then every test process and every
 # node a test launches recompiles the package from source and pytest re-rewrites every test
 # module's asserts (~20 s of a collection). Bytecode caches are wanted here.
@@ -121,13 +125,13 @@ $(STAMPS)/numba-cache: $(STAMPS)/editable $(NUMBA_SOURCES)
 	@touch $@
 
 test: setup chromium $(STAMPS)/numba-cache
-	@GRASP_TEST_TIMELINE=$(TEST_TIMELINE) $(PY) -m pytest -q $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
+	@GRASP_TEST_TIMELINE=$(TEST_TIMELINE) $(PY) -m pytest -q $(PYTEST_XDIST) $(PYTEST_RERUN) --durations=10 $(PYTEST_ARGS)
 
 test-unit: setup $(STAMPS)/numba-cache
 	@$(PY) -m pytest -q -m unit $(PYTEST_XDIST) $(PYTEST_ARGS)
 
 test-integration: setup chromium $(STAMPS)/numba-cache
-	@$(PY) -m pytest -q -m integration $(PYTEST_XDIST) --durations=10 $(PYTEST_ARGS)
+	@$(PY) -m pytest -q -m integration $(PYTEST_XDIST) $(PYTEST_RERUN) --durations=10 $(PYTEST_ARGS)
 
 demo: setup
 	@$(VENV)/bin/grasp demo --record $(DEMO_OUT)

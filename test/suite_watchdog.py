@@ -92,15 +92,15 @@ def pytest_runtest_logreport(report) -> None:
     tr = _config.pluginmanager.get_plugin("terminalreporter")
     if tr is None:
         return
-    if report.when == "teardown":
+    if report.when not in ("setup", "call"):  # its teardown, or a crashed worker's report
         _done += 1
         _running.pop(report.nodeid, None)
-    if report.failed:
+    if report.failed or report.outcome == "rerun":
         gateway = getattr(getattr(report, "node", None), "gateway", None)
         where = f", {gateway.id}" if gateway is not None else ""
         tr.write_line("")
-        tr.write_line(f"FAILED {report.nodeid} ({report.when}, {report.duration:.1f} s{where});"
-                      " the report's last lines:")
+        tr.write_line(f"{'FAILED' if report.failed else 'RERUN (hung once)'} {report.nodeid} "
+                      f"({report.when}, {report.duration:.1f} s{where}); the report's last lines:")
         for line in report.longreprtext.splitlines()[-REPORT_TAIL_LINES:]:
             tr.write_line("    " + line)
     now = time.monotonic()
