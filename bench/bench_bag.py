@@ -87,14 +87,18 @@ def _write_bagwriter(path: Path, msgs, types) -> float:
     return time.perf_counter() - t
 
 
-def bench_throughput(n: int = 100_000) -> dict:
+def bench_throughput(n: int = 100_000, reps: int = 10) -> dict:
+    """Best of `reps` interleaved writes each. On this (virtual) machine one write of the same
+    100k messages takes 0.55 s or 1.1 s, in no order (session 15: 12 bare writes 551-1165 ms,
+    CPU time equal to wall time, load 0.4), so best of 3 often compared a fast bare write with
+    no fast BagWriter one; 10 each give both a fast one."""
     msgs = _messages(n)
     nbytes = sum(len(d) for _, d, _ in msgs)
     types = {"/hand/joint_states": "sensor_msgs/msg/JointState",
              "/hand/piezo": "grasp_interfaces/msg/PiezoArray"}
     results = {}
     bare_s = rec_s = float("inf")
-    for rep in range(3):  # interleaved, best of 3: the machine is shared and noisy
+    for rep in range(reps):  # interleaved, best of reps: the machine is shared and noisy
         with tempfile.TemporaryDirectory() as tmp:
             bare_s = min(bare_s, _write_bare(Path(tmp) / "bare.mcap", msgs, types))
             rec_s = min(rec_s, _write_bagwriter(Path(tmp) / f"bag{rep}", msgs, types))
@@ -103,7 +107,7 @@ def bench_throughput(n: int = 100_000) -> dict:
         results[f"bag_write_{unit.split('/')[0].lower()}_per_s"] = {
             "value": round(value, 1), "unit": unit, "baseline": round(base, 1),
             "ratio": round(value / base, 3),
-            "note": f"BagWriter vs bare mcap.Writer, best of 3, {n} msgs "
+            "note": f"BagWriter vs bare mcap.Writer, best of {reps} interleaved, {n} msgs "
                     f"({nbytes / 1e6:.1f} MB), zstd, same run; includes 0.5 s flushes + "
                     f"metadata.yaml rewrites"}
     return results
