@@ -1,17 +1,25 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Keep all DDS traffic on this machine: shared memory + UDPv4 on 127.0.0.1 only, no builtin
-  transports, 127.0.0.1 as the only initial peer (README, "DDS stays on this machine"). grasp_nodes' launcher, CLI
-  and tests set FASTDDS_DEFAULT_PROFILES_FILE to this file unless the user already points it
-  elsewhere (do that on a real robot network).
+  Keep all DDS traffic on this machine: UDPv4 on 127.0.0.1 only, no builtin transports,
+  127.0.0.1 as the only initial peer (README, "DDS stays on this machine"). grasp_nodes'
+  launcher, CLI and tests set FASTDDS_DEFAULT_PROFILES_FILE to this file unless the user already
+  points it elsewhere (do that on a real robot network).
+
+  No shared-memory transport (session 15): Fast DDS's SHM ports live in /dev/shm with a named
+  mutex each (sem.fastrtps_port<N>_mutex), and a process killed without its clean-up (SIGKILL:
+  the launcher's last escalation, a crash, a test's kill) leaves them behind. Measured here
+  after a day of test runs (214 dead participant segments, 100 port segments, 98 port
+  mutexes): test/bag/test_bag_live.py failed 5 runs in a row, each on a fresh random domain,
+  its publisher never matching the recorder (a pipe read then blocked until the run was
+  stopped); with UDP on 127.0.0.1 only, the same files present, it passed, and with the files
+  moved away SHM passed again. Stop 28's CI run (one failure at 53 %, then a test wedged until
+  the 90-minute limit) fits the same mechanism (eProsima/Fast-DDS#1144: "shared-memory is
+  corrupted and the next execution or already running processes can be affected"; workaround:
+  disable SHM). Loopback UDP carries this graph's small messages at its rates.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>grasp_shm</transport_id>
-        <type>SHM</type>
-      </transport_descriptor>
       <transport_descriptor>
         <transport_id>grasp_udp_loopback</transport_id>
         <type>UDPv4</type>
@@ -24,7 +32,6 @@
     <participant profile_name="grasp_nodes_localhost" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>grasp_shm</transport_id>
           <transport_id>grasp_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -1,9 +1,10 @@
 """Keep DDS on this machine by default, and hand out ROS domain ids that don't collide.
 
 Fast DDS's defaults use every network interface. grasp_nodes ships a profile that restricts
-it to shared memory + UDP on 127.0.0.1 (config/fastdds_localhost.xml). Every launcher, CLI
-command and test applies it before any rclpy participant exists, unless the user already points
-FASTDDS_DEFAULT_PROFILES_FILE somewhere else (a real robot network keeps its own profile).
+it to UDP on 127.0.0.1, without shared memory (config/fastdds_localhost.xml says why). Every
+launcher, CLI command and test applies it before any rclpy participant exists, unless the user
+already points FASTDDS_DEFAULT_PROFILES_FILE somewhere else (a real robot network keeps its own
+profile).
 """
 
 from __future__ import annotations

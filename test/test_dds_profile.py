@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import launch_fixtures
 import pytest
@@ -57,13 +58,61 @@ def profile_root() -> ET.Element:
     return ET.parse(default_profile()).getroot()
 
 
-def test_profile_uses_only_shared_memory_and_loopback() -> None:
+def test_profile_uses_only_loopback_udp() -> None:
     root = profile_root()
     participant = root.find(".//f:participant[@is_default_profile='true']", NS)
     assert participant is not None
     assert participant.findtext(".//f:useBuiltinTransports", namespaces=NS) == "false"
+    used = {t.text for t in participant.iterfind(".//f:userTransports/f:transport_id", NS)}
+    types = {d.findtext("f:transport_id", namespaces=NS): d.findtext("f:type", namespaces=NS)
+             for d in root.iterfind(".//f:transport_descriptor", NS)}
+    assert {types[t] for t in used} == {"UDPv4"}  # no SHM: see the profile's comment
     addresses = {a.text for a in root.iter(f"{{{NS['f']}}}address")}
     assert addresses == {"127.0.0.1"}
+
+
+# A publisher and a subscriber that have matched, then SIGKILLed (no clean-up runs).
+TALK = """
+import sys, time, rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node("shm_" + sys.argv[1])
+if sys.argv[1] == "pub":
+    pub = node.create_publisher(String, "shm_probe", 10)
+    while pub.get_subscription_count() < 1:
+        time.sleep(0.05)
+else:
+    sub = node.create_subscription(String, "shm_probe", lambda m: None, 10)
+    while sub.get_publisher_count() < 1:
+        time.sleep(0.05)
+print("matched", flush=True)
+time.sleep(60)
+"""
+
+
+def _shm_entries() -> set[str]:
+    shm = Path("/dev/shm")
+    return {p.name for p in shm.iterdir() if "fastrtps" in p.name} if shm.is_dir() else set()
+
+
+def test_a_killed_node_leaves_no_shared_memory_behind(ros_domain) -> None:
+    """Fast DDS's SHM ports and their named mutexes outlive a SIGKILLed process and broke
+    later discovery on this machine; with the shipped profile a node makes none at all."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain),
+               **{var: str(default_profile()) for var in PROFILE_VARS})
+    before = _shm_entries()
+    procs = [subprocess.Popen([sys.executable, "-c", TALK, role], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for role in ("pub", "sub")]
+    try:
+        for p in procs:
+            assert p.stdout.readline().strip() == "matched", p.stderr.read()[-2000:]
+        during = _shm_entries()
+    finally:
+        for p in procs:
+            p.kill()
+            p.communicate(timeout=10)
+    assert during - before == set() and _shm_entries() - before == set()
 
 
 def test_service_replies_wait_at_least_a_second_for_the_client() -> None:

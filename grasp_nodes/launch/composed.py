@@ -6,7 +6,7 @@ with a YAML list of {name, entry, ros_args}. Each entry must resolve to a compos
 `Class(cli_args=["--ros-args", *ros_args], use_global_arguments=False)`, so each node gets its
 own name, namespace, parameter files and remaps exactly as in process mode.
 
-rclpy has no intra-process shortcut: composed nodes still talk through DDS (shared memory) and
+rclpy has no intra-process shortcut: composed nodes still talk through DDS (loopback UDP) and
 share one GIL, so composing saves processes and start-up time, not per-message cost
 (ros2-on-pip.md). Respawn does not apply here; the process is required if any node is.
 """

@@ -2,9 +2,9 @@
 working ros-wheels library path.
 
 Why each piece (see ../shared/docs/ros2-on-pip.md):
-- Fast DDS uses every interface by default; the project's profile keeps traffic on 127.0.0.1
-  and shared memory. A user who already points FASTDDS_DEFAULT_PROFILES_FILE elsewhere (a real
-  robot network) keeps their choice.
+- Fast DDS uses every interface by default; the project's profile keeps traffic on UDP on
+  127.0.0.1 (no shared memory: killed processes leave it corrupt). A user who already points
+  FASTDDS_DEFAULT_PROFILES_FILE elsewhere (a real robot network) keeps their choice.
 - The ros-wheels bootstrapper re-executes Python once with LD_LIBRARY_PATH set and marks the
   environment with _ROS_WHEELS_BOOTSTRAP_COMPLETE=1, which children inherit. A child must not
   trust that mark (its parent may be another interpreter, or have had its library path

@@ -98,7 +98,7 @@ def test_a_stopped_recorder_process_gets_the_simulators_stream_repaired_whole(ro
     SIGSTOPped process) while joint states stream at the encoders' 200 Hz: the simulator's
     sensor writer history (sim_bridge.node.SENSOR_QOS) still holds them, so reliable repair
     delivers every one. With the depth of 200 it had, 804 of these 1,600 were lost (DDS
-    reported them; a 3 s stop lost only 2: the reader's shared-memory port holds ~500 more)."""
+    reported them; a 3 s stop lost only 2, when DDS still had its shared-memory transport)."""
     import os
     import signal
     import subprocess
