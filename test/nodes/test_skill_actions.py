@@ -65,12 +65,18 @@ class Recorder:
         probe.node.create_subscription(
             PoseStamped, "/arm/pose", lambda m: self.poses.append((time.monotonic(), m)), qos)
 
-    def hand_and_arm_after(self, since: float) -> tuple[float, float]:
+    def hand_and_arm_after(self, wall_from: float, sim_s: float) -> tuple[float, float]:
         """(the largest proximal angle at the last encoder reading, rad; how far the arm
-        moved over the readings after `since`, m)."""
+        moved over its readings from `sim_s` of simulated time after the first one received
+        at or after wall time `wall_from`, m). Simulated, not wall, time: the lockstep graph
+        runs at whatever speed the machine and transport allow."""
         q = max(abs(v) for v in self.encoders[-1][1].position)
+        stamps = [(w, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m)
+                  for w, m in self.poses]
+        t0 = next(t for w, t, _ in stamps if w >= wall_from)
         xyz = [(m.pose.position.x, m.pose.position.y, m.pose.position.z)
-               for w, m in self.poses if w >= since]
+               for _, t, m in stamps if t >= t0 + sim_s]
+        assert xyz, f"no arm pose {sim_s} s of simulated time after the first at {t0:.2f} s"
         moved = max(math.dist(a, xyz[-1]) for a in xyz)
         return q, moved
 
@@ -222,7 +228,7 @@ def test_run_skill_action_feedback_busy_and_cancel(graph, ros_probe):
     assert len(after) >= 50  # SAFE_OPEN_S = 0.5 s of 10 ms ticks
     # and the hand did open, the arm did stop: the measured state, not only the commands
     wall_stop = recorder.commands[first_stop][0]
-    q_open, moved = recorder.hand_and_arm_after(wall_stop + 0.5)
+    q_open, moved = recorder.hand_and_arm_after(wall_stop, 0.5)
     print(f"largest proximal angle at the cancel {math.degrees(q_closed):.1f} deg, 0.5 s after "
           f"the safe stop began {math.degrees(q_open):.1f} deg; the arm moved "
           f"{1000 * moved:.2f} mm since then")
