@@ -91,8 +91,10 @@ time.sleep(60)
 
 
 def _shm_entries() -> set[str]:
+    """Fast DDS's /dev/shm names: transport segments and port mutexes (fastrtps_*,
+    sem.fastrtps_*) and data-sharing segments (fast_datasharing_*)."""
     shm = Path("/dev/shm")
-    return {p.name for p in shm.iterdir() if "fastrtps" in p.name} if shm.is_dir() else set()
+    return {p.name for p in shm.iterdir() if "fast" in p.name} if shm.is_dir() else set()
 
 
 def test_a_killed_node_leaves_no_shared_memory_behind(ros_domain) -> None:
