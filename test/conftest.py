@@ -23,13 +23,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 def pytest_configure(config) -> None:
     """The run's in-process trial store (test/trial_cache.py), made by the controlling process
     only: xdist workers (`workerinput`) inherit its directory through the environment."""
-    if not hasattr(config, "workerinput"):
+    if not timeline.is_worker(config):
         trial_cache.open_store()
     timeline.configure(config)
 
 
 def pytest_unconfigure(config) -> None:
-    if not hasattr(config, "workerinput"):
+    if not timeline.is_worker(config):
         trial_cache.close_store()
 
 

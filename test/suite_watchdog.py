@@ -13,8 +13,9 @@ its 90-minute limit killed the run, printing nothing about the cause (stop 28). 
   worker; the nodes a test started go with it through PR_SET_PDEATHSIG);
 - a process that has unconfigured gets EXIT_GRACE_S to exit, else the same dump and exit;
 - the controlling process prints each failure's node id and the tail of its report at once
-  (the summary at the end is never printed if the run is killed), and a progress line with what
-  each worker is running every PROGRESS_PERIOD_S.
+  (the summary at the end is never printed if the run is killed; a rerun is printed the same
+  way), a progress line naming the tests running every PROGRESS_PERIOD_S, and, at the end of
+  an interrupted run (.ci/run's time guard), the tests that were still running.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import sys
 import time
 
 import pytest
+from timeline import is_worker
 
 HARD_MARGIN_S = 120.0
 EXIT_GRACE_S = 120.0
@@ -37,10 +39,6 @@ _started = time.monotonic()
 _last_progress = _started
 _running: dict[str, float] = {}  # node id -> when it started (controller)
 _done = 0
-
-
-def _is_worker(config) -> bool:
-    return hasattr(config, "workerinput")
 
 
 def _timeout_s(item) -> float:
@@ -80,14 +78,14 @@ def pytest_runtest_protocol(item, nextitem):
 
 
 def pytest_runtest_logstart(nodeid, location) -> None:
-    if _config is not None and not _is_worker(_config):
+    if _config is not None and not is_worker(_config):
         _running[nodeid] = time.monotonic()
 
 
 def pytest_runtest_logreport(report) -> None:
     """Controller: a failure at once; a progress line every PROGRESS_PERIOD_S."""
     global _done, _last_progress
-    if _config is None or _is_worker(_config):
+    if _config is None or is_worker(_config):
         return
     tr = _config.pluginmanager.get_plugin("terminalreporter")
     if tr is None:
@@ -115,7 +113,7 @@ def pytest_runtest_logreport(report) -> None:
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
     """An interrupted run (.ci/run's time guard) names the tests it was still running."""
-    if _is_worker(config) or not _running:
+    if is_worker(config) or not _running:
         return
     now = time.monotonic()
     terminalreporter.write_sep("-", "tests still running when the run ended")

@@ -28,14 +28,15 @@ def _dir() -> Path | None:
     return Path(d) if d else None
 
 
-def _is_worker(config) -> bool:
+def is_worker(config) -> bool:
+    """An xdist worker's config (the controlling or only process has no `workerinput`)."""
     return hasattr(config, "workerinput")
 
 
 def configure(config) -> None:
     """Controller: an empty DIR for this run (workers start after this)."""
     d = _dir()
-    if d is None or _is_worker(config):
+    if d is None or is_worker(config):
         return
     d.mkdir(parents=True, exist_ok=True)
     for old in d.glob("*.tsv"):
@@ -86,7 +87,7 @@ def summary_lines(d: Path) -> list[str]:
 
 def terminal_summary(terminalreporter, config) -> None:
     d = _dir()
-    if d is None or _is_worker(config) or not d.is_dir():
+    if d is None or is_worker(config) or not d.is_dir():
         return
     terminalreporter.write_sep("-", f"test timeline ({d})")
     for line in summary_lines(d):
