@@ -228,7 +228,21 @@ def check_output_path(path: Path) -> None:
         raise BagError(f"output bag {path} already exists")
 
 
-_NO_MESSAGE_NS = 1 << 63  # above any log time: the first message sets the file's start
+MCAP_TESTED = "1.6.0"  # the mcap-python whose Writer statistics BagWriter reads (requirements.lock)
+
+
+def writer_statistics(writer: Writer):
+    """The running statistics mcap-python's Writer keeps for its file's summary: message count,
+    first/last log time, per-channel counts, updated on every add_message. BagWriter's metadata
+    reads them instead of counting every message a second time (issue #17: that bookkeeping was
+    most of write()'s cost over the bare writer). mcap-python has no public accessor, so this
+    reads its private attribute; a BagError names the tested version if that ever moves
+    (test_writer_bookkeeping holds the numbers exact)."""
+    try:
+        return writer._Writer__statistics
+    except AttributeError as exc:
+        raise BagError(f"this mcap-python's Writer keeps no running statistics where BagWriter "
+                       f"reads them (tested with mcap {MCAP_TESTED})") from exc
 
 
 class BagWriter:
@@ -245,7 +259,8 @@ class BagWriter:
         self.files: list[FileInfo] = []
         self._writer: Writer | None = None
         self._stream = None
-        self._routes: dict[str, tuple[int, TopicInfo]] = {}  # topic -> (channel id, info)
+        self._channels: dict[str, int] = {}  # topic -> channel id in the current file
+        self._counts_at_open: dict[str, int] = {}  # topic -> its count when the file opened
         self._schemas: dict[str, int] = {}
         self._next_flush = time.monotonic() + self.options.flush_period_s
         self._flush_ns = int(self.options.flush_period_s * 1e9)
@@ -273,26 +288,20 @@ class BagWriter:
               publish_time_ns: int | None = None) -> None:
         """Append one serialized message (log time = receive time, ns since epoch)."""
         # the per-message path of every recorded topic (issue #17: within 5 % of the bare
-        # mcap writer): one lookup, the topic's count, the file's time range; the file's
-        # count is the topics' counts since it opened (_sync_file). A clock read per message
-        # cost as much as all that, so the clock is read only when the log time has moved as
-        # far as the clock had to until the next flush (or stepped back): the same moments
-        # for a live recorder, whose log time is the wall clock, and at most once per flush
-        # period of log time for an offline writer
-        route = self._routes.get(topic)
-        if route is None:
+        # mcap writer): one lookup and the flush window. Counts and time ranges are the mcap
+        # writer's own statistics, read when metadata is written (_sync_file). A clock read
+        # per message cost as much as all that, so the clock is read only when the log time
+        # has moved as far as the clock had to until the next flush (or stepped back): the
+        # same moments for a live recorder, whose log time is the wall clock, and at most once
+        # per flush period of log time for an offline writer
+        channel = self._channels.get(topic)
+        if channel is None:
             raise BagError(f"topic {topic} was not added before writing")
         if self._splits:
             self._maybe_split(log_time_ns)
-            route = self._routes[topic]  # a split re-registers the channels
-        channel, info = route
+            channel = self._channels[topic]  # a split re-registers the channels
         self._add_message(channel, log_time_ns, data,
                           log_time_ns if publish_time_ns is None else publish_time_ns)
-        info.count += 1
-        if log_time_ns > self._end_ns:
-            self._end_ns = log_time_ns
-        if log_time_ns < self._start_ns:
-            self._start_ns = log_time_ns
         if not self._window_lo <= log_time_ns < self._window_hi:
             self._new_flush_window(log_time_ns)
 
@@ -327,6 +336,11 @@ class BagWriter:
         self._sync_file()
         return sum(f.count for f in self.files)
 
+    def topic_count(self, topic: str) -> int:
+        """Messages written on `topic` so far, all files (KeyError: not added)."""
+        self._sync_file()
+        return self.topics[topic].count
+
     def close(self) -> dict:
         """Finish the current file (summary + index) and write the final metadata.yaml."""
         if self._closed:
@@ -351,12 +365,12 @@ class BagWriter:
                               compression=_COMPRESSION[self.options.compression])
         self._writer.start(profile="ros2", library=f"grasp_nodes {__version__} (mcap-python)")
         self._add_message = self._writer.add_message
+        self._stats = writer_statistics(self._writer)
         self._file = FileInfo(name)
         self.files.append(self._file)
-        self._topic_counts_at_open = sum(t.count for t in self.topics.values())
-        self._start_ns, self._end_ns = _NO_MESSAGE_NS, -1
         self._window_lo = self._window_hi = 0  # log times [lo, hi) needing no clock read
-        self._routes.clear()
+        self._channels.clear()
+        self._counts_at_open.clear()
         self._schemas.clear()
         self._writer.add_metadata(RUN_METADATA_NAME, self.run_metadata)
         for info in self.topics.values():
@@ -372,15 +386,20 @@ class BagWriter:
                                                typestore.full_schema(info.msgtype).encode())
             self._schemas[info.msgtype] = sid
         meta = {"offered_qos_profiles": qos_yaml(info.qos), "topic_type_hash": info.type_hash}
-        self._routes[info.name] = (self._writer.register_channel(
-            info.name, info.serialization_format, sid, meta), info)
+        self._channels[info.name] = self._writer.register_channel(
+            info.name, info.serialization_format, sid, meta)
+        self._counts_at_open[info.name] = info.count
 
     def _sync_file(self) -> None:
-        """The current file's count and time range, from the per-message bookkeeping."""
-        f = self._file
-        f.count = sum(t.count for t in self.topics.values()) - self._topic_counts_at_open
+        """The current file's count and time range and every topic's count, from the mcap
+        writer's statistics (writer_statistics)."""
+        f, stats = self._file, self._stats
+        f.count = stats.message_count
         if f.count:
-            f.start_ns, f.end_ns = self._start_ns, self._end_ns
+            f.start_ns, f.end_ns = stats.message_start_time, stats.message_end_time
+        per_channel = stats.channel_message_counts
+        for topic, channel in self._channels.items():
+            self.topics[topic].count = self._counts_at_open[topic] + per_channel.get(channel, 0)
 
     def _finish_file(self) -> dict:
         """Write the file's summary and close it; returns the bag's metadata document."""
@@ -392,12 +411,12 @@ class BagWriter:
         return doc
 
     def _maybe_split(self, log_time_ns: int) -> None:
-        if self._end_ns < 0:  # nothing in this file yet
+        if not self._stats.message_count:  # nothing in this file yet
             return
         o = self.options
         too_big = o.max_bag_size and self._stream.tell() >= o.max_bag_size
-        too_long = (o.max_bag_duration_s
-                    and (log_time_ns - self._start_ns) >= o.max_bag_duration_s * 1e9)
+        too_long = (o.max_bag_duration_s and (log_time_ns - self._stats.message_start_time)
+                    >= o.max_bag_duration_s * 1e9)
         if too_big or too_long:
             self._finish_file()
             self._open_file()

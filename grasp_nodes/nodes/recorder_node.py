@@ -185,7 +185,7 @@ class RecorderNode(Node):
         """Per topic: messages received from DDS, written to the bag, and reported lost by
         DDS (published, never delivered to this reader: e.g. its writer's history moved past
         them before this reader had them)."""
-        return {t: {"received": n, "written": self.writer.topics[t].count,
+        return {t: {"received": n, "written": self.writer.topic_count(t),
                     "lost": self.lost.get(t, 0)}
                 for t, n in self.received.items()}
 

@@ -121,3 +121,23 @@ def test_a_clock_step_back_still_flushes(tmp_path):
         assert _metadata(bag)["message_count"] == 2
     finally:
         writer.close()
+
+
+def test_counts_come_from_the_mcap_writers_statistics_and_say_so_when_they_move():
+    from grasp_nodes.bag.errors import BagError
+    from grasp_nodes.bag.recorder import MCAP_TESTED, writer_statistics
+
+    class NoStatistics:  # an mcap-python whose Writer keeps its statistics elsewhere
+        pass
+
+    with pytest.raises(BagError, match=MCAP_TESTED):
+        writer_statistics(NoStatistics())
+
+
+def test_topic_count_is_current_between_flushes(tmp_path):
+    with _writer(tmp_path / "bag", flush_period_s=3600.0) as writer:
+        for k in range(5):
+            writer.write(TOPICS[k % 2], PAYLOAD, 10 + k)
+        assert (writer.topic_count("/a"), writer.topic_count("/b")) == (3, 2)
+        with pytest.raises(KeyError):
+            writer.topic_count("/never_added")
