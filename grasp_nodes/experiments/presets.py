@@ -20,7 +20,8 @@ import json
 import math
 import os
 from collections import Counter
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,13 @@ from grasp_nodes.core.hand_description import load_hand_description
 from grasp_nodes.core.stats import wilson_interval
 from grasp_nodes.experiments.cells import cells_of
 from grasp_nodes.experiments.grid import parse_grid
-from grasp_nodes.experiments.sweep import SweepSpec, load_results, run_sweep, write_atomic
+from grasp_nodes.experiments.sweep import (
+    START_METHODS,
+    SweepSpec,
+    load_results,
+    run_sweep,
+    write_atomic,
+)
 
 
 @dataclass(frozen=True)
@@ -634,6 +641,41 @@ def measure_text(key: str) -> str:
 def _median_cell_force(trials: list[dict], key: str) -> float | None:
     forces = [c["force"] for c in cells_of(trials, key).values() if c["force"] is not None]
     return float(np.median(forces)) if forces else None
+
+
+def sweep_conditions(name: str, out_dir: str | os.PathLike, trial_fn: str, seeds: int = 1,
+                     workers: int = 1, start_method: str = "spawn") -> dict[str, list[dict]]:
+    """Every condition of preset `name` on its full grid with `seeds` seeds, each trial run by
+    `trial_fn` (a diagnostic's trial function, "module:function") into out_dir/<condition>
+    (resumable, no plots, no report); the trials by condition label."""
+    out, trials = Path(out_dir), {}
+    for c in get_preset(name).conditions:
+        spec = replace(condition_spec(c, quick=False), seeds=seeds, base_seed=0)
+        run_sweep(spec, out / _slug(c.label), workers=workers, trial_fn=trial_fn,
+                  progress=False, plot=False, start_method=start_method)
+        trials[c.label] = load_results(out / _slug(c.label))["trials"]
+    return trials
+
+
+def diagnostic_cli(argv: list[str] | None, description: str, trial_fn: str,
+                   summarize: Callable[[dict[str, list[dict]]], dict]) -> int:
+    """The command line of a per-trial diagnostic over a preset (experiments.first_touch,
+    link_forces): PRESET --out DIR [--workers N] [--start-method M]; the first seed of every
+    cell of every condition (`sweep_conditions`: the preset's own repeat-0 trials), then
+    `summarize(trials by condition)` into DIR/summary.json and printed."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("preset")
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--start-method", default="forkserver", choices=START_METHODS)
+    a = ap.parse_args(argv)
+    summary = summarize(sweep_conditions(a.preset, a.out, trial_fn, seeds=1, workers=a.workers,
+                                         start_method=a.start_method))
+    write_atomic(a.out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    print(json.dumps(summary.get("conditions", summary), indent=1))
+    return 0
 
 
 def reproduce(name: str, out_dir: str | os.PathLike, workers: int = 1, quick: bool = False,

@@ -577,6 +577,30 @@ def calibration_section(out_dir: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+# a per-trial diagnostic's committed summary in a preset's directory -> its module, whose
+# report_lines(summary, directions) REPORT.md prints after the preset's section
+DIAGNOSTICS = {"first_touch.json": "grasp_nodes.experiments.first_touch",
+               "link_forces.json": "grasp_nodes.experiments.link_forces"}
+
+
+def diagnostic_lines(preset_dir: Path, preset: pr.Preset) -> list[str]:
+    """The paragraphs of the diagnostics whose summaries lie in `preset_dir` (module doc of
+    experiments.first_touch / link_forces: how they are made)."""
+    import importlib
+
+    out = []
+    for file, module in DIAGNOSTICS.items():
+        path = preset_dir / file
+        if not path.exists():
+            continue
+        try:
+            summary = json.loads(path.read_text())
+        except ValueError as exc:
+            raise ConfigError(f"cannot read {path}: {exc}") from exc
+        out += [*importlib.import_module(module).report_lines(summary, preset.direction), ""]
+    return out
+
+
 def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
     out = Path(out_dir)
     names = list(pr.PRESETS) if names is None else names
@@ -595,6 +619,7 @@ def build(out_dir: str | os.PathLike, names: list[str] | None = None) -> str:
         fig = _figure(pdir, loaded, name) if pdir.exists() else None
         forces = _forces_figure(pdir, preset, loaded, name) if pdir.exists() else None
         lines.append(section(name, preset, loaded, fig, forces))
+        lines += diagnostic_lines(pdir, preset)
     lines.append(calibration_section(out))
     return "\n".join(lines)
 

@@ -72,7 +72,7 @@ def measure(spec: str, skill: str = "feed_forward_grasp", seed: int = 0) -> Grip
     last_contacts = [0]
     z0: list[float] = []
 
-    def watch(world, skill_obj) -> None:
+    def watch(world, skill_obj, _contacts) -> None:
         z = float(np.asarray(world.ground_truth.object_pose())[2])
         if not z0:
             z0.append(z)

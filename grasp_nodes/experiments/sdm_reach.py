@@ -155,7 +155,7 @@ def trace_close(skill: str, spec: str, every: int = 20, seed: int = 0) -> dict:
 
     ticks = [0]
 
-    def watch(world, skill_obj) -> None:
+    def watch(world, skill_obj, _contacts) -> None:
         ticks[0] += 1
         if ticks[0] % every or skill_obj.state != "close_and_lift":
             return

@@ -237,10 +237,11 @@ def plan_trial(skill: str, object_spec: str, hand: str | None = None,
 def run_trial(skill: str, object_spec: str, hand: str | None = None,
               offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
               shake: bool | None = None, mount: str | None = None,
-              watch: Callable[[Any, Any], None] | None = None) -> dict:
+              watch: Callable[[Any, Any, Any], None] | None = None) -> dict:
     """Run one trial in-process and return a JSON-serialisable dict (protocol: module doc).
-    `watch(world, skill)`, if given, is called every tick after the skill's step (a
-    diagnostic's look at the ground truth: experiments.sdm_reach, sdm_grip_force)."""
+    `watch(world, skill, contacts)`, if given, is called every tick after the skill's step
+    with the contacts the skill read (a diagnostic's look at the ground truth beside what the
+    hand sensed: experiments.sdm_reach, sdm_grip_force, first_touch, link_forces)."""
     from sim_bridge import judge as judge_mod  # the simulator only where a trial runs
     from sim_bridge.sim_port import SimHandPort  # the simulator only where a trial runs
     from sim_bridge.world import SimConfig  # the simulator only where a trial runs
@@ -259,11 +260,11 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
         phases = PhasePlanarForce()
         closing = CloseDisplacement(world.ground_truth.object_pose)
 
-        def on_tick(*_) -> None:
+        def on_tick(_batch, contacts, _cmd) -> None:
             judge.observe()
             closing.observe(instance)  # after the skill decided: lift_begun sees this tick's state
             if watch is not None:
-                watch(world, instance)
+                watch(world, instance, contacts)
 
         result = run_skill(instance, PhaseForcePort(port, instance, phases), detector,
                            SkillRequest(target=plan.target), on_tick=on_tick)

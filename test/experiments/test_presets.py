@@ -1,5 +1,6 @@
 """Presets: the thesis experiments are all there, quick grids are coarse, the §6.3.1 bound."""
 
+import json
 import math
 
 import pytest
@@ -170,3 +171,23 @@ def test_tape_as_written_is_the_same_close_without_the_geometry_rules():
     assert (written.skill, written.hand, written.object_spec) == (ours.skill, ours.hand,
                                                                   ours.object_spec)
     assert written.params == {"geometry_rules": 0.0} and ours.params == {}
+
+
+def _count_held(trials_by_condition: dict) -> dict:
+    return {"conditions": {label: sum(t["success"] for t in trials)
+                           for label, trials in trials_by_condition.items()}}
+
+
+@pytest.mark.unit
+def test_a_diagnostic_runs_the_first_seed_of_every_cell_of_every_condition(tmp_path, capsys):
+    out = tmp_path / "diag"
+    assert presets.diagnostic_cli(["ch5-forces", "--out", str(out), "--workers", "1",
+                                   "--start-method", "spawn"], "d",
+                                  "experiments.fake_trials:fake_trial", _count_held) == 0
+    got = json.loads((out / "summary.json").read_text())
+    # ch5-forces: three conditions on x -40..40 at 10 mm; the fake basin holds all of it
+    assert got == {"conditions": {"PD servo": 9, "tactile force control": 9,
+                                  "contact-relative": 9}}
+    trials = presets.sweep_conditions("ch5-forces", out, "experiments.fake_trials:fake_trial")
+    assert {t["repeat"] for ts in trials.values() for t in ts} == {0}  # resumed, one seed
+    assert "tactile force control" in capsys.readouterr().out

@@ -9,6 +9,7 @@ import math
 import pytest
 
 from experiments.fake_trials import fake_trial, inside_basin
+from grasp_nodes.core.errors import ConfigError
 from grasp_nodes.core.stats import wilson_interval
 from grasp_nodes.experiments import presets, report
 from grasp_nodes.experiments.sweep import SweepSpec, make_tasks, summarize
@@ -338,3 +339,21 @@ def test_primary_success_counts_edge_pinches_as_failures():
     r = report.paired_direction(a, b, "primary_success")
     assert r["n"] == 0 and not r["sign_ok"]
     assert "not tested" in report._direction_txt("a", "b", r)
+
+
+@pytest.mark.unit
+def test_a_committed_diagnostic_summary_is_printed_after_its_preset(tmp_path):
+    rp, preset = report, presets.get_preset("ch5-forces")
+    assert rp.diagnostic_lines(tmp_path, preset) == []  # none committed: nothing printed
+    row = {"offset_mm": [30, 0], "outcome": "success", "peak_n": 20.0, "state": "close",
+           "true_normal_n": {"f0": 5.0, "f2": 90.0}, "sensed_n": {"f0": 1.0, "f2": 1.5},
+           "sensed_fraction": 0.03, "share": {"distal": 1.0}}
+    summary = {"conditions": {"PD servo": {
+        "cells": 1, "median_peak_n": 20.0, "median_share": {"distal": 1.0},
+        "median_sensed_fraction": 0.03, "median_true_normal_n": 95.0, "by_cell": [row]}}}
+    (tmp_path / "link_forces.json").write_text(json.dumps(summary))
+    text = "\n".join(rp.diagnostic_lines(tmp_path, preset))
+    assert "Which links carry the force" in text and "f2 90 N at x +30 mm" in text
+    (tmp_path / "link_forces.json").write_text("{not json")
+    with pytest.raises(ConfigError, match=r"link_forces\.json"):
+        rp.diagnostic_lines(tmp_path, preset)
