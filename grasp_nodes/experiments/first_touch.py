@@ -168,7 +168,9 @@ def _rate(counts: dict[str, int], side: str) -> dict:
 
 
 def _cell(record: dict) -> tuple:
-    return tuple(round(v * 1000) for v in record["offset"][:2])  # mm
+    """The record's offset as (x mm, y mm, yaw deg)."""
+    dx, dy, dyaw = [*record["offset"], 0.0, 0.0, 0.0][:3]
+    return round(dx * 1000), round(dy * 1000), round(math.degrees(dyaw))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,6 +3,8 @@ summary on made-up records, and the watcher on real trials of the tape roll."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from grasp_nodes.experiments import first_touch as ft
@@ -45,8 +47,10 @@ def test_summary_counts_cells_and_the_cells_one_condition_holds_alone():
     assert rate["not from above"]["of"] == 2 and lo < 0.5 < hi
     assert s["conditions"]["B"]["failed, from above"] == 2
     only_a = s["pairs"]["A holds, B does not"]
-    assert only_a["cells"] == [[0, 0]] and only_a["B landed from above"] == 1
+    assert only_a["cells"] == [[0, 0, 0]] and only_a["B landed from above"] == 1
     assert s["pairs"]["B holds, A does not"]["cells"] == []
+    turned = [{**_record(0, True, {}), "offset": [0.0, 0.0, math.radians(a)]} for a in (0, 90)]
+    assert ft.summarize({"A": turned})["conditions"]["A"]["cells"] == 2  # yaw cells apart
 
 
 @pytest.mark.integration
