@@ -19,6 +19,7 @@ import itertools
 import json
 import math
 import os
+import sys
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -36,6 +37,7 @@ from grasp_nodes.experiments.cells import cells_of
 from grasp_nodes.experiments.grid import parse_grid
 from grasp_nodes.experiments.sweep import (
     START_METHODS,
+    SweepError,
     SweepSpec,
     load_results,
     run_sweep,
@@ -671,8 +673,13 @@ def diagnostic_cli(argv: list[str] | None, description: str, trial_fn: str,
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--start-method", default="forkserver", choices=START_METHODS)
     a = ap.parse_args(argv)
-    summary = summarize(sweep_conditions(a.preset, a.out, trial_fn, seeds=1, workers=a.workers,
-                                         start_method=a.start_method))
+    try:
+        trials = sweep_conditions(a.preset, a.out, trial_fn, seeds=1, workers=a.workers,
+                                  start_method=a.start_method)
+    except (ConfigError, SweepError) as exc:  # bad preset / trial function; trials raised
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    summary = summarize(trials)
     write_atomic(a.out / "summary.json", json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary.get("conditions", summary), indent=1))
     return 0

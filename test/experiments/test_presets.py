@@ -191,3 +191,6 @@ def test_a_diagnostic_runs_the_first_seed_of_every_cell_of_every_condition(tmp_p
     trials = presets.sweep_conditions("ch5-forces", out, "experiments.fake_trials:fake_trial")
     assert {t["repeat"] for ts in trials.values() for t in ts} == {0}  # resumed, one seed
     assert "tactile force control" in capsys.readouterr().out
+    assert presets.diagnostic_cli(["ch9-nothing", "--out", str(out)], "d",
+                                  "experiments.fake_trials:fake_trial", _count_held) == 2
+    assert "unknown preset 'ch9-nothing'" in capsys.readouterr().err
