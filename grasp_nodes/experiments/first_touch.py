@@ -96,9 +96,9 @@ def landed_from_above(record: dict) -> bool:
 
 
 def summarize(by_condition: dict[str, Iterable[dict]]) -> dict:
-    """Per condition: cells held / not, split by whether a finger came down on the object from
-    above before the close (`landed_from_above`); and the cells one condition holds and
-    another does not, with how many of them landed from above in each."""
+    """Per condition: cells held / not and primary grasps, split by whether a finger came down
+    on the object from above before the close (`landed_from_above`); and the cells one
+    condition holds and another does not, with how many of them landed from above in each."""
     out: dict = {"from_above_nz": FROM_ABOVE_NZ, "conditions": {}}
     held: dict[str, dict[tuple, bool]] = {}
     above: dict[str, dict[tuple, bool]] = {}
@@ -112,10 +112,15 @@ def summarize(by_condition: dict[str, Iterable[dict]]) -> dict:
             key = (f"{'held' if held[label][c] else 'failed'}, "
                    f"{'from above' if above[label][c] else 'not from above'}")
             counts[key] += 1
-        out["conditions"][label] = {"cells": len(rows), **counts,
-                                    "held rate": {"from above": _rate(counts, "from above"),
-                                                  "not from above": _rate(counts,
-                                                                          "not from above")}}
+        # the primary grasp (§5.4.3): held with the contacts around the object (the judge's
+        # `encloses`), edge pinches apart
+        primary = {side: sum(1 for r in rows if r["success"] and r.get("encloses")
+                             and landed_from_above(r) == (side == "from above"))
+                   for side in ("from above", "not from above")}
+        out["conditions"][label] = {
+            "cells": len(rows), **counts,
+            "held rate": {side: _rate(counts, side) for side in ("from above", "not from above")},
+            "primary grasps": primary}
     labels = list(by_condition)
     pairs = {}
     for a in labels:
@@ -141,9 +146,12 @@ def report_lines(summary: dict, directions: Iterable[tuple[str, str, str]] = ())
              f"before the close began):", ""]
     for label, c in summary["conditions"].items():
         above, other = c["held rate"]["from above"], c["held rate"]["not from above"]
+        primary = c["primary grasps"]
         lines.append(f"- {label}: a finger came down on the object from above in "
                      f"{above['of']} of {c['cells']} cells; held there {_rate_txt(above)}, "
-                     f"elsewhere {_rate_txt(other)}")
+                     f"elsewhere {_rate_txt(other)}; primary grasps (held with the contacts "
+                     f"around the object) {primary['from above']} there and "
+                     f"{primary['not from above']} elsewhere")
     for better, worse in dict.fromkeys((b, w) for b, w, _ in directions):  # once per pair
         pair = summary["pairs"].get(f"{worse} holds, {better} does not")
         if pair and pair["cells"]:

@@ -37,9 +37,11 @@ def test_summary_counts_cells_and_the_cells_one_condition_holds_alone():
          _record(40, False, {})]
     b = [_record(0, False, {"f0": ("move_to_target", 0.6)}), _record(20, True, {}),
          _record(40, False, {"f1": ("move_to_target", 0.7)})]
+    a[0]["encloses"] = True  # held around the object: a primary grasp
     s = ft.summarize({"A": a, "B": b})
     got = dict(s["conditions"]["A"])
     rate = got.pop("held rate")
+    assert got.pop("primary grasps") == {"from above": 1, "not from above": 0}
     assert got == {"cells": 3, "held, from above": 1, "held, not from above": 1,
                    "failed, from above": 0, "failed, not from above": 1}
     assert (rate["from above"]["held"], rate["from above"]["of"]) == (1, 1)
