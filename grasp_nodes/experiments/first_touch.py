@@ -120,7 +120,10 @@ def summarize(by_condition: dict[str, Iterable[dict]]) -> dict:
         out["conditions"][label] = {
             "cells": len(rows), **counts,
             "held rate": {side: _rate(counts, side) for side in ("from above", "not from above")},
-            "primary grasps": primary}
+            "primary grasps": primary,
+            # per cell: [x mm, y mm, yaw deg, outcome, held around the object, landed on top]
+            "by_cell": [[*_cell(r), r["outcome"], bool(r["success"] and r.get("encloses")),
+                         landed_from_above(r)] for r in sorted(rows, key=_cell)]}
     labels = list(by_condition)
     pairs = {}
     for a in labels:

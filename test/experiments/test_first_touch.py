@@ -14,6 +14,7 @@ STATE_AT = {"move_to_target": 1.0, "close": 2.5, "settle": 3.5}  # the close sta
 
 def _record(x_mm: int, success: bool, touches: dict[str, tuple[str, float]]) -> dict:
     return {"offset": [x_mm / 1000, 0.0, 0.0], "success": success,
+            "outcome": "success" if success else "missed",
             "state_trace": [[0.0, "move_to_target"], [2.0, "close"], [3.0, "settle"],
                             [4.0, "lift"]],
             "first_touch": {"first": {f: {"t_s": STATE_AT[s], "state": s,
@@ -41,6 +42,7 @@ def test_summary_counts_cells_and_the_cells_one_condition_holds_alone():
     s = ft.summarize({"A": a, "B": b})
     got = dict(s["conditions"]["A"])
     rate = got.pop("held rate")
+    assert got.pop("by_cell")[0] == [0, 0, 0, "success", True, True]
     assert got.pop("primary grasps") == {"from above": 1, "not from above": 0}
     assert got == {"cells": 3, "held, from above": 1, "held, not from above": 1,
                    "failed, from above": 0, "failed, not from above": 1}
