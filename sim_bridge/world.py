@@ -145,6 +145,18 @@ class Scene:
     hand_params: dict | None = None  # overrides of the hand's config (e.g. {"mounting": "side"})
 
 
+@dataclass(frozen=True)
+class HandObjectContact:
+    """One hand-object contact point (ground truth, pybullet), world frame."""
+
+    link: str  # the hand link's name ("other" for a body part that is no hand link)
+    finger: str  # its finger ("" for the palm or "other")
+    position: np.ndarray  # the point on the object (m)
+    normal: np.ndarray  # unit, from the object towards the hand link
+    normal_force_n: float
+    force_on_object_n: np.ndarray  # what the link pushes the object with: normal + friction
+
+
 class GroundTruth:
     """Judge/metrics-only view of the world. Skills, detectors and the mapper never use it."""
 
@@ -200,6 +212,28 @@ class GroundTruth:
             k = w.hand._link_slot.get(cp[3])
             if k is not None and cp[9] > 0:
                 out.append((links[k].name, np.array(cp[6], dtype=float), float(cp[9])))
+        return out
+
+    def hand_object_contacts(self, min_force_n: float = 0.0) -> list[HandObjectContact]:
+        """Every hand-object contact point now with a normal force above `min_force_n`
+        (a diagnostic's view: experiments.first_touch, link_forces)."""
+        w = self._w
+        if w.obj is None:
+            return []
+        links = w.hand.info().links
+        out = []
+        for cp in p.getContactPoints(bodyA=w.hand.body, bodyB=w.obj.body_id,
+                                     physicsClientId=w.client):
+            if cp[9] <= min_force_n:
+                continue
+            k = w.hand._link_slot.get(cp[3])
+            normal = np.asarray(cp[7], dtype=float)  # on B (the object), pointing to A
+            # pybullet's normal and friction directions act on A (the hand): minus on B
+            push = -(normal * cp[9] + np.asarray(cp[11]) * cp[10] + np.asarray(cp[13]) * cp[12])
+            out.append(HandObjectContact(
+                links[k].name if k is not None else "other",
+                links[k].finger if k is not None else "", np.asarray(cp[6], dtype=float),
+                normal, float(cp[9]), push))
         return out
 
     def contact_forces(self) -> dict[str, float]:

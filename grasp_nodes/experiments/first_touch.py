@@ -50,18 +50,11 @@ class FirstTouch:
     @staticmethod
     def _touching(world) -> dict[str, tuple[str, float]]:
         """finger -> (link, largest normal z) of its contacts with the object now."""
-        import pybullet as p  # the simulator only where a trial runs
-
-        links = world.hand.info().links
         out: dict[str, tuple[str, float]] = {}
-        for cp in p.getContactPoints(bodyA=world.hand.body, bodyB=world.obj.body_id,
-                                     physicsClientId=world.client):
-            k = world.hand._link_slot.get(cp[3])
-            if k is None or cp[9] < MIN_FORCE_N or not links[k].finger:
-                continue
-            finger, nz = links[k].finger, float(cp[7][2])
-            if finger not in out or nz > out[finger][1]:
-                out[finger] = (links[k].name, nz)
+        for c in world.ground_truth.hand_object_contacts(MIN_FORCE_N):
+            nz = float(c.normal[2])
+            if c.finger and (c.finger not in out or nz > out[c.finger][1]):
+                out[c.finger] = (c.link, nz)
         return out
 
     def as_dict(self) -> dict:

@@ -64,19 +64,9 @@ class LinkForces:
 
     @staticmethod
     def _planar_by_link(world) -> dict[str, np.ndarray]:
-        import pybullet as p  # the simulator only where a trial runs
-
-        links = world.hand.info().links
         out: dict[str, np.ndarray] = {}
-        for cp in p.getContactPoints(bodyA=world.hand.body, bodyB=world.obj.body_id,
-                                     physicsClientId=world.client):
-            k = world.hand._link_slot.get(cp[3])
-            name = links[k].name if k is not None else "other"
-            # the force on the object (body B): its normal points from B to A, so the push
-            # on B is minus the normal; the friction directions act on A, so minus on B too
-            f = -(np.asarray(cp[7]) * cp[9] + np.asarray(cp[11]) * cp[10]
-                  + np.asarray(cp[13]) * cp[12])
-            out[name] = out.get(name, np.zeros(2)) + f[:2]
+        for c in world.ground_truth.hand_object_contacts():
+            out[c.link] = out.get(c.link, np.zeros(2)) + c.force_on_object_n[:2]
         return out
 
     def as_dict(self) -> dict:
