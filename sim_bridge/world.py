@@ -145,11 +145,14 @@ class Scene:
     hand_params: dict | None = None  # overrides of the hand's config (e.g. {"mounting": "side"})
 
 
+OTHER_LINK = "other"  # a hand body part that is no link of the hand description
+
+
 @dataclass(frozen=True)
 class HandObjectContact:
     """One hand-object contact point (ground truth, pybullet), world frame."""
 
-    link: str  # the hand link's name ("other" for a body part that is no hand link)
+    link: str  # the hand link's name (OTHER_LINK for a body part that is no hand link)
     finger: str  # its finger ("" for the palm or "other")
     position: np.ndarray  # the point on the object (m)
     normal: np.ndarray  # unit, from the object towards the hand link
@@ -202,17 +205,8 @@ class GroundTruth:
     def hand_object_contact_points(self) -> list[tuple[str, np.ndarray, float]]:
         """(link name, world position of the point on the object, normal force N) of every
         hand-object contact with a positive force, now."""
-        w = self._w
-        if w.obj is None:
-            return []
-        links = w.hand.info().links
-        out = []
-        for cp in p.getContactPoints(bodyA=w.hand.body, bodyB=w.obj.body_id,
-                                     physicsClientId=w.client):
-            k = w.hand._link_slot.get(cp[3])
-            if k is not None and cp[9] > 0:
-                out.append((links[k].name, np.array(cp[6], dtype=float), float(cp[9])))
-        return out
+        return [(c.link, c.position, c.normal_force_n) for c in self.hand_object_contacts()
+                if c.link != OTHER_LINK]
 
     def hand_object_contacts(self, min_force_n: float = 0.0) -> list[HandObjectContact]:
         """Every hand-object contact point now with a normal force above `min_force_n`
@@ -231,7 +225,7 @@ class GroundTruth:
             # pybullet's normal and friction directions act on A (the hand): minus on B
             push = -(normal * cp[9] + np.asarray(cp[11]) * cp[10] + np.asarray(cp[13]) * cp[12])
             out.append(HandObjectContact(
-                links[k].name if k is not None else "other",
+                links[k].name if k is not None else OTHER_LINK,
                 links[k].finger if k is not None else "", np.asarray(cp[6], dtype=float),
                 normal, float(cp[9]), push))
         return out
