@@ -8,14 +8,17 @@ no arm PID, hand actuation, contact query or sensors counted). Measured: SimWorl
 control, hand actuation and every sensor (piezo / taxels / encoders / servos / flexure / F/T).
 (Stepping the scene with nothing driving it is not the same scene: the arm falls and the grasp
 opens; holding it with pybullet's built-in motors adds solver rows and is slower than ours.)
-Target (issue #17): ratio >= 0.8. Each figure twice: wall time, and the thread's CPU time
-(robust against other processes on a shared machine). The ``*_cpu_same_run`` entries take the
+Target (issue #17): ratio >= 0.8. The four timed runs are repeated REPEATS times,
+interleaved, and each ratio is the median of the repetitions'. Each figure twice: wall time,
+and the thread's CPU time (robust against other processes on a shared machine). The
+``*_cpu_same_run`` entries take the
 baseline from the run they divide (the stepping time inside it): two runs seconds apart on a
 loaded 2-core machine differ in CPU time per step by up to 40 %, more than the effect measured.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -29,6 +32,10 @@ from grasp_nodes.core.hand_port import ArmCmd, ControlCmd, HandCmd
 from sim_bridge.world import SimConfig, SimWorld
 
 SIM_SECONDS = 3.0
+# interleaved repetitions of the four timed runs; each ratio of record is the median of the
+# repetitions' ratios (session 16: one repetition's wall ratio moved 0.67-0.87 between runs
+# minutes apart while the same-run CPU ratio stayed 0.80-0.83; docs/parameters.md)
+REPEATS = int(os.environ.get("GRASP_BENCH_SIM_REPEATS", "5"))
 
 
 def _load(world: SimWorld) -> str:
@@ -93,6 +100,31 @@ def _time_with_stepping(world: SimWorld, n_ticks: int) -> tuple[np.ndarray, np.n
     return total, spent
 
 
+def _repetition(world: SimWorld, n_ticks: int) -> dict[str, np.ndarray]:
+    """One interleaved repetition: the sensor scene twice (plain, then with its stepping timed)
+    and the control-only scene twice, each [wall s, CPU s]."""
+    out = {}
+    world.config.sensors = True
+    _load(world)
+    out["full"] = _time_full(world, n_ticks)
+    _load(world)  # same seed, same commands: the identical trajectory again
+    out["full_timed"], out["bare"] = _time_with_stepping(world, n_ticks)
+    world.config.sensors = False
+    _load(world)
+    out["control"] = _time_full(world, n_ticks)
+    _load(world)
+    out["control_timed"], out["control_bare"] = _time_with_stepping(world, n_ticks)
+    return out
+
+
+def _median_row(values: list[float], baselines: list[float], ratios: list[float], unit: str,
+                note: str) -> dict:
+    return {"value": float(np.median(values)), "unit": unit,
+            "baseline": float(np.median(baselines)), "ratio": float(np.median(ratios)),
+            "note": f"{note}; median of {len(ratios)} interleaved repetitions (ratios "
+                    f"{min(ratios):.3f}-{max(ratios):.3f})"}
+
+
 def run() -> dict:
     cfg = SimConfig.from_yaml()
     n_ticks = round(SIM_SECONDS / cfg.control_period)
@@ -100,44 +132,35 @@ def run() -> dict:
     world = SimWorld(cfg)
     try:
         hand = _load(world)
-        full = _time_full(world, n_ticks)
-        _load(world)  # same seed, same commands: the identical trajectory again
-        full_timed, bare = _time_with_stepping(world, n_ticks)
-        world.config.sensors = False
-        _load(world)
-        control_only = _time_full(world, n_ticks)
-        _load(world)
-        control_timed, control_bare = _time_with_stepping(world, n_ticks)
+        reps = [_repetition(world, n_ticks) for _ in range(REPEATS)]
     finally:
         world.close()
     sim_time = n_steps * cfg.physics_dt
-    rtf_full, rtf_bare, rtf_ctrl = sim_time / full, sim_time / bare, sim_time / control_only
     scene = f"{hand} scene, {sim_time:.1f} s sim at {1 / cfg.physics_dt:.0f} Hz"
     out = {}
     # wall time (the figure of record) and this thread's CPU time (the same ratio without the
-    # waiting for a core that other work on a shared machine adds to wall time)
+    # waiting for a core that other work on a shared machine adds to wall time); each ratio
+    # from one repetition's runs, seconds apart (the VM's speed moves between repetitions)
     for k, suffix, clock in ((0, "", "wall"), (1, "_cpu", "CPU")):
-        out[f"sim_realtime_factor_all_sensors{suffix}"] = {
-            "value": rtf_full[k], "unit": "x real time", "baseline": rtf_bare[k],
-            "ratio": rtf_full[k] / rtf_bare[k],
-            "note": f"{scene}; {clock} time; baseline = stepSimulation time alone on the same "
-                    "trajectory; target ratio >= 0.8 (issue #17)",
-        }
-        out[f"sim_realtime_factor_control_only{suffix}"] = {
-            "value": rtf_ctrl[k], "unit": "x real time", "baseline": rtf_bare[k],
-            "ratio": rtf_ctrl[k] / rtf_bare[k],
-            "note": f"arm PID + hand actuation + contact query, sensors off; {clock} time",
-        }
+        bare = [sim_time / r["bare"][k] for r in reps]
+        for name, key, what in (("all_sensors", "full", "every sensor"),
+                                ("control_only", "control",
+                                 "arm PID + hand actuation + contact query, sensors off")):
+            rtf = [sim_time / r[key][k] for r in reps]
+            out[f"sim_realtime_factor_{name}{suffix}"] = _median_row(
+                rtf, bare, [a / b for a, b in zip(rtf, bare, strict=True)], "x real time",
+                f"{scene}, {what}; {clock} time; baseline = stepSimulation time alone on the "
+                "same trajectory" + ("; target ratio >= 0.8 (issue #17)"
+                                     if name == "all_sensors" else ""))
     # the same ratios with the baseline measured inside the same run (see _time_with_stepping)
-    for name, total, stepping, what in (
-            ("all_sensors", full_timed, bare, "every sensor"),
-            ("control_only", control_timed, control_bare, "sensors off")):
-        out[f"sim_realtime_factor_{name}_cpu_same_run"] = {
-            "value": sim_time / total[1], "unit": "x real time",
-            "baseline": sim_time / stepping[1], "ratio": stepping[1] / total[1],
-            "note": f"{scene}, {what}; CPU time; baseline = the stepSimulation time inside the "
-                    "same run (same load; its timer calls count against the scene)",
-        }
+    for name, total, stepping, what in (("all_sensors", "full_timed", "bare", "every sensor"),
+                                        ("control_only", "control_timed", "control_bare",
+                                         "sensors off")):
+        out[f"sim_realtime_factor_{name}_cpu_same_run"] = _median_row(
+            [sim_time / r[total][1] for r in reps], [sim_time / r[stepping][1] for r in reps],
+            [r[stepping][1] / r[total][1] for r in reps], "x real time",
+            f"{scene}, {what}; CPU time; baseline = the stepSimulation time inside the same run "
+            "(same load; its timer calls count against the scene)")
     return out
 
 

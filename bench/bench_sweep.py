@@ -7,7 +7,8 @@ against a baseline in the same run. The trial is the real runner
 PVC tube, §2.4) if it imports, else a CPU-bound stand-in (`cpu_trial` below); the note says
 which. The sweep is N_TRIALS seeds of the nominal offset: trials of equal work, so the 2-vs-1
 ratio measures the executor's scaling, not how unevenly the grid's trials split over two
-workers. Each wall time is the whole run_sweep call, worker start-up (imports) included. The
+workers. Each wall time is the whole run_sweep call, worker start-up (imports) included;
+the 2-vs-1 ratio is the median of PAIRS interleaved (1-worker, 2-worker) pairs. The
 local executor keeps one long-lived worker per core (sim_bridge.world_pool); the "fresh"
 baseline starts a process per trial (``reuse=False``, the executor before issue #17). The Dask
 time includes starting its LocalCluster. The machine's load while this ran is in each entry's
@@ -23,6 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 BENCH_DIR = Path(__file__).resolve().parent
 sys.path[:0] = [str(BENCH_DIR), str(BENCH_DIR.parent)]  # spawned workers import bench_sweep
 
@@ -30,6 +33,9 @@ from grasp_nodes.experiments.grid import parse_grid  # noqa: E402
 from grasp_nodes.experiments.sweep import SweepSpec, run_sweep  # noqa: E402
 
 N_TRIALS = int(os.environ.get("GRASP_BENCH_SWEEP_TRIALS", "12"))
+# interleaved (1-worker, 2-worker) sweep pairs; the ratio of record is the median pair's
+# (session 16: single pairs gave 1.53-2.09 in runs minutes apart; docs/parameters.md)
+PAIRS = int(os.environ.get("GRASP_BENCH_SWEEP_PAIRS", "3"))
 
 
 def cpu_trial(skill, object_spec, hand=None, offset=(0.0, 0.0, 0.0), seed=0, params=None):
@@ -70,8 +76,11 @@ def run() -> dict:
     trial_fn, what = _trial_fn()
     spec = SweepSpec("feed_forward_grasp", "pvc_tube", parse_grid("0"), "sdm", seeds=N_TRIALS)
     load_before = _load()
-    t1 = _time(spec, 1, "local", trial_fn)
-    t2 = _time(spec, 2, "local", trial_fn)
+    pairs = [(_time(spec, 1, "local", trial_fn), _time(spec, 2, "local", trial_fn))
+             for _ in range(PAIRS)]  # interleaved: each ratio from sweeps seconds apart
+    ratios = [a / b for a, b in pairs]
+    k = int(np.argsort(ratios)[len(ratios) // 2])  # the median pair (odd PAIRS)
+    t1, t2 = pairs[k]
     load_after = _load()
     tfresh = _time(spec, 2, "local", trial_fn, reuse=False)
     td = _time(spec, 2, "dask", trial_fn)
@@ -81,9 +90,10 @@ def run() -> dict:
             "value": per_min(t2), "unit": "trials/min", "baseline": per_min(t1),
             "ratio": t1 / t2,
             "note": f"{N_TRIALS} equal trials (seeds of one offset), local pool of long-lived "
-                    f"workers, 2 vs 1 (baseline), start-up included; {what}; target ratio >= "
-                    f"1.8 on 2 cores; {load_before} before, {load_after} after (other load "
-                    "lowers it)"},
+                    f"workers, 2 vs 1 (baseline), start-up included; {what}; the median of "
+                    f"{PAIRS} interleaved (1, 2)-worker pairs (ratios "
+                    f"{', '.join(f'{r:.2f}' for r in ratios)}); target ratio >= 1.8 on 2 "
+                    f"cores; {load_before} before, {load_after} after (other load lowers it)"},
         "sweep_reused_vs_fresh_2_workers": {
             "value": per_min(t2), "unit": "trials/min", "baseline": per_min(tfresh),
             "ratio": tfresh / t2,
