@@ -62,16 +62,12 @@ class FirstTouch:
                 "from_above_nz": FROM_ABOVE_NZ}
 
 
-def trial_with_touches(skill: str, object_spec: str, hand: str | None = None,
-                       offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
-                       mount: str | None = None) -> dict:
-    """`run_trial` with the record's `first_touch` (a sweep's trial function)."""
-    from grasp_nodes.experiments.trial import run_trial  # the trial machinery: slow import
+def trial_with_touches(skill: str, object_spec: str, **trial) -> dict:
+    """`run_trial` with the record's `first_touch` (a sweep's trial function; run_trial's
+    keywords)."""
+    from grasp_nodes.experiments.trial import watched_trial  # the trial machinery: slow import
 
-    watch = FirstTouch()
-    record = run_trial(skill, object_spec, hand, offset, seed, params, mount=mount, watch=watch)
-    record["first_touch"] = watch.as_dict()
-    return record
+    return watched_trial(FirstTouch(), "first_touch", skill, object_spec, **trial)
 
 
 def close_start_s(record: dict) -> float:

@@ -73,16 +73,12 @@ class LinkForces:
         return {"peak_n": round(self.peak_n, 2), **self.at_peak}
 
 
-def trial_with_link_forces(skill: str, object_spec: str, hand: str | None = None,
-                           offset=(0.0, 0.0, 0.0), seed: int = 0, params: dict | None = None,
-                           mount: str | None = None) -> dict:
-    """`run_trial` with the record's `link_forces` (a sweep's trial function)."""
-    from grasp_nodes.experiments.trial import run_trial  # the trial machinery: slow import
+def trial_with_link_forces(skill: str, object_spec: str, **trial) -> dict:
+    """`run_trial` with the record's `link_forces` (a sweep's trial function; run_trial's
+    keywords)."""
+    from grasp_nodes.experiments.trial import watched_trial  # the trial machinery: slow import
 
-    watch = LinkForces()
-    record = run_trial(skill, object_spec, hand, offset, seed, params, mount=mount, watch=watch)
-    record["link_forces"] = watch.as_dict()
-    return record
+    return watched_trial(LinkForces(), "link_forces", skill, object_spec, **trial)
 
 
 def link_class(name: str) -> str:

@@ -277,6 +277,14 @@ def run_trial(skill: str, object_spec: str, hand: str | None = None,
                             closing)
 
 
+def watched_trial(watch, field: str, skill: str, object_spec: str, **trial) -> dict:
+    """`run_trial(skill, object_spec, watch=watch, **trial)` with `watch.as_dict()` stored in
+    the record's `field`: a diagnostic's trial function (experiments.first_touch, link_forces)."""
+    record = run_trial(skill, object_spec, watch=watch, **trial)
+    record[field] = watch.as_dict()
+    return record
+
+
 def trial_record(plan: TrialPlan, result: dict, verdict: dict, shaken: bool,
                  phases: PhasePlanarForce | None = None,
                  warned: WarningTally | None = None,

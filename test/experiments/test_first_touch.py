@@ -60,7 +60,7 @@ def test_summary_counts_cells_and_the_cells_one_condition_holds_alone():
 @pytest.mark.integration
 def test_the_watcher_records_each_touching_finger_once_with_the_side_it_came_from():
     # the hand centred over the roll: the fingers close onto its side wall, nothing from above
-    rec = ft.trial_with_touches("open_loop_close", "tape_roll", "ihy_stiff", (0.0, 0.0, 0.0), 0)
+    rec = ft.trial_with_touches("open_loop_close", "tape_roll", hand="ihy_stiff", seed=0)
     first = rec["first_touch"]["first"]
     assert rec["success"] and set(first) == {"f0", "f1", "f2"}, rec["first_touch"]
     assert all(t["state"] == "close" and abs(t["normal_z"]) < ft.FROM_ABOVE_NZ

@@ -43,8 +43,8 @@ def test_summary_gives_shares_and_what_the_taxels_reported_of_the_true_force():
 
 @pytest.mark.integration
 def test_the_links_push_adds_up_to_what_the_mount_measures():
-    rec = lf.trial_with_link_forces("open_loop_close", "cylinder_107", "ihy", (0.02, 0.0, 0.0),
-                                    0, mount="fixed")
+    rec = lf.trial_with_link_forces("open_loop_close", "cylinder_107", hand="ihy",
+                                    offset=(0.02, 0.0, 0.0), seed=0, mount="fixed")
     got = rec["link_forces"]
     assert got["state"] != "lift" and got["links_n"], got
     # the mount's 20-sample median lags the instantaneous contact sum: within 15 %
