@@ -19,12 +19,11 @@ from __future__ import annotations
 
 import math
 import os
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
 
 BENCH_DIR = Path(__file__).resolve().parent
 sys.path[:0] = [str(BENCH_DIR), str(BENCH_DIR.parent)]  # spawned workers import bench_sweep
@@ -79,8 +78,7 @@ def run() -> dict:
     pairs = [(_time(spec, 1, "local", trial_fn), _time(spec, 2, "local", trial_fn))
              for _ in range(PAIRS)]  # interleaved: each ratio from sweeps seconds apart
     ratios = [a / b for a, b in pairs]
-    k = int(np.argsort(ratios)[len(ratios) // 2])  # the median pair (odd PAIRS)
-    t1, t2 = pairs[k]
+    t1, t2 = pairs[ratios.index(statistics.median_low(ratios))]  # the median pair
     load_after = _load()
     tfresh = _time(spec, 2, "local", trial_fn, reuse=False)
     td = _time(spec, 2, "dask", trial_fn)

@@ -222,7 +222,8 @@ class GroundTruth:
                 continue
             k = w.hand._link_slot.get(cp[3])
             normal = np.asarray(cp[7], dtype=float)  # on B (the object), pointing to A
-            # pybullet's normal and friction directions act on A (the hand): minus on B
+            # pybullet's normal and friction directions act on A (the hand): minus on B (the
+            # vector form of _record_object_contacts' per-step scalar sum)
             push = -(normal * cp[9] + np.asarray(cp[11]) * cp[10] + np.asarray(cp[13]) * cp[12])
             out.append(HandObjectContact(
                 links[k].name if k is not None else OTHER_LINK,

@@ -23,6 +23,7 @@ import math
 from collections.abc import Iterable
 
 from grasp_nodes.core.stats import wilson_interval
+from grasp_nodes.experiments.cells import primary_success
 
 # a contact whose normal rises at least this far (sin 30 deg) above horizontal comes from above:
 # the finger rests on the object's top face or its top edge (fixed before any run)
@@ -91,28 +92,25 @@ def summarize(by_condition: dict[str, Iterable[dict]]) -> dict:
     out: dict = {"from_above_nz": FROM_ABOVE_NZ, "conditions": {}}
     held: dict[str, dict[tuple, bool]] = {}
     above: dict[str, dict[tuple, bool]] = {}
+    sides = ("from above", "not from above")
     for label, records in by_condition.items():
-        rows = list(records)
+        rows = sorted(records, key=_cell)
+        # per cell: [x mm, y mm, yaw deg, outcome, primary grasp (cells.primary_success: held
+        # with the contacts around the object, edge pinches apart, §5.4.3), landed on top]
+        by_cell = [[*_cell(r), r["outcome"], bool(primary_success(r)), landed_from_above(r)]
+                   for r in rows]
         held[label] = {_cell(r): bool(r["success"]) for r in rows}
-        above[label] = {_cell(r): landed_from_above(r) for r in rows}
-        counts = {f"{'held' if h else 'failed'}, {'from above' if a else 'not from above'}": 0
-                  for h in (True, False) for a in (True, False)}
-        for c in held[label]:
-            key = (f"{'held' if held[label][c] else 'failed'}, "
-                   f"{'from above' if above[label][c] else 'not from above'}")
-            counts[key] += 1
-        # the primary grasp (§5.4.3): held with the contacts around the object (the judge's
-        # `encloses`), edge pinches apart
-        primary = {side: sum(1 for r in rows if r["success"] and r.get("encloses")
-                             and landed_from_above(r) == (side == "from above"))
-                   for side in ("from above", "not from above")}
+        above[label] = {tuple(row[:3]): row[5] for row in by_cell}
+        counts = {f"{h}, {side}": 0 for h in ("held", "failed") for side in sides}
+        primary = dict.fromkeys(sides, 0)
+        for row, r in zip(by_cell, rows, strict=True):
+            side = sides[0] if row[5] else sides[1]
+            counts[f"{'held' if r['success'] else 'failed'}, {side}"] += 1
+            primary[side] += row[4]
         out["conditions"][label] = {
             "cells": len(rows), **counts,
-            "held rate": {side: _rate(counts, side) for side in ("from above", "not from above")},
-            "primary grasps": primary,
-            # per cell: [x mm, y mm, yaw deg, outcome, held around the object, landed on top]
-            "by_cell": [[*_cell(r), r["outcome"], bool(r["success"] and r.get("encloses")),
-                         landed_from_above(r)] for r in sorted(rows, key=_cell)]}
+            "held rate": {side: _rate(counts, side) for side in sides},
+            "primary grasps": primary, "by_cell": by_cell}
     labels = list(by_condition)
     pairs = {}
     for a in labels:
@@ -131,17 +129,19 @@ def summarize(by_condition: dict[str, Iterable[dict]]) -> dict:
 def report_lines(summary: dict, directions: Iterable[tuple[str, str, str]] = ()) -> list[str]:
     """REPORT.md's paragraph on a committed summary (experiments.report); `directions`: the
     preset's (better, worse, metric) pairs, whose disagreeing cells are broken down."""
+    from grasp_nodes.experiments.presets import rate_text  # the report's rate format
+
     lines = [f"**Where the fingers first touched** (`first_touch.json`, "
              f"grasp_nodes/experiments/first_touch.py: the first seed of every cell, the "
              f"preset's own trials; from above = a contact normal at least "
              f"{math.degrees(math.asin(summary['from_above_nz'])):.0f}° above horizontal "
              f"before the close began):", ""]
     for label, c in summary["conditions"].items():
-        above, other = c["held rate"]["from above"], c["held rate"]["not from above"]
+        above, other = (rate_text(r["held"], r["of"]) for r in c["held rate"].values())
         primary = c["primary grasps"]
         lines.append(f"- {label}: a finger came down on the object from above in "
-                     f"{above['of']} of {c['cells']} cells; held there {_rate_txt(above)}, "
-                     f"elsewhere {_rate_txt(other)}; primary grasps (held with the contacts "
+                     f"{c['held rate']['from above']['of']} of {c['cells']} cells; held there "
+                     f"{above}, elsewhere {other}; primary grasps (held with the contacts "
                      f"around the object) {primary['from above']} there and "
                      f"{primary['not from above']} elsewhere")
     for better, worse in dict.fromkeys((b, w) for b, w, _ in directions):  # once per pair
@@ -151,12 +151,6 @@ def report_lines(summary: dict, directions: Iterable[tuple[str, str, str]] = ())
                          f"in {pair[f'{better} landed from above']} of them a {better} finger "
                          f"had come down on the object from above")
     return lines
-
-
-def _rate_txt(rate: dict) -> str:
-    lo, hi = rate["interval"] or (float("nan"), float("nan"))
-    pct = 100 * rate["held"] / rate["of"] if rate["of"] else float("nan")
-    return f"{rate['held']}/{rate['of']} = {pct:.0f}% [{100 * lo:.0f}%-{100 * hi:.0f}%]"
 
 
 def _rate(counts: dict[str, int], side: str) -> dict:
