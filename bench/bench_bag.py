@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -54,62 +55,106 @@ def _messages(n: int) -> list[tuple[str, bytes, int]]:
     return out[:n]
 
 
-def _write_bare(path: Path, msgs, types) -> float:
-    """Baseline: bare mcap writer, same chunk size and compression, no bookkeeping."""
+BLOCK = 1000  # messages per timed block; BagWriter's flush check follows each (node's timer)
+REPS = 5  # whole interleaved runs; the ratio of record is the median run's
+
+
+def _bare_writer(path: Path, types):
+    """Baseline: bare mcap writer, same chunk size and compression, no bookkeeping.
+    Returns (write one block, finish)."""
     from mcap.writer import CompressionType, Writer
 
     from grasp_nodes.bag import typestore
 
-    t = time.perf_counter()
-    with open(path, "wb") as f:
-        w = Writer(f, chunk_size=512 * 1024, compression=CompressionType.ZSTD)
-        w.start(profile="ros2")
-        cids = {}
-        for topic, typ in types.items():
-            sid = w.register_schema(typ, "ros2msg", typestore.full_schema(typ).encode())
-            cids[topic] = w.register_channel(topic, "cdr", sid)
+    f = open(path, "wb")
+    w = Writer(f, chunk_size=512 * 1024, compression=CompressionType.ZSTD)
+    w.start(profile="ros2")
+    cids = {}
+    for topic, typ in types.items():
+        sid = w.register_schema(typ, "ros2msg", typestore.full_schema(typ).encode())
+        cids[topic] = w.register_channel(topic, "cdr", sid)
+    add = w.add_message
+
+    def block(msgs):
         for topic, data, ts in msgs:
-            w.add_message(cids[topic], ts, data, ts)
+            add(cids[topic], ts, data, ts)
+
+    def finish():
         w.finish()
-    return time.perf_counter() - t
+        f.close()
+
+    return block, finish
 
 
-def _write_bagwriter(path: Path, msgs, types) -> float:
+def _bag_writer(path: Path, types):
+    """BagWriter as the recorder node drives it: a write per message and, in place of the
+    node's flush timer (4 checks per flush period), `flush_if_due` after every block (~5 ms
+    of writing here: more checks than the node makes, all charged to BagWriter)."""
     from grasp_nodes.bag.recorder import BagWriter, WriterOptions
 
-    t = time.perf_counter()
     bw = BagWriter(path, WriterOptions(), {"bench": "1"})
     for topic, typ in types.items():
         bw.add_topic(topic, typ)
-    for topic, data, ts in msgs:
-        bw.write(topic, data, ts)
-    bw.close()
-    return time.perf_counter() - t
+    write = bw.write
+
+    def block(msgs):
+        for topic, data, ts in msgs:
+            write(topic, data, ts)
+        bw.flush_if_due()
+
+    return block, bw.close
 
 
-def bench_throughput(n: int = 100_000, reps: int = 10) -> dict:
-    """Best of `reps` interleaved writes each. On this (virtual) machine one write of the same
-    100k messages takes 0.55 s or 1.1 s, in no order (session 15: 12 bare writes 551-1165 ms,
-    CPU time equal to wall time, load 0.4), so best of 3 often compared a fast bare write with
-    no fast BagWriter one; 10 each give both a fast one."""
+def _interleaved(tmp: Path, msgs, types) -> tuple[float, float]:
+    """(bare s, BagWriter s) for the same messages written to both files at once, block by
+    block in alternating order, each side's time its opens, blocks and close: the machine's
+    speed, which drifts on this VM over fractions of a second, is the same for both."""
+    pc = time.perf_counter
+    spent = [0.0, 0.0]
+    sides = []
+    for k, make in enumerate((_bare_writer, _bag_writer)):
+        t = pc()
+        sides.append(make(tmp / f"w{k}", types))
+        spent[k] += pc() - t
+    for n, start in enumerate(range(0, len(msgs), BLOCK)):
+        block = msgs[start:start + BLOCK]
+        for k in ((0, 1) if n % 2 == 0 else (1, 0)):
+            t = pc()
+            sides[k][0](block)
+            spent[k] += pc() - t
+    for k, (_, finish) in enumerate(sides):
+        t = pc()
+        finish()
+        spent[k] += pc() - t
+    return spent[0], spent[1]
+
+
+def bench_throughput(n: int = 100_000, reps: int = REPS) -> dict:
+    """BagWriter vs the bare writer over the same messages, interleaved block by block
+    (`_interleaved`), `reps` times; the ratio of record is the median run's. Session 17's
+    best-of-10 of whole 0.55 s writes gave 0.92-1.04 on the same code minutes apart: one
+    whole write takes 0.55 s or 1.1 s on this VM, in no order (docs/parameters.md)."""
     msgs = _messages(n)
     nbytes = sum(len(d) for _, d, _ in msgs)
     types = {"/hand/joint_states": "sensor_msgs/msg/JointState",
              "/hand/piezo": "grasp_interfaces/msg/PiezoArray"}
-    results = {}
-    bare_s = rec_s = float("inf")
-    for rep in range(reps):  # interleaved, best of reps: the machine is shared and noisy
+    runs = []
+    for _ in range(reps):
         with tempfile.TemporaryDirectory() as tmp:
-            bare_s = min(bare_s, _write_bare(Path(tmp) / "bare.mcap", msgs, types))
-            rec_s = min(rec_s, _write_bagwriter(Path(tmp) / f"bag{rep}", msgs, types))
+            runs.append(_interleaved(Path(tmp), msgs, types))
+    ratios = [bare / rec for bare, rec in runs]
+    bare_s, rec_s = runs[ratios.index(statistics.median_low(ratios))]
+    results = {}
     for unit, scale in (("msg/s", n), ("MB/s", nbytes / 1e6)):
         value, base = scale / rec_s, scale / bare_s
         results[f"bag_write_{unit.split('/')[0].lower()}_per_s"] = {
             "value": round(value, 1), "unit": unit, "baseline": round(base, 1),
             "ratio": round(value / base, 3),
-            "note": f"BagWriter vs bare mcap.Writer, best of {reps} interleaved, {n} msgs "
-                    f"({nbytes / 1e6:.1f} MB), zstd, same run; includes 0.5 s flushes + "
-                    f"metadata.yaml rewrites"}
+            "note": f"BagWriter vs bare mcap.Writer, {n} msgs ({nbytes / 1e6:.1f} MB), zstd, "
+                    f"both written at once in alternating {BLOCK}-message blocks; the median "
+                    f"of {reps} runs (ratios {', '.join(f'{r:.3f}' for r in ratios)}); "
+                    f"includes open/close, flushes + metadata.yaml rewrites (flush_if_due "
+                    f"after every block, as the node's timer)"}
     return results
 
 

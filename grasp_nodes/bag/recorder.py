@@ -6,11 +6,14 @@ QoS and type hash in the channel metadata, run metadata as MCAP metadata records
 compression (zstd/lz4/none), split by size or duration, and a `metadata.yaml` that rosbag2
 (`ros2 bag info`) and rosbags accept.
 
-Crash safety: the open chunk is closed and the file flushed to the OS at least every
-`flush_period_s` (and whenever it reaches `chunk_size`), and metadata.yaml is rewritten at every
-flush, so a SIGKILLed recorder leaves every message older than one flush period readable
-(the check runs when a message's log time, the wall clock at receipt, has moved a period);
-`grasp bag repair` restores the MCAP summary and exact counts.
+Crash safety: the open chunk is closed and the file flushed to the OS whenever it reaches
+`chunk_size` and at every `flush_if_due()` a flush period after the last flush, and
+metadata.yaml is rewritten at every flush, so a SIGKILLed recorder leaves every message older
+than about one flush period readable. The writer's owner keeps that clock: the recorder node
+calls `flush_if_due` on a timer (a quiet topic's last burst is flushed too), an offline writer
+after its writes; `write` itself reads no clock (issue #17: the recorder's per-message path
+within 5 % of the bare mcap writer). `grasp bag repair` restores the MCAP summary and exact
+counts.
 """
 
 from __future__ import annotations
@@ -263,9 +266,9 @@ class BagWriter:
         self._counts_at_open: dict[str, int] = {}  # topic -> its count when the file opened
         self._schemas: dict[str, int] = {}
         self._next_flush = time.monotonic() + self.options.flush_period_s
-        self._flush_ns = int(self.options.flush_period_s * 1e9)
         self._closed = False
-        self._splits = bool(self.options.max_bag_size or self.options.max_bag_duration_s)
+        if self.options.max_bag_size or self.options.max_bag_duration_s:
+            self.write = self._write_splitting  # only a splitting writer checks per message
         self._open_file()
 
     # -- topics and messages
@@ -288,35 +291,36 @@ class BagWriter:
               publish_time_ns: int | None = None) -> None:
         """Append one serialized message (log time = receive time, ns since epoch)."""
         # the per-message path of every recorded topic (issue #17: within 5 % of the bare
-        # mcap writer): one lookup and the flush window. Counts and time ranges are the mcap
-        # writer's own statistics, read when metadata is written (_sync_file). A clock read
-        # per message cost as much as all that, so the clock is read only when the log time
-        # has moved as far as the clock had to until the next flush (or stepped back): the
-        # same moments for a live recorder, whose log time is the wall clock, and at most once
-        # per flush period of log time for an offline writer
-        try:  # no test on the path every message takes (a try costs nothing in 3.11)
+        # mcap writer): one lookup, no clock, no test. Counts and time ranges are the mcap
+        # writer's own statistics, read when metadata is written (_sync_file); the flush
+        # clock is the owner's (flush_if_due)
+        try:  # a try costs nothing in 3.11 until it raises
             channel = self._channels[topic]
         except KeyError:
             raise BagError(f"topic {topic} was not added before writing") from None
-        if self._splits:
-            self._maybe_split(log_time_ns)
-            channel = self._channels[topic]  # a split re-registers the channels
         self._add_message(channel, log_time_ns, data,
                           log_time_ns if publish_time_ns is None else publish_time_ns)
-        if not self._window_lo <= log_time_ns < self._window_hi:
-            self._new_flush_window(log_time_ns)
 
-    def _new_flush_window(self, log_time_ns: int) -> None:
-        """Log time reached the flush's due moment (or stepped back, or this file's first
-        message): flush if it is due; the next check is due when the log time has moved as far
-        as the clock must until the next flush (at most a flush period)."""
-        now = time.monotonic()
-        if now >= self._next_flush:
-            self.flush()
-            now = time.monotonic()
-        remaining_ns = int((self._next_flush - now) * 1e9)
-        self._window_lo = log_time_ns - self._flush_ns
-        self._window_hi = log_time_ns + min(max(remaining_ns, 0), self._flush_ns)
+    def _write_splitting(self, topic: str, data: bytes, log_time_ns: int,
+                         publish_time_ns: int | None = None) -> None:
+        """`write` of a writer that splits by size or duration: the split check first."""
+        if topic not in self._channels:
+            raise BagError(f"topic {topic} was not added before writing")
+        self._maybe_split(log_time_ns)
+        self._add_message(self._channels[topic], log_time_ns, data,
+                          log_time_ns if publish_time_ns is None else publish_time_ns)
+
+    def flush_if_due(self) -> bool:
+        """Flush if a flush period has passed since the last one and something was written
+        since (an idle bag is not rewritten); True if it flushed. The owner calls this often:
+        the recorder node on a timer, an offline writer after its writes."""
+        if time.monotonic() < self._next_flush:
+            return False
+        if self._stats.message_count == self._flushed_count:
+            self._next_flush = time.monotonic() + self.options.flush_period_s
+            return False
+        self.flush()
+        return True
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Add an MCAP metadata record (to the current file)."""
@@ -325,6 +329,7 @@ class BagWriter:
     def flush(self) -> None:
         """Close the open chunk, hand everything to the OS, refresh metadata.yaml."""
         self._writer.flush()
+        self._flushed_count = self._stats.message_count
         self._next_flush = time.monotonic() + self.options.flush_period_s
         write_metadata(self.path, self.metadata())
 
@@ -348,8 +353,12 @@ class BagWriter:
             return self.metadata()
         doc = self._finish_file()
         self._closed = True
+        self._add_message = self._refuse_after_close
         write_metadata(self.path, doc)
         return doc
+
+    def _refuse_after_close(self, *_args) -> None:
+        raise BagError(f"bag {self.path} is closed; nothing more can be written to it")
 
     def __enter__(self) -> BagWriter:
         return self
@@ -369,7 +378,7 @@ class BagWriter:
         self._stats = writer_statistics(self._writer)
         self._file = FileInfo(name)
         self.files.append(self._file)
-        self._window_lo = self._window_hi = 0  # log times [lo, hi) needing no clock read
+        self._flushed_count = 0  # the open file's message count at its last flush
         self._channels.clear()
         self._counts_at_open.clear()
         self._schemas.clear()

@@ -330,6 +330,7 @@ def reprocess_bag(src: str | Path, out: str | Path, hand: str | None = None,
                 writer.add_topic(topic, OUT_TYPES[key])
                 written[topic] = 0
             writer.write(topic, canonical(serialize_message(msg)), t)
+            writer.flush_if_due()
             written[topic] += 1
     return {"hand": hand, "inputs": n_in, "written": written, "detector": detector.stats,
             "mapper": mapper.stats if mapper else None}

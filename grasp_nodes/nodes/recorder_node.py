@@ -63,6 +63,7 @@ DRAIN_MAX_S = 3.0  # ... or for at most this long (a live graph never goes quiet
 STATS_METADATA_NAME = "grasp_record_stats"
 SIM_TICK_TYPE = "grasp_interfaces/msg/SimTick"
 TICK_TOPIC = "/sim/tick"  # its stream key; in a namespace: /<ns>/sim/tick
+FLUSH_CHECKS = 4  # flush checks per flush period: a flush lags its due moment < 1/4 period
 
 
 def _policy_name(value) -> str:
@@ -111,6 +112,11 @@ class RecorderNode(Node):
         self.in_step: dict[str, int] = {}  # SimTick topic -> the tick it got in step at
         self._discover()
         self._timer = self.create_timer(discovery_period_s, self._discover)
+        # the bag's crash-safety flush runs on this timer, not per message: a quiet topic's
+        # last burst is flushed too, and a write reads no clock (BagWriter.flush_if_due)
+        self._flush_timer = self.create_timer(writer.options.flush_period_s / FLUSH_CHECKS,
+                                              self._flush_if_due)
+        self.flush_failures = 0
 
     def _discover(self) -> None:
         for new in new_topics(self, ChainMap(self._subs, self.skipped), self.selection.matches,
@@ -173,6 +179,14 @@ class RecorderNode(Node):
             self.dropped[topic] += 1
             if self.dropped[topic] == 1:
                 self.get_logger().error(f"write failed on {topic}: {exc}")
+
+    def _flush_if_due(self) -> None:
+        try:
+            self.writer.flush_if_due()
+        except Exception as exc:  # e.g. a full disk: said once, retried, never fatal
+            self.flush_failures += 1
+            if self.flush_failures == 1:
+                self.get_logger().error(f"flushing the bag failed: {exc}")
 
     def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
         first = self.lost[topic] == 0

@@ -185,3 +185,32 @@ def test_in_step_only_once_every_topic_a_tick_lists_was_delivered(ros_domain, tm
         ticks.publish(tick)
         assert _spin_until(executor, lambda: tick_topic in recorder.in_step, 10.0)
         assert recorder.in_step == {tick_topic: 0}
+
+
+@pytest.mark.integration
+def test_a_quiet_topics_last_burst_is_flushed_before_close(ros_domain, tmp_path):
+    """The node flushes on a timer, not when the next message comes: a burst and then silence
+    is on disk (metadata.yaml and MCAP data) within about a flush period, with the bag still
+    open, as a SIGKILLed recorder would leave it. A flush checked per message left it unwritten
+    until a next message or the close."""
+    import yaml
+    from sensor_msgs.msg import JointState
+
+    bag = tmp_path / "bag"
+    with in_process_recorder(ros_domain, bag, (TOPIC,), "quiet_source") as (
+            source, recorder, executor):
+        pub = source.create_publisher(JointState, TOPIC, 100)
+        assert _spin_until(executor, lambda: TOPIC in recorder.received
+                           and pub.get_subscription_count() == 1, 20.0), "no match"
+        time.sleep(0.5)
+        for k in range(50):
+            pub.publish(JointState(name=["j"], position=[float(k)]))
+        assert _spin_until(executor, lambda: recorder.received[TOPIC] == 50, 20.0)
+        period = recorder.writer.options.flush_period_s
+
+        def on_disk() -> int:
+            meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+            return meta["rosbag2_bagfile_information"]["message_count"]
+
+        assert _spin_until(executor, lambda: on_disk() == 50, 3 * period + 2.0)
+        assert len(list(BagReader(bag).messages())) == 50

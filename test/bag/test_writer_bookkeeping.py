@@ -1,10 +1,9 @@
 """BagWriter's per-file counts and time ranges are exact for any order of log times, and its
-crash-safety flush still runs at least every flush period of a live recorder (issue #17 made
-the per-message path lean: file stats synced lazily, the clock read once per log-time period)."""
+crash-safety flush runs when its owner asks a flush period after the last one (issue #17 made
+the per-message path lean: file stats synced lazily, no clock read per message)."""
 
 from __future__ import annotations
 
-import itertools
 import time
 
 import pytest
@@ -12,6 +11,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from grasp_nodes.bag.errors import BagError
+from grasp_nodes.bag.reader import BagReader
 from grasp_nodes.bag.recorder import BagWriter, WriterOptions
 
 pytestmark = pytest.mark.unit
@@ -64,67 +65,69 @@ def test_split_files_each_keep_their_own_range(tmp_path):
     assert got == [(0, 7, 4), (10, 2, 3), (21, 4, 2)]
 
 
-def test_a_live_recorder_flushes_every_period(tmp_path):
-    """Log time = wall clock (as the recorder node stamps it): metadata.yaml and the MCAP data
-    on disk follow within about one flush period, before close."""
+def test_flush_if_due_flushes_a_period_after_the_last_flush_and_not_before(tmp_path):
+    """metadata.yaml and the MCAP data on disk follow the writes once a flush period has
+    passed since the last flush, whatever the log times (a clock stepped back an hour too)."""
     bag = tmp_path / "bag"
     writer = _writer(bag, flush_period_s=0.2)
-    try:
-        seen = []
-        for _ in range(12):
-            writer.write(TOPICS[0], PAYLOAD, time.time_ns())
-            seen.append(_metadata(bag)["message_count"])
-            time.sleep(0.05)
-        # 12 messages over ~0.6 s: at least two flushes after the first, none lagging > 0.2 s
-        assert seen[-1] >= 12 - 5 and len(set(seen)) >= 3
-    finally:
-        writer.close()
-    assert _metadata(bag)["message_count"] == 12
-
-
-def test_a_slow_flush_does_not_push_the_next_one_a_period_late(tmp_path):
-    """A flush that takes longer than the gap between messages (a loaded machine, a slow
-    disk) still leaves the next one due a flush period after it, not two."""
-    bag = tmp_path / "bag"
-    writer = _writer(bag, flush_period_s=0.2)
-    flushes: list[float] = []
-    real_flush = writer.flush
-
-    def slow_flush():
-        time.sleep(0.02)
-        real_flush()
-        flushes.append(time.monotonic())
-
-    writer.flush = slow_flush
-    try:
-        sent = [time.monotonic()]
-        while sent[-1] - sent[0] < 1.5:
-            writer.write(TOPICS[0], PAYLOAD, time.time_ns())
-            time.sleep(0.001)
-            sent.append(time.monotonic())
-    finally:
-        writer.close()
-    gap = max(b - a for a, b in itertools.pairwise(sent))
-    intervals = [b - a for a, b in itertools.pairwise(flushes)]
-    assert intervals and max(intervals) <= 0.2 + 0.02 + 2 * gap + 0.01, (intervals, gap)
-    assert len(intervals) >= 4
-
-
-def test_a_clock_step_back_still_flushes(tmp_path):
-    bag = tmp_path / "bag"
-    writer = _writer(bag, flush_period_s=0.1)
     try:
         now = time.time_ns()
+        for k in range(5):
+            writer.write(TOPICS[k % 2], PAYLOAD, now - k * 3_600 * 10**9)
+        assert writer.flush_if_due() is False  # the open's flush was < 0.2 s ago
+        assert _metadata(bag)["message_count"] == 0
+        time.sleep(0.25)
+        assert writer.flush_if_due() is True
+        assert _metadata(bag)["message_count"] == 5
+        assert len(list(BagReader(bag).messages())) == 5  # readable before close
         writer.write(TOPICS[0], PAYLOAD, now)
-        time.sleep(0.15)
-        writer.write(TOPICS[0], PAYLOAD, now - 3_600 * 10**9)  # NTP stepped the clock back 1 h
-        assert _metadata(bag)["message_count"] == 2
+        assert writer.flush_if_due() is False  # due again a period after that flush
     finally:
         writer.close()
+    assert _metadata(bag)["message_count"] == 6
+
+
+def test_an_idle_bag_is_not_rewritten(tmp_path):
+    bag = tmp_path / "bag"
+    with _writer(bag, flush_period_s=0.05) as writer:
+        writer.write(TOPICS[0], PAYLOAD, 1)
+        time.sleep(0.06)
+        assert writer.flush_if_due() is True
+        before = (bag / "metadata.yaml").stat().st_mtime_ns
+        time.sleep(0.06)
+        assert writer.flush_if_due() is False  # nothing written since the last flush
+        assert (bag / "metadata.yaml").stat().st_mtime_ns == before
+
+
+def test_write_reads_no_clock(tmp_path, monkeypatch):
+    """The per-message path is the lookup and the mcap add (issue #17's recorder ratio):
+    a clock read per message cost ~3 % of the bare writer's time."""
+    import grasp_nodes.bag.recorder as recorder
+
+    writer = _writer(tmp_path / "bag", flush_period_s=3600.0)
+
+    class NoClock:
+        def __getattr__(self, name):
+            raise AssertionError(f"write() read time.{name}")
+
+    monkeypatch.setattr(recorder, "time", NoClock())
+    for k in range(10):
+        writer.write(TOPICS[k % 2], PAYLOAD, k)
+    monkeypatch.undo()
+    writer.close()
+    assert _metadata(tmp_path / "bag")["message_count"] == 10
+
+
+def test_writing_to_a_closed_bag_is_an_error_not_a_silent_loss(tmp_path):
+    writer = _writer(tmp_path / "bag")
+    writer.write(TOPICS[0], PAYLOAD, 1)
+    writer.close()
+    with pytest.raises(BagError, match="closed"):
+        writer.write(TOPICS[0], PAYLOAD, 2)
+    assert _metadata(tmp_path / "bag")["message_count"] == 1
 
 
 def test_counts_come_from_the_mcap_writers_statistics_and_say_so_when_they_move():
-    from grasp_nodes.bag.errors import BagError
     from grasp_nodes.bag.recorder import MCAP_TESTED, writer_statistics
 
     class NoStatistics:  # an mcap-python whose Writer keeps its statistics elsewhere
