@@ -115,3 +115,17 @@ def test_the_private_import_check_finds_one(tmp_path):
     probe.write_text("import os\nfrom grasp_nodes.core.stats import _hidden, wilson_interval\n")
     assert _private_imports(probe, tmp_path) == [
         "probe.py:2: from grasp_nodes.core.stats import _hidden"]
+
+
+@pytest.mark.unit
+def test_registering_the_skills_leaves_the_mapper_unloaded():
+    """Every process that registers the skills (a sweep worker, each node, the CLI) starts
+    without the mapper's numba and scipy.spatial (~0.5 s of imports); the exploration stroke
+    loads them when a stroke begins."""
+    code = ("import sys, grasp_nodes.core.skills, grasp_nodes.experiments.trial; "
+            "print(sorted(m for m in ('numba', 'grasp_nodes.core.space_sweeper') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-4000:]
+    assert out.stdout.strip() == "[]"

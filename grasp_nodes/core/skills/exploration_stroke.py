@@ -22,14 +22,16 @@ approach; then "success" if any contact was made, "missed" otherwise.
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from grasp_nodes.core.contact_fusion import HandContactDetector
 from grasp_nodes.core.hand_port import ArmCmd, HandCmd, HandInfo, SensorBatch
 from grasp_nodes.core.skills.base import Param, Skill, register
-from grasp_nodes.core.space_sweeper.finger_state import FingerKinematics, kinematics_for
+
+if TYPE_CHECKING:
+    from grasp_nodes.core.space_sweeper.finger_state import FingerKinematics
 
 CONTACT_THRESHOLD_RAD = math.radians(15.0)  # §4.3.4: contact when the deflection passes 15°
 ARRIVE_TOL_M = 0.001  # §2.4 "within 1mm"
@@ -109,6 +111,10 @@ class ExplorationStroke(Skill):
         return "transit"
 
     def _begin(self, t: float) -> None:
+        # imported here: the mapper's package (numba, scipy.spatial: ~0.5 s) loads only when a
+        # stroke runs, not in every process that registers the skills (a sweep worker's start)
+        from grasp_nodes.core.space_sweeper.finger_state import kinematics_for
+
         self.kin: FingerKinematics = kinematics_for(self.hand, self.p["link_radius_m"])
         self.length = float(sum(self.kin.link_lengths))
         self.plan = self._plan()
