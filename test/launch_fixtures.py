@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -112,6 +113,24 @@ def start_module_graph(ros_domain):
     start, stop_all = _graph_starter(ros_domain)
     yield start
     stop_all()
+
+
+def stacks(pids: list[int]) -> str:
+    """Every thread's Python and native stack of each process (py-spy dump), for a test's
+    failure message: what a process that should have exited is waiting on."""
+    import shutil
+    import subprocess
+
+    spy = shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy"))
+    out = []
+    for pid in pids:
+        try:
+            done = subprocess.run([spy, "dump", "--native", "--pid", str(pid)],
+                                  capture_output=True, text=True, timeout=60)
+            out.append(done.stdout + done.stderr)
+        except (OSError, subprocess.SubprocessError) as exc:
+            out.append(f"pid {pid}: no stacks ({exc})")
+    return "\n".join(out)
 
 
 def _alive(pid: int) -> bool:

@@ -334,9 +334,10 @@ def test_killed_launcher_takes_its_nodes_with_it(cli_launcher):
     # rclpy.shutdown, interpreter exit): 10 s once ran out on a clean-clone CI run at load ~6
     _, alive = psutil.wait_procs(children, timeout=KILLED_LAUNCHER_STOP_S)
     survivors = [(p.cmdline()[-6:], p.status(), p.num_threads()) for p in alive]
+    where = launch_fixtures.stacks([p.pid for p in alive]) if alive else ""
     for proc in alive:
         proc.kill()
-    assert alive == [], survivors
+    assert alive == [], f"{survivors}\n{where}"  # rare (once in session 17's CI runs): why
 
 
 SCRIPT = """\
