@@ -54,8 +54,14 @@ def test_one_two_workers_and_dask_give_identical_trials(tmp_path, dask_client):
     two = run_sweep(spec, tmp_path / "w2", workers=2, trial_fn=FAKE, progress=False)
     dask = run_sweep(spec, tmp_path / "dask", workers=2, executor="dask", client=dask_client,
                      trial_fn=FAKE, progress=False)
-    trials = [comparable_trials(load_results(tmp_path / d)) for d in ("w1", "w2", "dask")]
-    assert trials[0] == trials[1] == trials[2]
+    # the CLI's path (`--executor dask --scheduler tcp://...`): by address, its own client
+    by_address = run_sweep(spec, tmp_path / "dask_tcp", workers=2, executor="dask",
+                           scheduler=dask_client.scheduler.address, trial_fn=FAKE,
+                           progress=False)
+    assert by_address.ran == dask.ran
+    trials = [comparable_trials(load_results(tmp_path / d))
+              for d in ("w1", "w2", "dask", "dask_tcp")]
+    assert trials[0] == trials[1] == trials[2] == trials[3]
     assert len(trials[0]) == spec.grid.size * 2 == one.ran == two.ran == dask.ran
     # ...and they are what the trial function gives for the derived seeds
     for t in trials[0]:
