@@ -114,9 +114,9 @@ class RecorderNode(Node):
         self._timer = self.create_timer(discovery_period_s, self._discover)
         # the bag's crash-safety flush runs on this timer, not per message: a quiet topic's
         # last burst is flushed too, and a write reads no clock (BagWriter.flush_if_due)
+        self.flush_failures = 0
         self._flush_timer = self.create_timer(writer.options.flush_period_s / FLUSH_CHECKS,
                                               self._flush_if_due)
-        self.flush_failures = 0
 
     def _discover(self) -> None:
         for new in new_topics(self, ChainMap(self._subs, self.skipped), self.selection.matches,
