@@ -214,3 +214,18 @@ def test_a_quiet_topics_last_burst_is_flushed_before_close(ros_domain, tmp_path)
 
         assert _spin_until(executor, lambda: on_disk() == 50, 3 * period + 2.0)
         assert len(list(BagReader(bag).messages())) == 50
+
+
+@pytest.mark.integration
+def test_a_failing_flush_is_counted_and_retried_never_fatal(ros_domain, tmp_path):
+    with in_process_recorder(ros_domain, tmp_path / "bag", (TOPIC,), "flush_source") as (
+            _source, recorder, executor):
+        def disk_full():
+            raise OSError(28, "No space left on device")
+
+        recorder.writer.flush_if_due = disk_full
+        period = recorder.writer.options.flush_period_s
+        end = time.monotonic() + period  # about FLUSH_CHECKS timer calls
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)  # raises if a callback's error escaped
+        assert recorder.flush_failures >= 2
