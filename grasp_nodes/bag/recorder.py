@@ -265,7 +265,6 @@ class BagWriter:
         self._channels: dict[str, int] = {}  # topic -> channel id in the current file
         self._counts_at_open: dict[str, int] = {}  # topic -> its count when the file opened
         self._schemas: dict[str, int] = {}
-        self._next_flush = time.monotonic() + self.options.flush_period_s
         self._closed = False
         if self.options.max_bag_size or self.options.max_bag_duration_s:
             self.write = self._write_splitting  # only a splitting writer checks per message
@@ -304,20 +303,19 @@ class BagWriter:
     def _write_splitting(self, topic: str, data: bytes, log_time_ns: int,
                          publish_time_ns: int | None = None) -> None:
         """`write` of a writer that splits by size or duration: the split check first."""
-        if topic not in self._channels:
-            raise BagError(f"topic {topic} was not added before writing")
-        self._maybe_split(log_time_ns)
-        self._add_message(self._channels[topic], log_time_ns, data,
-                          log_time_ns if publish_time_ns is None else publish_time_ns)
+        if topic in self._channels and not self._closed:  # else write raises, nothing split
+            self._maybe_split(log_time_ns)
+        BagWriter.write(self, topic, data, log_time_ns, publish_time_ns)
 
     def flush_if_due(self) -> bool:
         """Flush if a flush period has passed since the last one and something was written
         since (an idle bag is not rewritten); True if it flushed. The owner calls this often:
         the recorder node on a timer, an offline writer after its writes."""
-        if time.monotonic() < self._next_flush:
+        now = time.monotonic()
+        if now < self._next_flush:
             return False
         if self._stats.message_count == self._flushed_count:
-            self._next_flush = time.monotonic() + self.options.flush_period_s
+            self._next_flush = now + self.options.flush_period_s
             return False
         self.flush()
         return True
@@ -329,7 +327,7 @@ class BagWriter:
     def flush(self) -> None:
         """Close the open chunk, hand everything to the OS, refresh metadata.yaml."""
         self._writer.flush()
-        self._flushed_count = self._stats.message_count
+        self._flushed_count = self._stats.message_count  # of the open file
         self._next_flush = time.monotonic() + self.options.flush_period_s
         write_metadata(self.path, self.metadata())
 
@@ -378,16 +376,13 @@ class BagWriter:
         self._stats = writer_statistics(self._writer)
         self._file = FileInfo(name)
         self.files.append(self._file)
-        self._flushed_count = 0  # the open file's message count at its last flush
         self._channels.clear()
         self._counts_at_open.clear()
         self._schemas.clear()
         self._writer.add_metadata(RUN_METADATA_NAME, self.run_metadata)
         for info in self.topics.values():
             self._register(info)
-        self._writer.flush()
-        self._next_flush = time.monotonic() + self.options.flush_period_s
-        write_metadata(self.path, self.metadata())
+        self.flush()  # the new file's header on disk and listed in metadata.yaml
 
     def _register(self, info: TopicInfo) -> None:
         sid = self._schemas.get(info.msgtype)

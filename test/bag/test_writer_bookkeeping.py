@@ -118,12 +118,13 @@ def test_write_reads_no_clock(tmp_path, monkeypatch):
     assert _metadata(tmp_path / "bag")["message_count"] == 10
 
 
-def test_writing_to_a_closed_bag_is_an_error_not_a_silent_loss(tmp_path):
-    writer = _writer(tmp_path / "bag")
+@pytest.mark.parametrize("options", [{}, {"max_bag_duration_s": 1.0}], ids=["one", "split"])
+def test_writing_to_a_closed_bag_is_an_error_not_a_silent_loss(tmp_path, options):
+    writer = _writer(tmp_path / "bag", **options)
     writer.write(TOPICS[0], PAYLOAD, 1)
     writer.close()
     with pytest.raises(BagError, match="closed"):
-        writer.write(TOPICS[0], PAYLOAD, 2)
+        writer.write(TOPICS[0], PAYLOAD, 5 * 10**9)  # past a split's duration too
     assert _metadata(tmp_path / "bag")["message_count"] == 1
 
 
